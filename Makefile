@@ -1,0 +1,28 @@
+# The README's two commands. Both bootstrap whatever is missing (venv, pinned wheels, build).
+#   make hop    the paper's hopping study
+#   make test   every test
+SHELL := /bin/bash
+.DEFAULT_GOAL := help
+PYTEST_ARGS ?=
+
+.PHONY: help bootstrap test hop bench clean
+
+help:
+	@echo "make hop    run the paper's hopping study (bootstraps first)"
+	@echo "make test   run every test (bootstraps first)"
+	@echo "make bench  run the benchmarks in bench/"
+
+bootstrap:
+	@bash scripts/bootstrap.sh
+
+test: bootstrap
+	@bash scripts/run.sh python -m pytest tests $(PYTEST_ARGS)
+
+hop: bootstrap
+	@bash scripts/run.sh biobiped hop $(HOP_ARGS)
+
+bench: bootstrap
+	@bash scripts/run.sh python bench/plant.py
+
+clean:
+	rm -rf build install log .stamps

@@ -1,0 +1,114 @@
+# BioBiped1 — plant parameters, in ROS 2 params-file form (DESIGN.md §4, §6).
+# Section /** is shared by every node (sim, planning, control); node sections add their own keys.
+# Units are SI (angles in rad) unless a key ends in _deg. Values marked "# fact" are the paper's
+# Table 1; "# estimate" values are not published anywhere we could read: each says its basis.
+# Override any key from the CLI with --set KEY=VALUE (dotted, e.g. structures.vas.stiffness=12.0e3).
+/**:
+  ros__parameters:
+    robot:
+      trunk:
+        mass: 4.4            # kg        estimate: 10 kg robot minus the legs (motors sit on the legs)
+        com_height: 0.15     # m         estimate: trunk CoM above the hip axis
+        hip_width: 0.18      # m         estimate: lateral hip distance (no effect in the planar model)
+      thigh:
+        mass: 1.5            # kg        estimate: hip/knee motors and gearboxes ride on it
+        length: 0.32         # m         estimate: 1.1 m tall; q_ex puts the ankle under the hip only with equal segments
+        com_fraction: 0.45   # -         estimate: CoM 45 % down from the hip
+      shank:
+        mass: 1.0            # kg        estimate
+        length: 0.32         # m         estimate: equal to the thigh (see above)
+        com_fraction: 0.45   # -         estimate
+      foot:
+        mass: 0.3            # kg        estimate
+        length: 0.18         # m         estimate: heel to toe
+        ankle_height: 0.06   # m         estimate: ankle axis above the sole
+        heel_distance: 0.05  # m         estimate: heel behind the ankle, along the sole
+        sole_pitch_at_zero_deg: 24.0  # deg  estimate: the paper's postures have q_H+q_K+q_A = -24 deg (q_flex)
+                                      # and -26 deg (q_ex); 24 puts the sole flat in q_flex (stance) and
+                                      # 2 deg toe-down in q_ex (push-off)
+    motor:                   # geared DC motor, the same in hip, knee and ankle
+      torque_constant: 2.6e-2      # N m/A     fact (k_t)
+      speed_constant: 2.6e-2       # V s/rad   fact (k_v, rotor side)
+      armature_resistance: 0.611   # Ohm       fact (R_a)
+      rotor_inertia: 3.3e-6        # kg m^2    fact (I_r)
+      gear_ratio: 66.0             # -         fact (n_g)
+      gearbox_inertia: 7.0e-8      # kg m^2    fact (I_g)
+      viscous_damping: 1.5e-4      # N m s/rad fact (d_vg, rotor and gearbox)
+      supply_voltage: 24.0         # V         estimate: back-EMF at hopping speeds plus the IR drop
+      spool_radius: 0.015          # m         estimate: r_M; ~350 N continuous cable force
+    structures:
+      gl_ilio:                     # hip b-SEA: tau = k_e (theta_H - q_H)
+        stiffness: 150.0           # N m/rad   estimate (50-500): leg natural frequency above 2 Hz
+      vas:                         # knee u-SEA, extensor
+        stiffness: 15.5e+3          # N/m       fact (15.5 N/mm)
+        attachment: 4              # -         fact
+        rest_angle_deg: -70.0      # deg       fact
+        guide_point: [0.04, 0.15]  # m         estimate: cable guide on the thigh, anterior, above the knee
+        lever_angle_deg: 45.0      # deg       estimate: lever perpendicular to the cable at mid-range knee flexion
+        enabled: true
+      pl:                          # knee passive flexor
+        stiffness: 6.7e+3           # N/m       fact
+        attachment: 1              # -         fact
+        rest_angle_deg: -70.0      # deg       fact
+        guide_point: [-0.04, 0.15] # m         estimate: posterior thigh
+        lever_angle_deg: 225.0     # deg       estimate: posterior, perpendicular at mid-range
+        enabled: true
+      sol:                         # ankle u-SEA, plantar flexor
+        stiffness: 13.3e+3          # N/m       fact
+        attachment: 4              # -         fact
+        rest_angle_deg: 15.0       # deg       fact
+        guide_point: [-0.04, 0.15] # m         estimate: posterior shank, above the ankle
+        lever_angle_deg: 180.0     # deg       estimate: heel lever, straight back
+        enabled: true
+      ta:                          # ankle passive dorsiflexor
+        stiffness: 4.1e+3           # N/m       fact
+        attachment: 1              # -         fact
+        rest_angle_deg: 15.0       # deg       fact
+        guide_point: [0.04, 0.15]  # m         estimate: anterior shank
+        lever_angle_deg: 0.0       # deg       estimate: forward on the foot
+        enabled: true
+      rf:                          # biarticular hip flexor / knee extensor (off: not in the paper's Table 1)
+        stiffness: 6.7e+3           # N/m       estimate: same order as PL
+        attachment: 4              # -         estimate
+        rest_angles_deg: [13.0, -26.0]  # deg  estimate: taut from q_ex on
+        guide_point: [0.05, 0.05]  # m         estimate: anterior pelvis
+        lever_angle_deg: 45.0      # deg       estimate: as VAS
+        enabled: false
+      bf:                          # biarticular hip extensor / knee flexor
+        stiffness: 6.7e+3           # N/m       estimate
+        attachment: 2              # -         estimate
+        rest_angles_deg: [13.0, -26.0]  # deg  estimate
+        guide_point: [-0.05, 0.0]  # m         estimate: posterior pelvis
+        lever_angle_deg: 225.0     # deg       estimate: as PL
+        enabled: false
+      gas:                         # biarticular knee flexor / ankle plantar flexor
+        stiffness: 10.0e+3          # N/m       estimate
+        attachment: 3              # -         estimate
+        rest_angles_deg: [-26.0, 13.0]  # deg  estimate
+        guide_point: [-0.03, 0.05] # m         estimate: posterior thigh above the knee
+        lever_angle_deg: 180.0     # deg       estimate: heel lever, as SOL
+        enabled: false
+      attachment_levers: [0.02, 0.03, 0.04, 0.05]  # m  estimate: attachment i -> lever 10 (i + 1) mm
+    contact:                       # per contact point (heel, toe of each foot); paper Table 1, Ref. 14
+      model: paper                 # 'paper' (the law below) or 'mujoco' (MuJoCo's own soft contact)
+      stiffness: 8.0e+3             # N/m       fact (k_c)
+      damping: 1.0e+4               # N s/m^2   fact (lambda_c)
+      mu_kinetic: 0.6              # -         fact (mu_fk)
+      stiction_velocity: 1.0e-3    # m/s       fact (v_stic)
+      mu_static: 0.8               # -         fact (mu_fs)
+      tangential_stiffness: 1.0e+4  # N/m       fact (k_fs)
+      tangential_damping: 40.0     # N s/m     fact (d_fs)
+    gains:                         # motor PD gains, volts per rad of output-side motor angle
+      hip: {kp: 200.0, kd: 50.0}   # fact
+      knee: {kp: 30.0, kd: 8.0}    # fact
+      ankle: {kp: 30.0, kd: 4.0}   # fact
+    simulation:
+      physics_step: 2.5e-4         # s   4 physics steps per 1 kHz control period
+      control_period: 1.0e-3       # s   must be an integer multiple of physics_step
+      integrator: implicitfast     # the drive's -kd*theta_dot and back-EMF are integrated implicitly
+      gravity: 9.81                # m/s^2
+      base: slide                  # 'slide': trunk on the rig's vertical guide; 'fixed': hung in the air
+      base_height: 1.0             # m   hip height when base is fixed
+    postures:                      # paper §4
+      q_flex: {hip_deg: 26.0, knee_deg: -63.0, ankle_deg: 13.0}
+      q_ex: {hip_deg: 13.0, knee_deg: -26.0, ankle_deg: -13.0}

@@ -1,0 +1,56 @@
+#!/usr/bin/env bash
+# Bring the workspace up from nothing, or do nothing when it is already up to date.
+#   1. .venv (Python 3.12 when the machine has it, else python3 >= 3.11)
+#   2. the pinned wheels of requirements.lock           (skipped when the lock is unchanged)
+#   3. the wheels' CMake files pointed at this venv      (ROS_ON_PIP.md: they name /opt/python/...)
+#   4. colcon build of src/                               (skipped when no source file changed)
+# Everything is installed from the package registry only.
+set -euo pipefail
+top="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$top"
+venv="$top/.venv"
+stamps="$top/.stamps"
+mkdir -p "$stamps"
+
+say() { printf '[bootstrap] %s\n' "$*" >&2; }
+
+pick_python() {
+  local cand
+  for cand in python3.12 "$(pyenv root 2>/dev/null)/versions/"3.12*/bin/python3.12 /usr/bin/python3.12; do
+    if [ -n "$cand" ] && "$cand" -c 'import sys; assert sys.version_info[:2] == (3, 12)' 2>/dev/null; then
+      echo "$cand"; return
+    fi
+  done
+  if python3 -c 'import sys; assert sys.version_info >= (3, 11)' 2>/dev/null; then
+    echo python3; return
+  fi
+  say "need Python 3.12 (or python3 >= 3.11); found none"; exit 1
+}
+
+if [ ! -x "$venv/bin/python" ]; then
+  py="$(pick_python)"
+  say "creating .venv with $("$py" --version 2>&1)"
+  "$py" -m venv "$venv"
+  rm -f "$stamps/wheels" "$stamps/build"
+fi
+
+lock_hash="$(cat requirements.in requirements.lock | sha256sum | cut -c1-16)"
+if [ "$(cat "$stamps/wheels" 2>/dev/null)" != "$lock_hash" ]; then
+  say "installing pinned wheels (requirements.lock); this takes about a minute"
+  "$venv/bin/python" -m pip install --quiet --disable-pip-version-check -r requirements.in -c requirements.lock
+  "$venv/bin/python" "$top/scripts/fix_cmake_paths.py" "$venv"
+  echo "$lock_hash" > "$stamps/wheels"
+  rm -f "$stamps/build"
+fi
+
+# Hash of everything colcon builds from: tracked and untracked-but-not-ignored files of src/ and colcon.meta.
+src_hash="$( { find src colcon.meta -type f -not -path '*/__pycache__/*' -print0 | sort -z | xargs -0 sha256sum; } | sha256sum | cut -c1-16)"
+if [ "$(cat "$stamps/build" 2>/dev/null)" != "$src_hash" ] || [ ! -f install/local_setup.bash ]; then
+  say "colcon build (src/ changed or never built)"
+  # shellcheck disable=SC1091
+  source "$top/scripts/env.sh" --no-install
+  colcon --log-base log build --base-paths src --build-base build --install-base install \
+    --event-handlers console_cohesion- summary+ status- 2>&1 | tail -n 20
+  test "${PIPESTATUS[0]}" -eq 0
+  echo "$src_hash" > "$stamps/build"
+fi

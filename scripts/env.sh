@@ -1,0 +1,22 @@
+# Source this file (bash) to get the workspace's environment:
+#   source scripts/env.sh          venv + built workspace + ROS settings
+# Every ROS process of this project runs with DDS discovery restricted to loopback.
+_bb_top="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+export VIRTUAL_ENV="$_bb_top/.venv"
+export PATH="$VIRTUAL_ENV/bin:$PATH"
+unset PYTHONHOME
+# The ROS wheels install share/, lib/, include/ into the venv: it is the underlay prefix.
+export AMENT_PREFIX_PATH="$VIRTUAL_ENV${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}"
+export CMAKE_PREFIX_PATH="$VIRTUAL_ENV${CMAKE_PREFIX_PATH:+:$CMAKE_PREFIX_PATH}"
+export LD_LIBRARY_PATH="$VIRTUAL_ENV/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
+export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
+# Rule 1: DDS stays on loopback.
+export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( 100 + $$ % 100 ))}"
+export PYTHONUNBUFFERED=1
+if [ "${1:-}" != "--no-install" ] && [ -f "$_bb_top/install/local_setup.bash" ]; then
+  # local_setup (not setup): the venv is not a colcon prefix (ROS_ON_PIP.md).
+  # shellcheck disable=SC1091
+  source "$_bb_top/install/local_setup.bash"
+fi
+unset _bb_top

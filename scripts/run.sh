@@ -1,0 +1,13 @@
+#!/usr/bin/env bash
+# Runs a command inside the workspace environment (venv, built packages, DDS on loopback).
+#   scripts/run.sh python -m pytest tests
+#   scripts/run.sh biobiped hop --cycles 2
+set -euo pipefail
+top="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+# shellcheck disable=SC1091
+source "$top/scripts/env.sh"
+if [ "$1" = "biobiped" ]; then
+  shift
+  exec python -m biobiped_bringup.cli "$@"
+fi
+exec "$@"

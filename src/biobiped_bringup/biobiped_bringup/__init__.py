@@ -1,0 +1,1 @@
+"""Running the stack: processes, bags, experiments, reports, the biobiped CLI."""

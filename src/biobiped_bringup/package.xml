@@ -1,0 +1,18 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>biobiped_bringup</name>
+  <version>0.1.0</version>
+  <description>Running the BioBiped stack: process runner, bag recorder and player, experiments, reports, the biobiped CLI.</description>
+  <maintainer email="biobiped@example.com">BioBiped developers</maintainer>
+  <license>Apache-2.0</license>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>biobiped_msgs</exec_depend>
+  <exec_depend>biobiped_sim</exec_depend>
+  <exec_depend>biobiped_planning</exec_depend>
+  <exec_depend>biobiped_control</exec_depend>
+  <test_depend>python3-pytest</test_depend>
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

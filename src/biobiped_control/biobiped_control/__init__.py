@@ -1,0 +1,1 @@
+"""Feedforward + PD motor control at a fixed rate (paper Step 3)."""

@@ -1,0 +1,248 @@
+"""BioBiped1's elastic actuation, forward and inverse (paper eqs. 1-11), as pure array functions.
+
+The simulator applies these force laws while it steps; the planner inverts them. There is one
+implementation of each law, here.
+
+Structures per leg (DESIGN.md §6):
+- hip b-SEA GL-ILIO: tau = k_e (theta_H - q_H), bidirectional;
+- knee u-SEA VAS and ankle u-SEA SOL: a cable wound on the gearhead output (radius r_M) pulls,
+  through a linear spring, on a fixation point of the distal segment:
+  Delta_l = ||l(q)|| - L0 + r_M theta, F = k_e max(Delta_l, 0) l/||l||, tau = (p x F) . e_axis
+  (eqs. 9-10); slack transmits nothing;
+- passive PL, TA and biarticular RF, BF, GAS: the same cable law without the motor term.
+
+Sign of the motor side. With Delta_l growing with theta (so that a larger motor angle gives a
+larger extension torque, as theta_H does at the hip), the spring's reaction on the motor is the
+load torque tau_e,M = +r_M ||F||, i.e. dV/dtheta of the spring energy V, and eq. 4 reads
+tau_m = I theta_ddot + D theta_dot + tau_e,M. The paper's eq. 11 writes -r_M ||F|| because its
+theta is counted the other way round; magnitudes are identical.
+
+Arrays: a leg's joint angles are (..., 3) in (hip, knee, ankle); both legs are (..., 6) in the
+order of :func:`biobiped_sim.config.joint_names`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from biobiped_sim.config import ACTUATED, JOINT_TYPES, SIDES, PlantConfig
+from biobiped_sim.geometry import USEAS, CablePath, LegGeometry, cable_paths, path_vector
+
+
+def cable_tension(length: np.ndarray, rest_length: float, stiffness: float,
+                  winding: np.ndarray | float = 0.0) -> np.ndarray:
+    """Tension of a tension-only linear spring cable [N].
+
+    Args:
+        length: Geometric path length ||l(q)|| [m].
+        rest_length: L0, the length at which the cable becomes taut with no winding [m].
+        stiffness: k_e [N/m].
+        winding: Cable wound up by a motor, r_M theta [m] (0 for a passive structure).
+    """
+    return stiffness * np.maximum(np.asarray(length) - rest_length + winding, 0.0)
+
+
+def cable_elongation(length: np.ndarray, rest_length: float, winding: np.ndarray | float = 0.0) -> np.ndarray:
+    """Spring elongation Delta_l = ||l|| - L0 + r_M theta [m]; negative means slack by that much."""
+    return np.asarray(length) - rest_length + winding
+
+
+def planar_cross(r: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """(r x f) . e_axis for x-z vectors and the joint axis e_axis = -y: r_x f_z - r_z f_x."""
+    return r[..., 0] * f[..., 1] - r[..., 1] * f[..., 0]
+
+
+@dataclasses.dataclass(frozen=True)
+class LegActuation:
+    """The analytic actuation of one leg, built once from the config."""
+
+    geometry: LegGeometry
+    paths: dict[str, CablePath]
+    hip_stiffness: float
+    spool_radius: float
+
+    @classmethod
+    def from_config(cls, config: PlantConfig) -> LegActuation:
+        return cls(LegGeometry.from_config(config), cable_paths(config),
+                   config.structures.gl_ilio.stiffness, config.motor.spool_radius)
+
+    # ----------------------------------------------------------------- cable structures
+    def length(self, name: str, q_leg: np.ndarray) -> np.ndarray:
+        """||l(q)|| of a cable structure [m], shape (...)."""
+        return np.linalg.norm(path_vector(self.geometry, self.paths[name], q_leg), axis=-1)
+
+    def unit_torques(self, name: str, q_leg: np.ndarray) -> np.ndarray:
+        """Joint torques per newton of cable tension, (p - o_j) x l/||l|| (eq. 10), shape (..., 3) [m].
+
+        Only the joints the structure spans get a non-zero entry.
+        """
+        path = self.paths[name]
+        q_leg = np.asarray(q_leg, float)
+        vec = path_vector(self.geometry, path, q_leg)
+        direction = vec / np.linalg.norm(vec, axis=-1, keepdims=True)
+        fixation = self.geometry.point(path.fixation_segment, path.fixation, q_leg)
+        origins, _ = self.geometry.frames(q_leg)
+        out = np.zeros(q_leg.shape)
+        for joint in path.joints:
+            out[..., joint] = planar_cross(fixation - origins[joint + 1], direction)
+        return out
+
+    def tension(self, name: str, q_leg: np.ndarray, theta: np.ndarray | float = 0.0) -> np.ndarray:
+        """Cable tension [N]; ``theta`` (motor angle) matters only for the u-SEAs."""
+        path = self.paths[name]
+        winding = self.spool_radius * np.asarray(theta) if name in USEAS else 0.0
+        return cable_tension(self.length(name, q_leg), path.rest_length, path.stiffness, winding)
+
+    def structure_torques(self, name: str, q_leg: np.ndarray, theta: np.ndarray | float = 0.0) -> np.ndarray:
+        """Joint torques (..., 3) a structure exerts (eqs. 9-10; b-SEA: k_e (theta - q))."""
+        q_leg = np.asarray(q_leg, float)
+        if name == "gl_ilio":
+            out = np.zeros(q_leg.shape)
+            out[..., 0] = self.hip_stiffness * (np.asarray(theta) - q_leg[..., 0])
+            return out
+        return self.tension(name, q_leg, theta)[..., None] * self.unit_torques(name, q_leg)
+
+    # ----------------------------------------------------------------- whole leg
+    def passive_torques(self, q_leg: np.ndarray) -> np.ndarray:
+        """Sum of the torques of all passive (motor-less) structures, shape (..., 3)."""
+        q_leg = np.asarray(q_leg, float)
+        out = np.zeros(q_leg.shape)
+        for name in self.paths:
+            if name not in USEAS:
+                out = out + self.structure_torques(name, q_leg)
+        return out
+
+    def elastic_torques(self, q_leg: np.ndarray, theta_leg: np.ndarray) -> np.ndarray:
+        """Total elastic joint torques tau_e,J (eqs. 1-3), shape (..., 3).
+
+        Args:
+            q_leg: Joint angles (hip, knee, ankle) [rad].
+            theta_leg: Motor angles (hip, knee, ankle motors), output side [rad].
+        """
+        theta_leg = np.asarray(theta_leg, float)
+        out = self.passive_torques(q_leg)
+        out = out + self.structure_torques("gl_ilio", q_leg, theta_leg[..., 0])
+        for joint, name in ((1, "vas"), (2, "sol")):
+            if name in self.paths:
+                out = out + self.structure_torques(name, q_leg, theta_leg[..., joint])
+        return out
+
+    def motor_load_torques(self, q_leg: np.ndarray, theta_leg: np.ndarray) -> np.ndarray:
+        """Transmission torques on the motors tau_e,M (eq. 11, sign as in the module doc), (..., 3)."""
+        q_leg = np.asarray(q_leg, float)
+        theta_leg = np.asarray(theta_leg, float)
+        out = np.zeros(np.broadcast_shapes(q_leg.shape, theta_leg.shape))
+        out[..., 0] = self.hip_stiffness * (theta_leg[..., 0] - q_leg[..., 0])
+        for joint, name in ((1, "vas"), (2, "sol")):
+            if name in self.paths:
+                out[..., joint] = self.spool_radius * self.tension(name, q_leg, theta_leg[..., joint])
+        return out
+
+    def energy(self, q_leg: np.ndarray, theta_leg: np.ndarray) -> np.ndarray:
+        """Elastic energy stored in the leg's structures [J]."""
+        q_leg = np.asarray(q_leg, float)
+        theta_leg = np.asarray(theta_leg, float)
+        total = 0.5 * self.hip_stiffness * (theta_leg[..., 0] - q_leg[..., 0]) ** 2
+        for name, path in self.paths.items():
+            theta = theta_leg[..., {"vas": 1, "sol": 2}[name]] if name in USEAS else 0.0
+            winding = self.spool_radius * theta if name in USEAS else 0.0
+            stretch = np.maximum(cable_elongation(self.length(name, q_leg), path.rest_length, winding), 0.0)
+            total = total + 0.5 * path.stiffness * stretch**2
+        return total
+
+    # ----------------------------------------------------------------- inverse (paper Step 2)
+    def inverse(self, q_leg: np.ndarray, tau_leg: np.ndarray) -> InverseResult:
+        """Motor angles that produce joint torques ``tau_leg`` at ``q_leg`` (eqs. 5-8, 11).
+
+        The passive structures' torques are known from q; what is left is asked of the actuated
+        structure of each joint. The b-SEA has the closed form of eq. 8. A u-SEA's torque is its
+        tension times the unit torque of eq. 10, which depends on q only, and its elongation is
+        linear in theta: theta = (F / k_e - ||l(q)|| + L0) / r_M. Where the required tension is
+        negative (the cable would have to push) it is reported in ``push`` and theta is the one
+        that leaves the cable just taut (zero tension).
+
+        Args:
+            q_leg: Joint angles [rad], (..., 3).
+            tau_leg: Required total elastic joint torques tau_e,J [N m], (..., 3).
+        """
+        q_leg = np.asarray(q_leg, float)
+        tau_leg = np.asarray(tau_leg, float)
+        active = tau_leg - self.passive_torques(q_leg)
+        theta = np.zeros(np.broadcast_shapes(q_leg.shape, tau_leg.shape))
+        tension = np.zeros_like(theta)
+        push = np.zeros(theta.shape, dtype=bool)
+        theta[..., 0] = q_leg[..., 0] + active[..., 0] / self.hip_stiffness
+        tension[..., 0] = np.nan  # a b-SEA has no cable
+        for joint, name in ((1, "vas"), (2, "sol")):
+            if name not in self.paths:
+                raise ValueError(f"structure {name!r} is disabled: joint {JOINT_TYPES[joint]} has no actuator")
+            path = self.paths[name]
+            arm = self.unit_torques(name, q_leg)[..., joint]
+            required = active[..., joint] / arm
+            push[..., joint] = required < 0.0
+            force = np.maximum(required, 0.0)
+            theta[..., joint] = (force / path.stiffness - self.length(name, q_leg) + path.rest_length) / self.spool_radius
+            tension[..., joint] = force
+        return InverseResult(theta, self.motor_load_torques(q_leg, theta), tension, push)
+
+
+@dataclasses.dataclass(frozen=True)
+class InverseResult:
+    """Result of :meth:`LegActuation.inverse` (shapes (..., 3))."""
+
+    theta: np.ndarray          # motor angles [rad]
+    motor_load: np.ndarray     # tau_e,M [N m]
+    tension: np.ndarray        # u-SEA cable tension [N] (NaN for the b-SEA)
+    push: np.ndarray           # True where a u-SEA would have to push
+
+
+class Actuation:
+    """Both legs: (..., 6) arrays in :func:`joint_names` order."""
+
+    def __init__(self, config: PlantConfig):
+        self.leg = LegActuation.from_config(config)
+
+    @staticmethod
+    def split(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        x = np.asarray(x, float)
+        if x.shape[-1] != 6:
+            raise ValueError(f"expected 6 values per sample (left hip..right ankle), got shape {x.shape}")
+        return x[..., :3], x[..., 3:]
+
+    def _both(self, fn, *arrays: np.ndarray) -> np.ndarray:
+        lefts, rights = zip(*(self.split(a) for a in arrays))
+        return np.concatenate([fn(*lefts), fn(*rights)], axis=-1)
+
+    def elastic_torques(self, q: np.ndarray, theta: np.ndarray) -> np.ndarray:
+        """tau_e,J of all six joints (eqs. 1-3)."""
+        return self._both(self.leg.elastic_torques, q, theta)
+
+    def motor_load_torques(self, q: np.ndarray, theta: np.ndarray) -> np.ndarray:
+        """tau_e,M of all six motors (eq. 11)."""
+        return self._both(self.leg.motor_load_torques, q, theta)
+
+    def energy(self, q: np.ndarray, theta: np.ndarray) -> np.ndarray:
+        ql, qr = self.split(q)
+        tl, tr = self.split(theta)
+        return self.leg.energy(ql, tl) + self.leg.energy(qr, tr)
+
+    def inverse(self, q: np.ndarray, tau: np.ndarray) -> InverseResult:
+        """Eqs. 5-8 for both legs."""
+        ql, qr = self.split(q)
+        tl, tr = self.split(tau)
+        a, b = self.leg.inverse(ql, tl), self.leg.inverse(qr, tr)
+        return InverseResult(*(np.concatenate([getattr(a, f.name), getattr(b, f.name)], -1)
+                               for f in dataclasses.fields(InverseResult)))
+
+
+def actuated_structure(joint_type: str) -> str:
+    """Name of the actuated structure of a joint type (``knee`` -> ``vas``)."""
+    return ACTUATED[joint_type]
+
+
+def structure_names(config: PlantConfig) -> tuple[str, ...]:
+    """Names of all enabled structures of both legs, ``left_gl_ilio``, ... (the TendonStates order)."""
+    enabled = ("gl_ilio",) + tuple(cable_paths(config))
+    return tuple(f"{side}_{name}" for side in SIDES for name in enabled)

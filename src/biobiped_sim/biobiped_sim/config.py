@@ -1,0 +1,319 @@
+"""The plant's typed configuration: BioBiped1's bodies, motors, elastic structures and contact.
+
+Values come from ``config/biobiped1.yaml`` (section ``/**``, shared by every node); the defaults
+here are the same numbers, so that a test can build a plant without a file. Units are SI, angles in
+radians inside; keys ending ``_deg`` are degrees and are converted by the properties below.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import pathlib
+from collections.abc import Iterable
+
+from biobiped_sim import params
+from biobiped_sim.params import param
+
+SIDES = ("left", "right")
+JOINT_TYPES = ("hip", "knee", "ankle")
+CONTACT_POINTS = ("heel", "toe")
+MONO_STRUCTURES = ("vas", "pl", "sol", "ta")
+BI_STRUCTURES = ("rf", "bf", "gas")
+#: Every elastic structure of a leg: the b-SEA, the u-SEAs, the passive mono- and biarticular springs.
+STRUCTURES = ("gl_ilio", "vas", "pl", "sol", "ta", "rf", "bf", "gas")
+#: The actuated structure of each joint (paper eqs. 1-3: exactly one per joint).
+ACTUATED = {"hip": "gl_ilio", "knee": "vas", "ankle": "sol"}
+
+
+def joint_names() -> tuple[str, ...]:
+    """``left_hip, left_knee, left_ankle, right_hip, ...`` (the order of every joint array)."""
+    return tuple(f"{s}_{j}" for s in SIDES for j in JOINT_TYPES)
+
+
+def motor_names() -> tuple[str, ...]:
+    """``left_hip_motor, ...`` in the order of :func:`joint_names`."""
+    return tuple(f"{n}_motor" for n in joint_names())
+
+
+@dataclasses.dataclass(frozen=True)
+class Segment:
+    mass: float = param(unit="kg", low=0.01, high=50.0, doc="segment mass, motors included")
+    length: float = param(unit="m", low=0.05, high=1.0, doc="joint-to-joint length")
+    com_fraction: float = param(0.45, low=0.0, high=1.0,
+                                doc="centre of mass from the proximal joint, fraction of length")
+
+
+@dataclasses.dataclass(frozen=True)
+class Foot:
+    mass: float = param(0.3, unit="kg", low=0.01, high=10.0)
+    length: float = param(0.18, unit="m", low=0.05, high=0.5, doc="heel to toe")
+    ankle_height: float = param(0.06, unit="m", low=0.0, high=0.3, doc="ankle above the sole")
+    heel_distance: float = param(0.05, unit="m", low=0.0, high=0.3,
+                                 doc="heel behind the ankle, along the sole")
+    sole_pitch_at_zero_deg: float = param(24.0, unit="deg", low=-60.0, high=60.0,
+                                          doc="toe-up pitch of the sole at q = 0")
+
+    @property
+    def sole_pitch_at_zero(self) -> float:
+        return math.radians(self.sole_pitch_at_zero_deg)
+
+
+@dataclasses.dataclass(frozen=True)
+class Trunk:
+    mass: float = param(4.4, unit="kg", low=0.1, high=100.0)
+    com_height: float = param(0.15, unit="m", low=-0.5, high=1.0, doc="centre of mass above the hips")
+    hip_width: float = param(0.18, unit="m", low=0.05, high=0.6, doc="lateral hip-to-hip distance")
+
+
+@dataclasses.dataclass(frozen=True)
+class Robot:
+    trunk: Trunk = param(Trunk())
+    thigh: Segment = param(Segment(mass=1.5, length=0.32))
+    shank: Segment = param(Segment(mass=1.0, length=0.32))
+    foot: Foot = param(Foot())
+
+
+@dataclasses.dataclass(frozen=True)
+class Motor:
+    """Geared DC motor, the same in hip, knee and ankle (paper Table 1)."""
+
+    torque_constant: float = param(2.6e-2, unit="N m/A", low=1e-4, high=10.0, doc="k_t")
+    speed_constant: float = param(2.6e-2, unit="V s/rad", low=1e-4, high=10.0, doc="k_v (rotor side)")
+    armature_resistance: float = param(0.611, unit="Ohm", low=1e-3, high=100.0, doc="R_a")
+    rotor_inertia: float = param(3.3e-6, unit="kg m^2", low=1e-9, high=1.0, doc="I_r")
+    gear_ratio: float = param(66.0, low=1.0, high=1000.0, doc="n_g")
+    gearbox_inertia: float = param(7e-8, unit="kg m^2", low=0.0, high=1.0, doc="I_g (rotor side)")
+    viscous_damping: float = param(1.5e-4, unit="N m s/rad", low=0.0, high=1.0,
+                                   doc="d_vg, rotor and gearbox, rotor side")
+    supply_voltage: float = param(24.0, unit="V", low=1.0, high=200.0, doc="drive saturates |u| here")
+    spool_radius: float = param(0.015, unit="m", low=1e-3, high=0.1,
+                                doc="r_M, gearhead output radius the u-SEA cable winds on")
+
+    @property
+    def reflected_inertia(self) -> float:
+        """Output-side motor inertia n_g^2 (I_r + I_g) [kg m^2]."""
+        return self.gear_ratio**2 * (self.rotor_inertia + self.gearbox_inertia)
+
+    @property
+    def reflected_damping(self) -> float:
+        """Output-side viscous damping n_g^2 d_vg [N m s/rad]."""
+        return self.gear_ratio**2 * self.viscous_damping
+
+    @property
+    def torque_per_volt(self) -> float:
+        """Output torque per volt at standstill, n_g k_t / R_a [N m/V]."""
+        return self.gear_ratio * self.torque_constant / self.armature_resistance
+
+
+@dataclasses.dataclass(frozen=True)
+class TorsionalSEA:
+    """Bidirectional SEA (hip GL-ILIO): tau = k_e (theta - q)."""
+
+    stiffness: float = param(150.0, unit="N m/rad", low=1.0, high=1e4, doc="k_e")
+
+
+@dataclasses.dataclass(frozen=True)
+class MonoStructure:
+    """A tension-only cable spring across one joint (u-SEA VAS/SOL or passive PL/TA).
+
+    The cable runs from a guide point on the proximal segment to a fixation point on the distal
+    segment at the lever distance of its attachment number, in direction ``lever_angle_deg`` of the
+    distal joint frame (x forward, z up, at q = 0 aligned with the proximal frame).
+    """
+
+    stiffness: float = param(unit="N/m", low=1.0, high=1e7, doc="k_e of the linear spring")
+    attachment: int = param(unit="", low=1, high=4, doc="attachment number (Table 1)")
+    rest_angle_deg: float = param(unit="deg", low=-180.0, high=180.0,
+                                  doc="joint angle at which the cable becomes taut (theta = 0)")
+    guide_point: tuple[float, ...] = param(unit="m", low=-0.5, high=0.5, length=2,
+                                           doc="[x, z] on the proximal segment, from the joint")
+    lever_angle_deg: float = param(unit="deg", low=-360.0, high=360.0,
+                                   doc="direction of the fixation lever in the distal frame")
+    enabled: bool = param(True, doc="u-SEAs must stay enabled; passive ones may be detached")
+
+    @property
+    def rest_angle(self) -> float:
+        return math.radians(self.rest_angle_deg)
+
+    @property
+    def lever_angle(self) -> float:
+        return math.radians(self.lever_angle_deg)
+
+
+@dataclasses.dataclass(frozen=True)
+class BiStructure:
+    """A passive tension-only spring spanning two joints (RF, BF: hip-knee; GAS: knee-ankle)."""
+
+    stiffness: float = param(unit="N/m", low=1.0, high=1e7)
+    attachment: int = param(unit="", low=1, high=4, doc="attachment number on the distal segment")
+    rest_angles_deg: tuple[float, ...] = param(unit="deg", low=-180.0, high=180.0, length=2,
+                                               doc="[proximal joint, distal joint] angles where it is taut")
+    guide_point: tuple[float, ...] = param(unit="m", low=-0.5, high=0.5, length=2,
+                                           doc="[x, z] on the segment above the proximal joint")
+    lever_angle_deg: float = param(unit="deg", low=-360.0, high=360.0)
+    enabled: bool = param(False, doc="attached (the paper's study ran without them)")
+
+    @property
+    def rest_angles(self) -> tuple[float, float]:
+        return (math.radians(self.rest_angles_deg[0]), math.radians(self.rest_angles_deg[1]))
+
+    @property
+    def lever_angle(self) -> float:
+        return math.radians(self.lever_angle_deg)
+
+
+@dataclasses.dataclass(frozen=True)
+class Structures:
+    gl_ilio: TorsionalSEA = param(TorsionalSEA())
+    vas: MonoStructure = param(MonoStructure(stiffness=15.5e3, attachment=4, rest_angle_deg=-70.0,
+                                             guide_point=(0.04, 0.15), lever_angle_deg=45.0))
+    pl: MonoStructure = param(MonoStructure(stiffness=6.7e3, attachment=1, rest_angle_deg=-70.0,
+                                            guide_point=(-0.04, 0.15), lever_angle_deg=225.0))
+    sol: MonoStructure = param(MonoStructure(stiffness=13.3e3, attachment=4, rest_angle_deg=15.0,
+                                             guide_point=(-0.04, 0.15), lever_angle_deg=180.0))
+    ta: MonoStructure = param(MonoStructure(stiffness=4.1e3, attachment=1, rest_angle_deg=15.0,
+                                            guide_point=(0.04, 0.15), lever_angle_deg=0.0))
+    rf: BiStructure = param(BiStructure(stiffness=6.7e3, attachment=4, rest_angles_deg=(13.0, -26.0),
+                                        guide_point=(0.05, 0.05), lever_angle_deg=45.0))
+    bf: BiStructure = param(BiStructure(stiffness=6.7e3, attachment=2, rest_angles_deg=(13.0, -26.0),
+                                        guide_point=(-0.05, 0.0), lever_angle_deg=225.0))
+    gas: BiStructure = param(BiStructure(stiffness=10e3, attachment=3, rest_angles_deg=(-26.0, 13.0),
+                                         guide_point=(-0.03, 0.05), lever_angle_deg=180.0))
+    attachment_levers: tuple[float, ...] = param(
+        (0.02, 0.03, 0.04, 0.05), unit="m", low=0.001, high=0.2, length=4,
+        doc="lever distance of attachment numbers 1..4")
+
+    def lever(self, attachment: int) -> float:
+        """Lever distance [m] of an attachment number."""
+        return self.attachment_levers[attachment - 1]
+
+
+@dataclasses.dataclass(frozen=True)
+class Contact:
+    """Ground contact (paper Table 1, its Ref. 14), per contact point (heel, toe of each foot)."""
+
+    model: str = param("paper", choices=("paper", "mujoco"),
+                       doc="'paper': the law below, computed per point; 'mujoco': MuJoCo's own")
+    stiffness: float = param(8e3, unit="N/m", low=1.0, high=1e8, doc="k_c")
+    damping: float = param(1e4, unit="N s/m^2", low=0.0, high=1e8, doc="lambda_c: F_n = k_c d + lambda_c d d_dot")
+    mu_kinetic: float = param(0.6, low=0.0, high=5.0, doc="mu_fk, sliding friction coefficient")
+    stiction_velocity: float = param(1e-3, unit="m/s", low=1e-6, high=1.0, doc="v_stic: slip to stick below")
+    mu_static: float = param(0.8, low=0.0, high=5.0, doc="mu_fs, maximum stiction coefficient")
+    tangential_stiffness: float = param(1e4, unit="N/m", low=0.0, high=1e8, doc="k_fs")
+    tangential_damping: float = param(40.0, unit="N s/m", low=0.0, high=1e6, doc="d_fs")
+
+
+@dataclasses.dataclass(frozen=True)
+class JointGains:
+    kp: float = param(unit="V/rad", low=0.0, high=1e5)
+    kd: float = param(unit="V s/rad", low=0.0, high=1e4)
+
+
+@dataclasses.dataclass(frozen=True)
+class Gains:
+    """Motor PD gains (paper Table 1), volts per radian of output-side motor angle."""
+
+    hip: JointGains = param(JointGains(kp=200.0, kd=50.0))
+    knee: JointGains = param(JointGains(kp=30.0, kd=8.0))
+    ankle: JointGains = param(JointGains(kp=30.0, kd=4.0))
+
+    def of(self, joint_type: str) -> JointGains:
+        return getattr(self, joint_type)
+
+
+@dataclasses.dataclass(frozen=True)
+class Simulation:
+    physics_step: float = param(2.5e-4, unit="s", low=1e-6, high=1e-2)
+    control_period: float = param(1e-3, unit="s", low=1e-5, high=0.1,
+                                  doc="must be an integer multiple of physics_step")
+    integrator: str = param("implicitfast", choices=("implicitfast", "implicit", "Euler"))
+    gravity: float = param(9.81, unit="m/s^2", low=0.0, high=30.0)
+    base: str = param("slide", choices=("slide", "fixed"),
+                      doc="'slide': trunk on the rig's vertical guide; 'fixed': hung in the air")
+    base_height: float = param(1.0, unit="m", low=0.1, high=5.0, doc="hip height when base is fixed")
+
+    @property
+    def substeps(self) -> int:
+        """Physics steps per control period (checked to be a whole number)."""
+        ratio = self.control_period / self.physics_step
+        n = round(ratio)
+        if n < 1 or abs(ratio - n) > 1e-9 * max(1.0, ratio):
+            raise params.ConfigError(
+                f"simulation.control_period ({self.control_period} s) must be an integer multiple of "
+                f"simulation.physics_step ({self.physics_step} s); the ratio is {ratio:.6g}")
+        return n
+
+
+@dataclasses.dataclass(frozen=True)
+class Posture:
+    """A leg posture (hip, knee, ankle) in degrees, the same for both legs."""
+
+    hip_deg: float = param(unit="deg", low=-120.0, high=120.0)
+    knee_deg: float = param(unit="deg", low=-160.0, high=0.0)
+    ankle_deg: float = param(unit="deg", low=-90.0, high=90.0)
+
+    @property
+    def radians(self) -> tuple[float, float, float]:
+        return tuple(math.radians(a) for a in (self.hip_deg, self.knee_deg, self.ankle_deg))
+
+
+@dataclasses.dataclass(frozen=True)
+class Postures:
+    q_flex: Posture = param(Posture(hip_deg=26.0, knee_deg=-63.0, ankle_deg=13.0))
+    q_ex: Posture = param(Posture(hip_deg=13.0, knee_deg=-26.0, ankle_deg=-13.0))
+
+
+@dataclasses.dataclass(frozen=True)
+class PlantConfig:
+    """Everything the plant is built from (section ``/**`` of ``config/biobiped1.yaml``)."""
+
+    robot: Robot = param(Robot())
+    motor: Motor = param(Motor())
+    structures: Structures = param(Structures())
+    contact: Contact = param(Contact())
+    gains: Gains = param(Gains())
+    simulation: Simulation = param(Simulation())
+    postures: Postures = param(Postures())
+
+    def __post_init__(self) -> None:
+        self.simulation.substeps  # noqa: B018  (validates the step ratio at construction)
+
+    def structure(self, name: str) -> TorsionalSEA | MonoStructure | BiStructure:
+        """The config of a structure by its leg-less name (``vas``, ``gl_ilio``, ...)."""
+        if name not in STRUCTURES:
+            raise KeyError(f"unknown structure {name!r}; valid: {', '.join(STRUCTURES)}")
+        return getattr(self.structures, name)
+
+    def replace(self, **flat: object) -> PlantConfig:
+        """A copy with dotted keys changed, validated: ``cfg.replace(**{"motor.gear_ratio": 50})``."""
+        nested = params.unflatten(params.flatten(self))
+        nested = params.merge(nested, params.unflatten(flat))
+        return params.build(PlantConfig, nested, "replace:")
+
+
+def default_config_path() -> pathlib.Path:
+    """``config/biobiped1.yaml`` of the installed package share, or of the source tree."""
+    try:
+        from ament_index_python.packages import get_package_share_directory  # noqa: PLC0415
+
+        share = pathlib.Path(get_package_share_directory("biobiped_sim")) / "config" / "biobiped1.yaml"
+        if share.exists():
+            return share
+    except Exception:  # noqa: BLE001  (no ament index: running from the source tree)
+        pass
+    return pathlib.Path(__file__).resolve().parents[3] / "config" / "biobiped1.yaml"
+
+
+def load_plant_config(path: str | pathlib.Path | None = None,
+                      overrides: Iterable[str] = ()) -> PlantConfig:
+    """Loads the plant config from a params file (default: ``config/biobiped1.yaml``).
+
+    Args:
+        path: ROS params file; its ``/**`` section holds the plant parameters.
+        overrides: ``KEY=VALUE`` dotted overrides (``structures.vas.stiffness=12e3``).
+
+    Raises:
+        ConfigError: naming the file, the key, the value and the valid range.
+    """
+    return params.load(PlantConfig, default_config_path() if path is None else path, overrides)

@@ -1,0 +1,404 @@
+"""The BioBiped1 plant: the MuJoCo model with its full actuation, as a stepping API.
+
+A physics step is ``mj_step1`` (kinematics and velocities at the current state), then the forces
+MuJoCo cannot express natively — the u-SEA cables and the paper's contact law — evaluated on that
+state and applied as generalized forces, then ``mj_step2`` (drives, acceleration, integration).
+That is exactly how MuJoCo treats its own passive springs, so the explicit and native parts of the
+model are evaluated at the same instant.
+
+The drive of each motor executes its command at the physics rate (DESIGN.md §7): MuJoCo's
+actuator carries u_ff + kp theta_d + kd theta_dot_d as control and -kp theta - kd theta_dot as
+bias, so the stiff velocity feedback is integrated implicitly (``implicitfast``), and the supply
+saturation is the actuator's force range.
+
+Typical use::
+
+    plant = Plant(config)
+    plant.reset("q_flex")
+    plant.set_command(plant.hold_command("q_flex"))
+    for _ in range(1000):
+        plant.advance()          # one control period
+    plant.foot_forces()
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+
+import mujoco
+import numpy as np
+
+from biobiped_sim.actuation import Actuation, cable_tension
+from biobiped_sim.config import JOINT_TYPES, PlantConfig
+from biobiped_sim.contact import PaperContact
+from biobiped_sim.geometry import cable_paths
+from biobiped_sim.model import ModelIndex, compile_model
+from biobiped_sim.motor import IMPEDANCE, VOLTAGE, MotorModel, drive_voltage
+from biobiped_sim.statics import StandingPose
+
+
+class CommandError(ValueError):
+    """A motor command is malformed (names, lengths, modes, non-finite values)."""
+
+
+class PlantDiverged(RuntimeError):
+    """The simulation produced non-finite state or MuJoCo reported a warning."""
+
+
+@dataclasses.dataclass(frozen=True)
+class MotorCommand:
+    """Commands for some or all motors, arrays indexed like ``name`` (the MotorCommands message)."""
+
+    name: tuple[str, ...]
+    mode: np.ndarray
+    voltage: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+    kp: np.ndarray
+    kd: np.ndarray
+    feedforward_voltage: np.ndarray
+
+    ARRAYS = ("mode", "voltage", "position", "velocity", "kp", "kd", "feedforward_voltage")
+
+    @classmethod
+    def voltages(cls, names: Sequence[str], voltage: Sequence[float]) -> MotorCommand:
+        """A raw-voltage command."""
+        n = len(names)
+        z = np.zeros(n)
+        return cls(tuple(names), np.full(n, VOLTAGE, dtype=np.uint8), np.asarray(voltage, float),
+                   z, z, z, z, z)
+
+    @classmethod
+    def impedance(cls, names: Sequence[str], position, velocity, kp, kd, feedforward) -> MotorCommand:
+        """An impedance command u = u_ff + kp (theta_d - theta) + kd (theta_dot_d - theta_dot)."""
+        n = len(names)
+        arr = [np.broadcast_to(np.asarray(a, float), (n,)).copy() for a in (position, velocity, kp, kd, feedforward)]
+        return cls(tuple(names), np.full(n, IMPEDANCE, dtype=np.uint8), np.zeros(n), *arr)
+
+
+@dataclasses.dataclass(frozen=True)
+class TendonState:
+    name: tuple[str, ...]
+    elongation: np.ndarray   # [m] (b-SEA: theta - q [rad])
+    force: np.ndarray        # [N] (b-SEA: torque [N m])
+    slack: np.ndarray        # bool
+
+
+class Plant:
+    """BioBiped1 on its rig, stepped at the physics rate and read per control period."""
+
+    def __init__(self, config: PlantConfig):
+        self.config = config
+        self.model, self.index, self.standing = compile_model(config)
+        self.data = mujoco.MjData(self.model)
+        self.motor = MotorModel(config.motor)
+        self.actuation = Actuation(config)
+        self.substeps = config.simulation.substeps
+        self.dt = config.simulation.physics_step
+        self.control_period = config.simulation.control_period
+        idx = self.index
+        paths = cable_paths(config)
+        leg_name = [n.split("_", 1)[1] for n in idx.usea_names]
+        self._usea_rest = np.array([paths[n].rest_length for n in leg_name])
+        self._usea_stiffness = np.array([paths[n].stiffness for n in leg_name])
+        self._usea_motor_qpos = idx.motor_qpos[idx.usea_motor]
+        self._usea_motor_dof = idx.motor_dof[idx.usea_motor]
+        self._spool = config.motor.spool_radius
+        # MuJoCo keeps tendon Jacobians sparse (row pattern in the model): where each u-SEA's
+        # entries sit in data.ten_J, which dof each is, and which u-SEA it belongs to.
+        m = self.model
+        entries = [np.arange(m.ten_J_rowadr[t], m.ten_J_rowadr[t] + m.ten_J_rownnz[t]) for t in idx.usea_tendon]
+        self._usea_jac_entries = np.concatenate(entries) if entries else np.zeros(0, int)
+        self._usea_jac_cols = m.ten_J_colind[self._usea_jac_entries] if entries else np.zeros(0, int)
+        self._usea_jac_owner = np.concatenate([np.full(len(e), k) for k, e in enumerate(entries)]) \
+            if entries else np.zeros(0, int)
+        self._g_per_volt = config.motor.torque_per_volt
+        self._paper_contact = config.contact.model == "paper"
+        self.contact = PaperContact(config.contact, len(idx.contact_site))
+        n_motor = len(idx.motor_names)
+        self._cmd = {k: np.zeros(n_motor) for k in MotorCommand.ARRAYS}
+        self._cmd["mode"] = np.full(n_motor, VOLTAGE, dtype=np.uint8)
+        self._usea_qfrc = np.zeros(self.model.nv)
+        self._contact_qfrc = np.zeros(self.model.nv)
+        self._contact_force = np.zeros((len(idx.contact_site), 3))
+        self._usea_tension = np.zeros(len(idx.usea_names))
+        self._pending_contact_state = None
+        self._prepared = False
+        self.electrical_energy = 0.0
+        self.reset("q_flex")
+
+    # ------------------------------------------------------------------ set-up
+    def reset(self, keyframe: str = "q_flex") -> None:
+        """Resets to a named keyframe (``q_flex``, ``q_ex``) at time 0, drives at 0 V."""
+        key = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_KEY, keyframe)
+        if key < 0:
+            names = [self.model.key(i).name for i in range(self.model.nkey)]
+            raise KeyError(f"unknown keyframe {keyframe!r}; valid: {', '.join(names)}")
+        mujoco.mj_resetDataKeyframe(self.model, self.data, key)
+        self.data.time = 0.0
+        self.contact.reset()
+        if keyframe in self.standing:
+            # The stick anchors that carry the pose's horizontal foot forces.
+            pose = self.standing[keyframe]
+            self.contact.anchor = pose.contact_anchor.copy()
+            self.contact.in_contact = pose.contact_force[:, 2] > 0.0
+        self.electrical_energy = 0.0
+        self.set_command(MotorCommand.voltages(self.index.motor_names, np.zeros(len(self.index.motor_names))))
+        self._prepared = False
+        self._prepare()
+
+    def hold_command(self, keyframe: str = "q_flex") -> MotorCommand:
+        """Impedance command holding a standing keyframe: its motor angles, the paper's PD gains,
+        and the holding voltage as feedforward."""
+        pose: StandingPose = self.standing[keyframe]
+        kp, kd = self.gains()
+        return MotorCommand.impedance(self.index.motor_names, pose.theta, 0.0, kp, kd, pose.voltage)
+
+    def gains(self) -> tuple[np.ndarray, np.ndarray]:
+        """The configured PD gains (kp [V/rad], kd [V s/rad]) in motor order."""
+        types = [n.split("_")[1] for n in self.index.motor_names]
+        return (np.array([self.config.gains.of(t).kp for t in types]),
+                np.array([self.config.gains.of(t).kd for t in types]))
+
+    # ------------------------------------------------------------------ commands
+    def set_command(self, command: MotorCommand) -> None:
+        """Applies motor commands; motors not named keep their previous command.
+
+        Raises:
+            CommandError: unknown or repeated motor names, arrays whose length differs from the
+                names, an unknown mode, or a non-finite value (nothing is applied then).
+        """
+        names = tuple(command.name)
+        if len(set(names)) != len(names):
+            raise CommandError(f"motor command names repeat a motor: {list(names)}")
+        try:
+            rows = np.array([self.index.motor_index(n) for n in names], dtype=int)
+        except KeyError as err:
+            raise CommandError(str(err.args[0])) from None
+        arrays = {}
+        for field in MotorCommand.ARRAYS:
+            value = np.asarray(getattr(command, field))
+            if value.shape != (len(names),):
+                raise CommandError(f"motor command field '{field}' has {value.size} values for "
+                                   f"{len(names)} motors; it must have one per name")
+            arrays[field] = value
+        bad_mode = ~np.isin(arrays["mode"], (VOLTAGE, IMPEDANCE))
+        if np.any(bad_mode):
+            i = int(np.flatnonzero(bad_mode)[0])
+            raise CommandError(f"motor {names[i]!r}: unknown mode {arrays['mode'][i]!r}; "
+                               f"valid: VOLTAGE={VOLTAGE}, IMPEDANCE={IMPEDANCE}")
+        for field in MotorCommand.ARRAYS[1:]:
+            finite = np.isfinite(arrays[field].astype(float))
+            if not np.all(finite):
+                i = int(np.flatnonzero(~finite)[0])
+                raise CommandError(f"motor {names[i]!r}: field '{field}' is {arrays[field][i]!r}; "
+                                   "every value must be finite")
+        for field in MotorCommand.ARRAYS:
+            self._cmd[field][rows] = arrays[field]
+        self._load_drives()
+
+    def _load_drives(self) -> None:
+        c = self._cmd
+        imp = c["mode"] == IMPEDANCE
+        g = self._g_per_volt
+        ctrl = np.where(imp, c["feedforward_voltage"] + c["kp"] * c["position"] + c["kd"] * c["velocity"],
+                        c["voltage"])
+        drive = self.index.drive_actuator
+        self.data.ctrl[drive] = ctrl
+        self.model.actuator_biasprm[drive, 1] = np.where(imp, -g * c["kp"], 0.0)
+        self.model.actuator_biasprm[drive, 2] = np.where(imp, -g * c["kd"], 0.0)
+
+    # ------------------------------------------------------------------ stepping
+    def _prepare(self) -> None:
+        """Kinematics at the current state and the explicitly computed forces on it."""
+        if self._prepared:
+            return
+        m, d, idx = self.model, self.data, self.index
+        mujoco.mj_step1(m, d)
+        # u-SEA cables: MuJoCo's path length and moment arms, the shared cable law.
+        tension = cable_tension(d.ten_length[idx.usea_tendon], self._usea_rest, self._usea_stiffness,
+                                self._spool * d.qpos[self._usea_motor_qpos])
+        self._usea_tension = tension
+        # generalized force of a cable: -F dL/dq
+        self._usea_qfrc = -np.bincount(self._usea_jac_cols,
+                                       weights=tension[self._usea_jac_owner] * d.ten_J[self._usea_jac_entries],
+                                       minlength=m.nv)
+        self._usea_qfrc[self._usea_motor_dof] -= self._spool * tension
+        # The paper's contact law, per contact point.
+        self._contact_qfrc[:] = 0.0
+        if self._paper_contact:
+            pos = d.site_xpos[idx.contact_site]
+            vel = d.sensordata[idx.contact_velocity_adr[:, None] + np.arange(3)]
+            force, self._pending_contact_state = self.contact.evaluate(pos, vel)
+            self._contact_force = force
+            for i in range(len(idx.contact_site)):
+                mujoco.mj_applyFT(m, d, force[i], np.zeros(3), pos[i], int(idx.contact_body[i]),
+                                  self._contact_qfrc)
+        d.qfrc_applied[:] = self._usea_qfrc + self._contact_qfrc
+        self._prepared = True
+
+    def step(self) -> None:
+        """One physics step."""
+        self._prepare()
+        d = self.data
+        if self._pending_contact_state is not None:
+            self.contact.commit(self._pending_contact_state)
+            self._pending_contact_state = None
+        mujoco.mj_step2(self.model, d)
+        self._prepared = False
+        # Electrical energy of the step, from the drive torques MuJoCo applied over it.
+        idx = self.index
+        drive = d.actuator_force[idx.drive_actuator]
+        voltage = drive / self._g_per_volt
+        current = (drive + d.actuator_force[idx.emf_actuator]) / self.motor.torque_per_amp
+        self.electrical_energy += float(voltage @ current) * self.dt
+
+    def advance(self, periods: int = 1) -> None:
+        """Advances ``periods`` control periods (each an integer number of physics steps).
+
+        Raises:
+            PlantDiverged: the state became non-finite or MuJoCo raised a warning.
+        """
+        for _ in range(periods * self.substeps):
+            self.step()
+        self._prepare()
+        self.check()
+
+    def check(self) -> None:
+        """Raises :class:`PlantDiverged` on non-finite state or any MuJoCo warning."""
+        d = self.data
+        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+            raise PlantDiverged(f"non-finite state at t = {d.time:.6f} s")
+        for i, w in enumerate(d.warning):
+            if w.number:
+                raise PlantDiverged(f"MuJoCo warning {mujoco.mjtWarning(i).name} ({w.number}x) by "
+                                    f"t = {d.time:.6f} s")
+
+    # ------------------------------------------------------------------ reading
+    @property
+    def time(self) -> float:
+        return float(self.data.time)
+
+    def joint_positions(self) -> np.ndarray:
+        """q (6,) [rad]."""
+        return self.data.qpos[self.index.joint_qpos].copy()
+
+    def joint_velocities(self) -> np.ndarray:
+        """q_dot (6,) [rad/s]."""
+        return self.data.qvel[self.index.joint_dof].copy()
+
+    def elastic_joint_torques(self) -> np.ndarray:
+        """tau_e,J (6,): what all elastic structures apply to the joints now [N m]."""
+        dof = self.index.joint_dof
+        return self.data.qfrc_passive[dof] + self._usea_qfrc[dof]
+
+    def motor_positions(self) -> np.ndarray:
+        """theta (6,), output side [rad]."""
+        return self.data.qpos[self.index.motor_qpos].copy()
+
+    def motor_velocities(self) -> np.ndarray:
+        """theta_dot (6,), output side [rad/s]."""
+        return self.data.qvel[self.index.motor_dof].copy()
+
+    def motor_voltages(self) -> np.ndarray:
+        """The voltage each drive applies now (after saturation) [V]."""
+        c = self._cmd
+        return drive_voltage(c["mode"], c["voltage"], c["position"], c["velocity"], c["kp"], c["kd"],
+                             c["feedforward_voltage"], self.motor_positions(), self.motor_velocities(),
+                             self.config.motor.supply_voltage)
+
+    def motor_currents(self) -> np.ndarray:
+        """Armature currents [A]."""
+        return self.motor.current(self.motor_voltages(), self.motor_velocities())
+
+    def motor_torques(self) -> np.ndarray:
+        """Output-side motor torques n_g k_t i [N m]."""
+        return self.motor.torque_per_amp * self.motor_currents()
+
+    def motor_loads(self) -> np.ndarray:
+        """tau_e,M (6,): the transmission torque the elastic structures put on each motor [N m]."""
+        dof = self.index.motor_dof
+        elastic = self.data.qfrc_passive[dof] + self.model.dof_damping[dof] * self.data.qvel[dof]
+        return -(elastic + self._usea_qfrc[dof])
+
+    def tendon_states(self) -> TendonState:
+        """Per enabled structure: elongation, force, slack."""
+        idx, d = self.index, self.data
+        names = idx.structure_names
+        elong = np.zeros(len(names))
+        force = np.zeros(len(names))
+        slack = np.zeros(len(names), dtype=bool)
+        paths = cable_paths(self.config)
+        usea_row = {n: i for i, n in enumerate(idx.usea_names)}
+        theta = self.motor_positions()
+        q = self.joint_positions()
+        for i, name in enumerate(names):
+            side, kind = name.split("_", 1)
+            if kind == "gl_ilio":
+                j = idx.joint_names.index(f"{side}_hip")
+                elong[i] = theta[idx.motor_index(f"{side}_hip_motor")] - q[j]
+                force[i] = self.config.structures.gl_ilio.stiffness * elong[i]
+                continue
+            winding = 0.0
+            if name in usea_row:
+                winding = self._spool * d.qpos[self._usea_motor_qpos[usea_row[name]]]
+            elong[i] = d.ten_length[idx.structure_tendon[i]] - paths[kind].rest_length + winding
+            force[i] = paths[kind].stiffness * max(elong[i], 0.0)
+            slack[i] = elong[i] <= 0.0
+        return TendonState(names, elong, force, slack)
+
+    def contact_forces(self) -> np.ndarray:
+        """Ground reaction force on each contact point (heel, toe per foot), (4, 3) world [N]."""
+        if self._paper_contact:
+            return self._contact_force.copy()
+        out = np.zeros((len(self.index.contact_site), 3))
+        wrench = np.zeros(6)
+        geoms = [mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, n) for n in self.index.contact_names]
+        for i in range(self.data.ncon):
+            con = self.data.contact[i]
+            for row, g in enumerate(geoms):
+                if g in (con.geom1, con.geom2):
+                    mujoco.mj_contactForce(self.model, self.data, i, wrench)
+                    frame = con.frame.reshape(3, 3)
+                    f = frame.T @ wrench[:3]
+                    out[row] += f if g == con.geom2 else -f
+        return out
+
+    def foot_forces(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per foot (left, right): in-contact flag (2,) and ground reaction force (2, 3) [N]."""
+        points = self.contact_forces().reshape(2, 2, 3)
+        force = points.sum(axis=1)
+        return np.any(np.abs(points).sum(axis=2) > 0.0, axis=1), force
+
+    def base_height(self) -> float:
+        """Hip height above the ground [m]."""
+        return float(self.data.xpos[self.index.trunk_body][2])
+
+    def base_velocity(self) -> float:
+        """Vertical velocity of the trunk [m/s]."""
+        return float(self.data.qvel[self.index.base_dof]) if self.index.base_dof is not None else 0.0
+
+    def total_mass(self) -> float:
+        return float(np.sum(self.model.body_mass))
+
+    def mechanical_energy(self) -> float:
+        """Kinetic + gravitational + elastic energy [J] (the elastic part from the analytic model)."""
+        m, d = self.model, self.data
+        mujoco.mj_fwdPosition(m, d)
+        kinetic = 0.5 * float(d.qvel @ self._mass_times(d.qvel))
+        gravity = -float(np.sum(m.body_mass * (d.xipos @ m.opt.gravity)))
+        elastic = float(self.actuation.energy(self.joint_positions(), self.motor_positions()))
+        return kinetic + gravity + elastic
+
+    def _mass_times(self, v: np.ndarray) -> np.ndarray:
+        out = np.zeros(self.model.nv)
+        mujoco.mj_mulM(self.model, self.data, out, v)
+        return out
+
+    def joint_type(self, motor: str) -> str:
+        """``hip``, ``knee`` or ``ankle`` for a motor name."""
+        kind = motor.split("_")[1]
+        if kind not in JOINT_TYPES:
+            raise KeyError(motor)
+        return kind

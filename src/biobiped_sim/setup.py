@@ -1,0 +1,23 @@
+"""ament_python package biobiped_sim: executables go to lib/biobiped_sim/ so that `ros2 run biobiped_sim ...` finds them."""
+
+from setuptools import find_packages, setup
+
+package_name = "biobiped_sim"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+        ("share/" + package_name + "/config", ["config/biobiped1.yaml"]),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="BioBiped developers",
+    maintainer_email="biobiped@example.com",
+    description="BioBiped1 plant: MuJoCo model with SEAs, tendon springs, DC motors and compliant contact; the simulation node.",
+    license="Apache-2.0",
+    entry_points={"console_scripts": ["model_info = biobiped_sim.model_info:main"]},
+)
