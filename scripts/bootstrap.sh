@@ -10,7 +10,7 @@ top="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$top"
 venv="$top/.venv"
 stamps="$top/.stamps"
-mkdir -p "$stamps"
+mkdir -p "$stamps" log
 
 say() { printf '[bootstrap] %s\n' "$*" >&2; }
 
@@ -47,10 +47,17 @@ fi
 src_hash="$( { find src colcon.meta -type f -not -path '*/__pycache__/*' -print0 | sort -z | xargs -0 sha256sum; } | sha256sum | cut -c1-16)"
 if [ "$(cat "$stamps/build" 2>/dev/null)" != "$src_hash" ] || [ ! -f install/local_setup.bash ]; then
   say "colcon build (src/ changed or never built)"
+  set +u
   # shellcheck disable=SC1091
   source "$top/scripts/env.sh" --no-install
-  colcon --log-base log build --base-paths src --build-base build --install-base install \
-    --event-handlers console_cohesion- summary+ status- 2>&1 | tail -n 20
-  test "${PIPESTATUS[0]}" -eq 0
+  set -u
+  if ! colcon --log-base log build --base-paths src --build-base build --install-base install \
+      --event-handlers console_direct- console_stderr- console_cohesion- status- summary- \
+      > log/colcon-build.txt 2>&1; then
+    tail -n 40 log/colcon-build.txt >&2
+    say "colcon build failed; the whole output is in log/colcon-build.txt"
+    exit 1
+  fi
+  say "built: $(grep -c 'Finished <<<' log/colcon-build.txt) packages"
   echo "$src_hash" > "$stamps/build"
 fi

@@ -130,7 +130,7 @@ def build(cls: type, values: Mapping[str, Any], where: str = "") -> Any:
     fields = {f.name: f for f in dataclasses.fields(cls)}
     unknown = sorted(set(values) - set(fields))
     if unknown:
-        raise ConfigError(f"{where or 'config'}: unknown key {unknown[0]!r}; "
+        raise ConfigError(f"{where.rstrip(':') or 'config'}: unknown key {unknown[0]!r}; "
                           f"valid keys here: {', '.join(sorted(fields))}")
     kwargs = {}
     for name, field in fields.items():

@@ -148,6 +148,22 @@ class Plant:
         self._prepared = False
         self._prepare()
 
+    def set_state(self, q: Sequence[float] | None = None, theta: Sequence[float] | None = None,
+                  q_dot: Sequence[float] | None = None, theta_dot: Sequence[float] | None = None,
+                  base_height: float | None = None, base_velocity: float | None = None) -> None:
+        """Sets parts of the state (joint and motor order as the read-outs) and re-evaluates it."""
+        d, idx = self.data, self.index
+        for value, target, where in ((q, d.qpos, idx.joint_qpos), (theta, d.qpos, idx.motor_qpos),
+                                     (q_dot, d.qvel, idx.joint_dof), (theta_dot, d.qvel, idx.motor_dof)):
+            if value is not None:
+                target[where] = np.asarray(value, float)
+        if base_height is not None:
+            d.qpos[idx.base_qpos] = base_height
+        if base_velocity is not None:
+            d.qvel[idx.base_dof] = base_velocity
+        self._prepared = False
+        self._prepare()
+
     def hold_command(self, keyframe: str = "q_flex") -> MotorCommand:
         """Impedance command holding a standing keyframe: its motor angles, the paper's PD gains,
         and the holding voltage as feedforward."""

@@ -1,0 +1,30 @@
+"""Shared test set-up. Every ROS process a test starts keeps DDS on loopback, in its own domain."""
+
+from __future__ import annotations
+
+import os
+import random
+
+import pytest
+
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+os.environ.setdefault("ROS_DOMAIN_ID", str(random.Random(os.getpid()).randint(1, 100)))
+
+
+@pytest.fixture(scope="session")
+def config():
+    """The plant config of config/biobiped1.yaml."""
+    from biobiped_sim.config import load_plant_config
+
+    return load_plant_config()
+
+
+@pytest.fixture(scope="session")
+def plant_factory():
+    """Builds plants, caching one per config (compiling takes ~50 ms)."""
+    from biobiped_sim.plant import Plant
+
+    def make(config):
+        return Plant(config)
+
+    return make
