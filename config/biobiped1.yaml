@@ -103,7 +103,8 @@
       knee: {kp: 30.0, kd: 8.0}    # fact
       ankle: {kp: 30.0, kd: 4.0}   # fact
     simulation:
-      physics_step: 2.5e-4         # s   4 physics steps per 1 kHz control period
+      physics_step: 1.25e-4        # s   8 physics steps per 1 kHz control period: the drop test
+                                   #     (halving it changes a 1 s drop by < 1 mrad) fails at 2.5e-4
       control_period: 1.0e-3       # s   must be an integer multiple of physics_step
       integrator: implicitfast     # the drive's -kd*theta_dot and back-EMF are integrated implicitly
       gravity: 9.81                # m/s^2

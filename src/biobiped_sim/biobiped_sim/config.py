@@ -224,7 +224,7 @@ class Gains:
 
 @dataclasses.dataclass(frozen=True)
 class Simulation:
-    physics_step: float = param(2.5e-4, unit="s", low=1e-6, high=1e-2)
+    physics_step: float = param(1.25e-4, unit="s", low=1e-6, high=1e-2)
     control_period: float = param(1e-3, unit="s", low=1e-5, high=0.1,
                                   doc="must be an integer multiple of physics_step")
     integrator: str = param("implicitfast", choices=("implicitfast", "implicit", "Euler"))

@@ -8,7 +8,10 @@ documented here as ours:
   force is continuous at touch-down);
 - tangential (x; the model is planar), stick-slip with a stick anchor x0:
   sticking: F_t = -k_fs (x - x0) - d_fs x_dot; it starts to slip when |F_t| > mu_fs F_n;
-  slipping: F_t = -mu_fk F_n sign(x_dot); it sticks again (new anchor at x) when |x_dot| < v_stic;
+  slipping: F_t = -mu_fk F_n sign(x_dot); it sticks again (new anchor at x) when |x_dot| < v_stic,
+  or when x_dot has changed sign since the last step (it passed through zero within the step: the
+  paper's variable-step solver found that instant by zero-crossing detection; at a fixed step the
+  sign change is how it shows, and without it the friction force chatters between +-mu_fk F_n);
   the anchor is set where the point touches down.
 
 State (anchor, sticking) advances once per physics step, in :meth:`PaperContact.forces`.
@@ -33,6 +36,7 @@ class PaperContact:
         self.anchor = np.zeros(self.n)
         self.sticking = np.ones(self.n, dtype=bool)
         self.in_contact = np.zeros(self.n, dtype=bool)
+        self.slip_velocity = np.zeros(self.n)
 
     def evaluate(self, position: np.ndarray, velocity: np.ndarray) -> tuple[np.ndarray, tuple]:
         """Ground reaction force on each point, shape (n, 3), world frame [N], and the contact
@@ -54,7 +58,8 @@ class PaperContact:
         anchor = np.where(touchdown, x, self.anchor)
         sticking = np.where(touchdown, True, self.sticking)
         # A slipping point that has (almost) stopped sticks again, anchored where it is.
-        restick = touching & ~sticking & (np.abs(xdot) < p.stiction_velocity)
+        reversed_ = np.sign(xdot) * np.sign(self.slip_velocity) < 0
+        restick = touching & ~sticking & ((np.abs(xdot) < p.stiction_velocity) | reversed_)
         anchor = np.where(restick, x, anchor)
         sticking = sticking | restick
 
@@ -67,11 +72,12 @@ class PaperContact:
         out = np.zeros((self.n, 3))
         out[:, 0] = tangential
         out[:, 2] = normal
-        return out, (anchor, sticking, touching)
+        slip_velocity = np.where(touching & ~sticking, xdot, 0.0)
+        return out, (anchor, sticking, touching, slip_velocity)
 
     def commit(self, state: tuple) -> None:
         """Takes the state :meth:`evaluate` returned as the current one."""
-        self.anchor, self.sticking, self.in_contact = state
+        self.anchor, self.sticking, self.in_contact, self.slip_velocity = state
 
     def forces(self, position: np.ndarray, velocity: np.ndarray) -> np.ndarray:
         """:meth:`evaluate` and :meth:`commit` in one: the forces of a step that is taken."""

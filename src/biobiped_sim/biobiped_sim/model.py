@@ -112,7 +112,7 @@ def compile_model(config: PlantConfig) -> tuple[mujoco.MjModel, ModelIndex, dict
     poses = {}
     for name in ("q_flex", "q_ex"):
         posture = getattr(config.postures, name)
-        poses[name] = statics.standing_pose(bare, index, config, posture.radians)
+        poses[name] = statics.standing_pose(bare, index, config, posture.radians, strict=False)
     keyframes = {name: pose.qpos for name, pose in poses.items()}
     model = mujoco.MjModel.from_xml_string(build_xml(config, keyframes))
     return model, ModelIndex.of(model, config), poses

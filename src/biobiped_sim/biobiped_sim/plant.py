@@ -202,13 +202,13 @@ class Plant:
         bad_mode = ~np.isin(arrays["mode"], (VOLTAGE, IMPEDANCE))
         if np.any(bad_mode):
             i = int(np.flatnonzero(bad_mode)[0])
-            raise CommandError(f"motor {names[i]!r}: unknown mode {arrays['mode'][i]!r}; "
+            raise CommandError(f"motor {names[i]!r}: unknown mode {int(arrays['mode'][i])}; "
                                f"valid: VOLTAGE={VOLTAGE}, IMPEDANCE={IMPEDANCE}")
         for field in MotorCommand.ARRAYS[1:]:
             finite = np.isfinite(arrays[field].astype(float))
             if not np.all(finite):
                 i = int(np.flatnonzero(~finite)[0])
-                raise CommandError(f"motor {names[i]!r}: field '{field}' is {arrays[field][i]!r}; "
+                raise CommandError(f"motor {names[i]!r}: field '{field}' is {float(arrays[field][i])!r}; "
                                    "every value must be finite")
         for field in MotorCommand.ARRAYS:
             self._cmd[field][rows] = arrays[field]

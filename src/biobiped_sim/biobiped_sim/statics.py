@@ -45,6 +45,8 @@ class StandingPose:
     contact_force: np.ndarray    # force per contact point (4, 3), world frame [N]
     contact_anchor: np.ndarray   # stick anchors x0 per contact point (4,) [m]
     qpos: np.ndarray             # full MuJoCo qpos
+    feasible: bool = True        # False: held only approximately (see message)
+    message: str = ""
 
 
 #: Smallest u-SEA tension [N] a standing pose keeps, so that a cable is never held just slack.
@@ -52,8 +54,16 @@ MIN_TENSION = 20.0
 
 
 def standing_pose(model: mujoco.MjModel, index, config: PlantConfig,
-                  posture: tuple[float, float, float]) -> StandingPose:
-    """The equilibrium standing in ``posture`` (hip, knee, ankle) [rad], both legs alike."""
+                  posture: tuple[float, float, float], strict: bool = True) -> StandingPose:
+    """The equilibrium standing in ``posture`` (hip, knee, ankle) [rad], both legs alike.
+
+    Hung in the air (``simulation.base: fixed``, no contact) it is the equilibrium against gravity.
+
+    Raises:
+        PostureError: with ``strict``, when no horizontal foot force within the stiction cone
+            keeps the u-SEAs taut; without, the pose is returned with ``feasible=False`` (u-SEAs
+            that would have to push are left just taut).
+    """
     q_leg = np.asarray(posture, float)
     q = np.concatenate([q_leg, q_leg])
     k_c = config.contact.stiffness
@@ -121,10 +131,14 @@ def standing_pose(model: mujoco.MjModel, index, config: PlantConfig,
             high = min(high, (MIN_TENSION - a0) / a1)
     cone = config.contact.mu_static * normal.sum() / 2.0
     fx = float(np.clip(0.0, low, high)) if low <= high else np.nan
+    message = ""
     if not np.isfinite(fx) or abs(fx) > cone:
-        raise PostureError(f"posture {np.degrees(q_leg).round(1).tolist()} deg cannot be held standing: "
-                           f"no horizontal foot force within the stiction cone (|F_x| <= {cone:.1f} N) "
-                           f"keeps the u-SEAs taut (needs F_x in [{low:.1f}, {high:.1f}] N)")
+        message = (f"posture {np.degrees(q_leg).round(1).tolist()} deg cannot be held standing: no "
+                   f"horizontal foot force within the stiction cone (|F_x| <= {cone:.1f} N) keeps the "
+                   f"u-SEAs at least {MIN_TENSION:g} N taut (needs F_x in [{low:.1f}, {high:.1f}] N)")
+        if strict:
+            raise PostureError(message)
+        fx = float(np.clip(0.0 if not np.isfinite(fx) else fx, -cone, cone))
     joint_torque = tau0 + dtau * fx
     fx_point = fx * share
     contact_force = np.stack([fx_point, np.zeros_like(normal), normal], -1)
@@ -135,11 +149,13 @@ def standing_pose(model: mujoco.MjModel, index, config: PlantConfig,
     inverse = actuation.inverse(q, joint_torque)
     if np.any(inverse.push):
         bad = [index.joint_names[j] for j in np.flatnonzero(inverse.push)]
-        raise PostureError(f"posture {np.degrees(q_leg).round(1).tolist()} deg cannot be held: "
-                           f"the u-SEA of {', '.join(bad)} would have to push")
+        message = message or (f"posture {np.degrees(q_leg).round(1).tolist()} deg cannot be held: "
+                              f"the u-SEA of {', '.join(bad)} would have to push")
+        if strict:
+            raise PostureError(message)
     motor = MotorModel(config.motor)
     voltage = motor.voltage_for_torque(inverse.motor_load, 0.0)
     qpos = data.qpos.copy()
     qpos[index.motor_qpos] = inverse.theta
     return StandingPose(float(height), q, inverse.theta, joint_torque, inverse.motor_load,
-                        voltage, contact_force, anchor, qpos)
+                        voltage, contact_force, anchor, qpos, not message, message)

@@ -1,0 +1,249 @@
+"""Physics of the plant, checked against what can be worked out by hand."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from biobiped_sim.motor import MotorModel
+from biobiped_sim.plant import CommandError, MotorCommand, PlantDiverged
+
+
+def settle(plant, seconds):
+    plant.advance(int(round(seconds / plant.control_period)))
+
+
+def whole_period_mean(signal, phase):
+    """Mean of ``signal`` between the first and the last maximum of ``phase`` (whole periods)."""
+    phase = np.asarray(phase)
+    peaks = np.flatnonzero((phase[1:-1] > phase[:-2]) & (phase[1:-1] >= phase[2:])) + 1
+    assert len(peaks) >= 3, "need at least two whole periods"
+    return float(np.mean(np.asarray(signal)[peaks[0]:peaks[-1]]))
+
+
+def test_standing_in_q_flex_grf_equals_weight_and_penetration_follows_the_law(config, plant_factory):
+    """With the motors holding the static solution of q_flex, the robot stands: GRF = m g."""
+    plant = plant_factory(config)
+    plant.reset("q_flex")
+    plant.set_command(plant.hold_command("q_flex"))
+    settle(plant, 2.0)
+    weight = plant.total_mass() * config.simulation.gravity
+    _, foot = plant.foot_forces()
+    assert foot[:, 2].sum() == pytest.approx(weight, rel=0.005)
+    # At rest the contact law is k_c * depth at each point (the damping term vanishes).
+    depth = -plant.data.site_xpos[plant.index.contact_site][:, 2]
+    normal = plant.contact_forces()[:, 2]
+    assert np.all(depth > 0)
+    np.testing.assert_allclose(normal, config.contact.stiffness * depth, rtol=0.005)
+    np.testing.assert_allclose(np.degrees(plant.joint_positions()), [26, -63, 13, 26, -63, 13], atol=0.5)
+    assert abs(plant.base_velocity()) < 1e-4
+
+
+def test_dropped_robot_bounces_on_its_tendons_with_mean_grf_equal_to_weight(config, plant_factory):
+    """Dropped 1 cm, it bounces on its series elasticity (lightly damped: only the contact damps).
+    Over whole seconds the mean GRF equals m g (momentum balance), and the contact law holds at
+    every point at every instant: F_n = k_c d + lambda_c d d_dot."""
+    plant = plant_factory(config)
+    plant.reset("q_flex")
+    plant.set_command(plant.hold_command("q_flex"))
+    plant.set_state(base_height=plant.standing["q_flex"].hip_height + 0.01)
+    settle(plant, 1.0)
+    grf, height = [], []
+    c = config.contact
+    for _ in range(2000):
+        plant.advance()
+        _, foot = plant.foot_forces()
+        grf.append(foot[:, 2].sum())
+        height.append(plant.base_height())
+        pos = plant.data.site_xpos[plant.index.contact_site]
+        vel = plant.data.sensordata[plant.index.contact_velocity_adr[:, None] + np.arange(3)]
+        depth, rate = -pos[:, 2], -vel[:, 2]
+        expected = np.where(depth > 0, np.maximum(0, c.stiffness * depth + c.damping * depth * rate), 0)
+        np.testing.assert_allclose(plant.contact_forces()[:, 2], expected, rtol=1e-12, atol=1e-9)
+    weight = plant.total_mass() * config.simulation.gravity
+    assert whole_period_mean(grf, height) == pytest.approx(weight, rel=0.005)
+    assert np.ptp(height) > 1e-3          # it does bounce ...
+    assert np.ptp(height[-500:]) < np.ptp(height[:500]) * 1.01   # ... and does not gain energy
+
+
+@pytest.mark.parametrize("keyframe", ["q_flex", "q_ex"])
+def test_keyframes_are_equilibria(config, plant_factory, keyframe):
+    plant = plant_factory(config)
+    plant.reset(keyframe)
+    plant.set_command(plant.hold_command(keyframe))
+    q0 = plant.joint_positions()
+    settle(plant, 1.0)
+    assert np.max(np.abs(plant.joint_positions() - q0)) < np.radians(0.05)
+
+
+def test_motor_reaches_no_load_speed_and_stall_torque(config, plant_factory):
+    """Knee motor with its cable paid out (slack, so unloaded): speed and torque of the electrics."""
+    plant = plant_factory(config.replace(**{"simulation.base": "fixed"}))
+    motor = MotorModel(config.motor)
+    plant.reset("q_flex")
+    theta = plant.motor_positions()
+    theta[1] = -20.0   # left knee cable paid out by 0.3 m: slack throughout
+    plant.set_state(theta=theta, theta_dot=np.zeros(6))
+    names = plant.index.motor_names
+    volts = np.zeros(6)
+    volts[1] = -12.0
+    plant.set_command(MotorCommand.voltages(names, volts))
+    # Stall: at standstill the motor torque is n_g k_t U / R_a.
+    assert plant.motor_torques()[1] == pytest.approx(motor.stall_torque(-12.0), rel=1e-12)
+    settle(plant, 0.5)    # time constant I R / (n_g^2 k_t k_v) ~ 3 ms
+    assert plant.motor_loads()[1] == 0.0
+    assert plant.motor_velocities()[1] == pytest.approx(motor.no_load_speed(-12.0), rel=1e-6)
+    # Closed form, by hand: G U / (G k_v n_g + n_g^2 d_vg), G = n_g k_t / R_a.
+    g = 66 * 2.6e-2 / 0.611
+    assert motor.no_load_speed(-12.0) == pytest.approx(g * -12.0 / (g * 2.6e-2 * 66 + 66**2 * 1.5e-4), rel=1e-12)
+
+
+def test_drive_saturates_at_the_supply(config, plant_factory):
+    plant = plant_factory(config)
+    plant.reset("q_flex")
+    names = plant.index.motor_names
+    plant.set_command(MotorCommand.voltages(names, np.full(6, 100.0)))
+    assert np.all(plant.motor_voltages() == config.motor.supply_voltage)
+    kp, kd = plant.gains()
+    plant.set_command(MotorCommand.impedance(names, plant.motor_positions() + 1.0, 0.0, kp, kd, 0.0))
+    assert np.all(plant.motor_voltages() == config.motor.supply_voltage)
+    plant.step()
+    g = config.motor.torque_per_volt
+    np.testing.assert_allclose(plant.data.actuator_force[plant.index.drive_actuator], g * 24.0, rtol=1e-12)
+
+
+def passive_swing_energy_drift(config, plant_factory, step):
+    cfg = config.replace(**{"simulation.base": "fixed", "motor.viscous_damping": 0.0,
+                            "simulation.physics_step": step, "simulation.control_period": 1e-3})
+    plant = plant_factory(cfg)
+    plant.reset("q_flex")
+    # Open circuit: no current, so no back-EMF torque and no drive torque.
+    plant.model.actuator_biasprm[plant.index.emf_actuator, 2] = 0.0
+    plant.model.actuator_gainprm[plant.index.drive_actuator, 0] = 0.0
+    plant.set_state(q=np.radians([40, -30, 0, 10, -80, 20]))
+    e0 = plant.mechanical_energy()
+    energies, kinetic = [], []
+    for _ in range(1000):   # 1 s
+        plant.advance()
+        energies.append(plant.mechanical_energy())
+        kinetic.append(0.5 * plant.data.qvel @ plant._mass_times(plant.data.qvel))
+    return float(np.max(np.abs(np.array(energies) - e0))), max(kinetic)
+
+
+def test_passive_swing_conserves_energy_without_damping_and_contact(config, plant_factory):
+    """Hung in the air, undamped motors in open circuit, b-SEA and cables crossing slack: kinetic +
+    gravitational + elastic energy stays within 0.1 % of the energy the swing exchanges. The
+    integrator (semi-implicit Euler) has a first-order energy error, so the step is 10 us, and the
+    error halves with the step: it is integration error, not a force that is not conservative."""
+    drift, swing = passive_swing_energy_drift(config, plant_factory, 1e-5)
+    drift_coarse, _ = passive_swing_energy_drift(config, plant_factory, 2e-5)
+    assert swing > 0.5, "the swing must exchange real energy"
+    assert drift <= 1e-3 * swing, f"energy drift {drift:.3e} J of a {swing:.3f} J swing"
+    assert drift_coarse / drift == pytest.approx(2.0, rel=0.1)
+
+
+def test_halving_the_physics_step_changes_a_drop_by_less_than_1_mrad(config, plant_factory):
+    def drop(step):
+        cfg = config.replace(**{"simulation.physics_step": step})
+        plant = plant_factory(cfg)
+        plant.reset("q_flex")
+        plant.set_command(plant.hold_command("q_flex"))
+        plant.set_state(base_height=plant.standing["q_flex"].hip_height + 0.05)
+        out = []
+        for _ in range(1000):
+            plant.advance()
+            out.append(np.concatenate([plant.joint_positions(), plant.motor_positions()]))
+        return np.array(out)
+
+    step = config.simulation.physics_step
+    coarse = drop(step)
+    fine = drop(step / 2)
+    assert np.max(np.abs(coarse - fine)) < 1e-3
+
+
+def test_two_identical_runs_are_bit_identical(config, plant_factory):
+    def run():
+        plant = plant_factory(config)
+        plant.reset("q_flex")
+        names = plant.index.motor_names
+        kp, kd = plant.gains()
+        pose = plant.standing["q_flex"]
+        log = []
+        for k in range(500):
+            t = k * plant.control_period
+            target = pose.theta + 0.2 * np.sin(2 * np.pi * 2 * t)
+            plant.set_command(MotorCommand.impedance(names, target, 0.0, kp, kd, pose.voltage))
+            plant.advance()
+            log.append(np.concatenate([plant.data.qpos, plant.data.qvel, plant.contact_forces().ravel()]))
+        return np.array(log)
+
+    a, b = run(), run()
+    assert np.array_equal(a, b)
+
+
+def test_stepping_raises_no_mujoco_warning(config, plant_factory):
+    plant = plant_factory(config)
+    for keyframe in ("q_flex", "q_ex"):
+        plant.reset(keyframe)
+        plant.set_command(plant.hold_command(keyframe))
+        plant.set_state(base_height=plant.standing[keyframe].hip_height + 0.05)
+        settle(plant, 1.0)      # advance() raises PlantDiverged on any MuJoCo warning
+        assert all(w.number == 0 for w in plant.data.warning)
+
+
+def test_native_mujoco_contact_is_selectable(config, plant_factory):
+    plant = plant_factory(config.replace(**{"contact.model": "mujoco"}))
+    plant.reset("q_flex")
+    plant.set_command(plant.hold_command("q_flex"))
+    settle(plant, 1.0)
+    grf, height = [], []
+    for _ in range(2000):
+        plant.advance()
+        grf.append(plant.foot_forces()[1][:, 2].sum())
+        height.append(plant.base_height())
+    assert whole_period_mean(grf, height) == pytest.approx(plant.total_mass() * config.simulation.gravity, rel=0.01)
+
+
+@pytest.mark.parametrize("mutate, pattern", [
+    (lambda c: c.__class__(c.name, c.mode, c.voltage[:-1], *[getattr(c, f) for f in MotorCommand.ARRAYS[2:]]),
+     r"field 'voltage' has 5 values for 6 motors"),
+    (lambda c: c.__class__(c.name, c.mode, np.where(np.arange(6) == 2, np.nan, c.voltage),
+                           *[getattr(c, f) for f in MotorCommand.ARRAYS[2:]]),
+     r"motor 'left_ankle_motor': field 'voltage' is nan; every value must be finite"),
+    (lambda c: c.__class__(("left_hip_motor", "left_elbow_motor") + c.name[2:], *[getattr(c, f) for f in MotorCommand.ARRAYS]),
+     r"unknown motor 'left_elbow_motor'; valid: left_hip_motor, left_knee_motor"),
+    (lambda c: c.__class__(c.name, np.array([0, 7, 0, 0, 0, 0], np.uint8), *[getattr(c, f) for f in MotorCommand.ARRAYS[1:]]),
+     r"motor 'left_knee_motor': unknown mode 7; valid: VOLTAGE=0, IMPEDANCE=1"),
+    (lambda c: c.__class__(("left_hip_motor",) * 6, *[getattr(c, f) for f in MotorCommand.ARRAYS]),
+     r"names repeat a motor"),
+])
+def test_malformed_commands_are_rejected_and_change_nothing(config, plant_factory, mutate, pattern):
+    plant = plant_factory(config)
+    plant.reset("q_flex")
+    good = MotorCommand.voltages(plant.index.motor_names, np.full(6, 1.5))
+    plant.set_command(good)
+    with pytest.raises(CommandError, match=pattern):
+        plant.set_command(mutate(good))
+    np.testing.assert_array_equal(plant.motor_voltages(), 1.5)
+
+
+def test_partial_commands_keep_the_other_motors(config, plant_factory):
+    plant = plant_factory(config)
+    plant.reset("q_flex")
+    plant.set_command(MotorCommand.voltages(plant.index.motor_names, np.full(6, 1.0)))
+    plant.set_command(MotorCommand.voltages(["right_knee_motor"], [2.0]))
+    np.testing.assert_array_equal(plant.motor_voltages(), [1, 1, 1, 1, 2, 1])
+
+
+def test_unknown_keyframe(config, plant_factory):
+    plant = plant_factory(config)
+    with pytest.raises(KeyError, match="unknown keyframe 'sitting'; valid: q_flex, q_ex"):
+        plant.reset("sitting")
+
+
+def test_divergence_is_reported(config, plant_factory):
+    plant = plant_factory(config)
+    plant.reset("q_flex")
+    plant.data.qvel[:] = np.inf
+    with pytest.raises(PlantDiverged, match="t = "):
+        plant.advance()
