@@ -1,0 +1,82 @@
+"""The workspace as users meet it: packages in the ament index, executables where `ros2 run` looks."""
+
+from __future__ import annotations
+
+import os
+import pathlib
+import subprocess
+import sys
+
+import pytest
+from ament_index_python.packages import get_package_prefix, get_package_share_directory, get_packages_with_prefixes
+
+PACKAGES = ("biobiped_msgs", "biobiped_sim", "biobiped_planning", "biobiped_control", "biobiped_bringup")
+
+
+def ros2_run_path(package: str, executable: str) -> pathlib.Path:
+    """Resolves an executable the way `ros2 run` does: <prefix of package>/lib/<package>/<executable>."""
+    path = pathlib.Path(get_package_prefix(package)) / "lib" / package / executable
+    if not (path.is_file() and os.access(path, os.X_OK)):
+        raise FileNotFoundError(f"No executable found: {path}")
+    return path
+
+
+def test_every_package_is_in_the_ament_index():
+    index = get_packages_with_prefixes()
+    for package in PACKAGES:
+        assert package in index, f"{package} missing from the ament index"
+        share = pathlib.Path(get_package_share_directory(package))
+        assert (share / "package.xml").is_file()
+
+
+def test_model_info_runs_as_ros2_run_would_start_it(tmp_path):
+    exe = ros2_run_path("biobiped_sim", "model_info")
+    out = subprocess.run([str(exe), "--mjcf", str(tmp_path / "biobiped1.xml")], capture_output=True,
+                         text=True, timeout=120, check=True)
+    assert "standing q_flex: hip height" in out.stdout
+    assert "<key name=\"q_flex\"" in (tmp_path / "biobiped1.xml").read_text()
+
+
+def test_model_info_reports_a_bad_override_clearly():
+    exe = ros2_run_path("biobiped_sim", "model_info")
+    out = subprocess.run([str(exe), "--set", "structures.vas.stiffness=-1"], capture_output=True,
+                         text=True, timeout=120)
+    assert out.returncode == 2
+    assert "structures.vas.stiffness: -1.0 is out of range" in out.stderr
+
+
+def test_installed_config_is_the_repository_config():
+    from biobiped_sim.config import default_config_path
+
+    repo = pathlib.Path(__file__).resolve().parents[1] / "config" / "biobiped1.yaml"
+    assert default_config_path().read_text() == repo.read_text()
+
+
+def test_custom_messages_build_and_carry_the_design_fields():
+    from biobiped_msgs.msg import FootContacts, MotorCommands, MotorStates, TendonStates
+
+    assert {"name", "position", "velocity", "current", "voltage", "torque"} <= set(MotorStates.get_fields_and_field_types())
+    assert {"name", "mode", "voltage", "position", "velocity", "kp", "kd", "feedforward_voltage"} <= \
+        set(MotorCommands.get_fields_and_field_types())
+    assert (MotorCommands.VOLTAGE, MotorCommands.IMPEDANCE) == (0, 1)
+    assert {"name", "elongation", "force", "slack"} <= set(TendonStates.get_fields_and_field_types())
+    assert FootContacts.get_fields_and_field_types()["force"] == "sequence<geometry_msgs/Vector3>"
+
+
+def test_mode_constants_agree_with_the_plant():
+    from biobiped_msgs.msg import MotorCommands
+
+    from biobiped_sim import motor
+
+    assert (motor.VOLTAGE, motor.IMPEDANCE) == (MotorCommands.VOLTAGE, MotorCommands.IMPEDANCE)
+
+
+def test_environment_keeps_dds_on_loopback():
+    assert os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
+    assert 0 <= int(os.environ["ROS_DOMAIN_ID"]) <= 232
+
+
+def test_pure_modules_import_without_mujoco():
+    code = ("import sys; import biobiped_sim.actuation, biobiped_sim.motor, biobiped_sim.config; "
+            "assert 'mujoco' not in sys.modules and 'rclpy' not in sys.modules")
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=60)
