@@ -19,6 +19,8 @@ State (anchor, sticking) advances once per physics step, in :meth:`PaperContact.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from biobiped_sim.config import Contact
@@ -42,38 +44,49 @@ class PaperContact:
         """Ground reaction force on each point, shape (n, 3), world frame [N], and the contact
         state after this step (pass it to :meth:`commit` when the step is taken).
 
+        Plain Python over the few points: ten times faster here than numpy on arrays of four.
+
         Args:
             position: Contact point positions, (n, 3) [m].
             velocity: Their linear velocities, (n, 3) [m/s].
         """
         p = self.params
-        depth = -position[:, 2]
-        rate = -velocity[:, 2]
-        touching = depth > 0.0
-        normal = np.where(touching, np.maximum(0.0, p.stiffness * depth + p.damping * depth * rate), 0.0)
-
-        x = position[:, 0]
-        xdot = velocity[:, 0]
-        touchdown = touching & ~self.in_contact
-        anchor = np.where(touchdown, x, self.anchor)
-        sticking = np.where(touchdown, True, self.sticking)
-        # A slipping point that has (almost) stopped sticks again, anchored where it is.
-        reversed_ = np.sign(xdot) * np.sign(self.slip_velocity) < 0
-        restick = touching & ~sticking & ((np.abs(xdot) < p.stiction_velocity) | reversed_)
-        anchor = np.where(restick, x, anchor)
-        sticking = sticking | restick
-
-        stick_force = -p.tangential_stiffness * (x - anchor) - p.tangential_damping * xdot
-        sticking = sticking & ~(np.abs(stick_force) > p.mu_static * normal)
-        direction = np.where(xdot != 0.0, np.sign(xdot), -np.sign(stick_force))
-        slip_force = -p.mu_kinetic * normal * direction
-        tangential = np.where(touching, np.where(sticking, stick_force, slip_force), 0.0)
-
+        k_c, lam, k_fs, d_fs = p.stiffness, p.damping, p.tangential_stiffness, p.tangential_damping
+        mu_s, mu_k, v_stic = p.mu_static, p.mu_kinetic, p.stiction_velocity
+        pos, vel = position.tolist(), velocity.tolist()
+        anchor, sticking = self.anchor.tolist(), self.sticking.tolist()
+        in_contact, slip_velocity = self.in_contact.tolist(), self.slip_velocity.tolist()
         out = np.zeros((self.n, 3))
-        out[:, 0] = tangential
-        out[:, 2] = normal
-        slip_velocity = np.where(touching & ~sticking, xdot, 0.0)
-        return out, (anchor, sticking, touching, slip_velocity)
+        for i in range(self.n):
+            x, z = pos[i][0], pos[i][2]
+            xdot, zdot = vel[i][0], vel[i][2]
+            depth = -z
+            if depth <= 0.0:
+                in_contact[i], slip_velocity[i] = False, 0.0
+                continue
+            normal = max(0.0, k_c * depth + lam * depth * -zdot)
+            if not in_contact[i]:
+                # touch-down: stick, anchored here
+                anchor[i], sticking[i] = x, True
+            elif not sticking[i] and (abs(xdot) < v_stic or xdot * slip_velocity[i] < 0.0):
+                # a slipping point that (almost) stopped or reversed sticks again, anchored here
+                anchor[i], sticking[i] = x, True
+            tangential = -k_fs * (x - anchor[i]) - d_fs * xdot
+            if sticking[i] and abs(tangential) > mu_s * normal:
+                sticking[i] = False
+            if sticking[i]:
+                slip_velocity[i] = 0.0
+            else:
+                direction = math.copysign(1.0, xdot) if xdot != 0.0 else \
+                    (-math.copysign(1.0, tangential) if tangential != 0.0 else 0.0)
+                tangential = -mu_k * normal * direction
+                slip_velocity[i] = xdot
+            in_contact[i] = True
+            out[i, 0] = tangential
+            out[i, 2] = normal
+        state = (np.array(anchor), np.array(sticking, dtype=bool), np.array(in_contact, dtype=bool),
+                 np.array(slip_velocity))
+        return out, state
 
     def commit(self, state: tuple) -> None:
         """Takes the state :meth:`evaluate` returned as the current one."""

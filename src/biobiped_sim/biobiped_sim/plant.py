@@ -119,6 +119,9 @@ class Plant:
         n_motor = len(idx.motor_names)
         self._cmd = {k: np.zeros(n_motor) for k in MotorCommand.ARRAYS}
         self._cmd["mode"] = np.full(n_motor, VOLTAGE, dtype=np.uint8)
+        self._contact_velocity_rows = idx.contact_velocity_adr[:, None] + np.arange(3)
+        self._contact_bodies = [int(b) for b in idx.contact_body]
+        self._zero3 = np.zeros(3)
         self._usea_qfrc = np.zeros(self.model.nv)
         self._contact_qfrc = np.zeros(self.model.nv)
         self._contact_force = np.zeros((len(idx.contact_site), 3))
@@ -245,12 +248,12 @@ class Plant:
         self._contact_qfrc[:] = 0.0
         if self._paper_contact:
             pos = d.site_xpos[idx.contact_site]
-            vel = d.sensordata[idx.contact_velocity_adr[:, None] + np.arange(3)]
+            vel = d.sensordata[self._contact_velocity_rows]
             force, self._pending_contact_state = self.contact.evaluate(pos, vel)
             self._contact_force = force
-            for i in range(len(idx.contact_site)):
-                mujoco.mj_applyFT(m, d, force[i], np.zeros(3), pos[i], int(idx.contact_body[i]),
-                                  self._contact_qfrc)
+            for i, body in enumerate(self._contact_bodies):
+                if force[i, 2] != 0.0:
+                    mujoco.mj_applyFT(m, d, force[i], self._zero3, pos[i], body, self._contact_qfrc)
         d.qfrc_applied[:] = self._usea_qfrc + self._contact_qfrc
         self._prepared = True
 
