@@ -27,7 +27,7 @@ import math
 from collections.abc import Mapping, Sequence
 
 from biobiped_sim.config import SIDES, PlantConfig
-from biobiped_sim.geometry import SEGMENTS, USEAS, LegGeometry, cable_paths
+from biobiped_sim.geometry import USEAS, LegGeometry, cable_paths
 
 #: Rotor bodies are tiny point masses; their inertia about the motor axis is the reflected inertia.
 ROTOR_MASS = 1e-3
@@ -208,5 +208,3 @@ def _leg_xml(w, config: PlantConfig, leg: LegGeometry, paths, side: str, y: floa
     w(f'{d2}</body>')
     w(f'{d}</body>')
 
-
-__all__ = ["build_xml", "SEGMENTS"]

@@ -30,7 +30,7 @@ import mujoco
 import numpy as np
 
 from biobiped_sim.actuation import Actuation, cable_tension
-from biobiped_sim.config import JOINT_TYPES, PlantConfig
+from biobiped_sim.config import PlantConfig
 from biobiped_sim.contact import PaperContact
 from biobiped_sim.geometry import cable_paths
 from biobiped_sim.model import ModelIndex, compile_model
@@ -98,7 +98,7 @@ class Plant:
         self.dt = config.simulation.physics_step
         self.control_period = config.simulation.control_period
         idx = self.index
-        paths = cable_paths(config)
+        paths = self._paths = cable_paths(config)
         leg_name = [n.split("_", 1)[1] for n in idx.usea_names]
         self._usea_rest = np.array([paths[n].rest_length for n in leg_name])
         self._usea_stiffness = np.array([paths[n].stiffness for n in leg_name])
@@ -348,7 +348,7 @@ class Plant:
         elong = np.zeros(len(names))
         force = np.zeros(len(names))
         slack = np.zeros(len(names), dtype=bool)
-        paths = cable_paths(self.config)
+        paths = self._paths
         usea_row = {n: i for i, n in enumerate(idx.usea_names)}
         theta = self.motor_positions()
         q = self.joint_positions()
@@ -373,7 +373,7 @@ class Plant:
             return self._contact_force.copy()
         out = np.zeros((len(self.index.contact_site), 3))
         wrench = np.zeros(6)
-        geoms = [mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, n) for n in self.index.contact_names]
+        geoms = [self.model.geom(n).id for n in self.index.contact_names]
         for i in range(self.data.ncon):
             con = self.data.contact[i]
             for row, g in enumerate(geoms):
@@ -414,10 +414,3 @@ class Plant:
         out = np.zeros(self.model.nv)
         mujoco.mj_mulM(self.model, self.data, out, v)
         return out
-
-    def joint_type(self, motor: str) -> str:
-        """``hip``, ``knee`` or ``ankle`` for a motor name."""
-        kind = motor.split("_")[1]
-        if kind not in JOINT_TYPES:
-            raise KeyError(motor)
-        return kind
