@@ -16,7 +16,8 @@ say() { printf '[bootstrap] %s\n' "$*" >&2; }
 
 pick_python() {
   local cand
-  for cand in python3.12 "$(pyenv root 2>/dev/null)/versions/"3.12*/bin/python3.12 /usr/bin/python3.12; do
+  for cand in python3.12 "$(pyenv root 2>/dev/null)/versions/"3.12*/bin/python3.12 \
+      "${PYENV_ROOT:-$HOME/.pyenv}/versions/"3.12*/bin/python3.12 /usr/bin/python3.12; do
     if [ -n "$cand" ] && "$cand" -c 'import sys; assert sys.version_info[:2] == (3, 12)' 2>/dev/null; then
       echo "$cand"; return
     fi
