@@ -21,7 +21,7 @@ def config():
 
 @pytest.fixture(scope="session")
 def plant_factory():
-    """Builds plants, caching one per config (compiling takes ~50 ms)."""
+    """Builds a fresh plant for a config (tests change plants, so none is shared)."""
     from biobiped_sim.plant import Plant
 
     def make(config):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -96,6 +97,31 @@ def test_motor_reaches_no_load_speed_and_stall_torque(config, plant_factory):
     # Closed form, by hand: G U / (G k_v n_g + n_g^2 d_vg), G = n_g k_t / R_a.
     g = 66 * 2.6e-2 / 0.611
     assert motor.no_load_speed(-12.0) == pytest.approx(g * -12.0 / (g * 2.6e-2 * 66 + 66**2 * 1.5e-4), rel=1e-12)
+
+
+def test_reported_drive_voltage_and_current_are_what_mujoco_applies(config, plant_factory):
+    """The drive law lives twice: as MuJoCo actuator ctrl + bias (so the stiff part is implicit)
+    and as motor.drive_voltage for the read-outs. They must agree, unsaturated and per mode."""
+    plant = plant_factory(config)
+    plant.reset("q_flex")
+    names = plant.index.motor_names
+    kp, kd = plant.gains()
+    rng = np.random.default_rng(5)
+    plant.set_state(theta_dot=rng.uniform(-0.05, 0.05, 6))
+    command = MotorCommand.impedance(names, plant.motor_positions() + rng.uniform(-0.02, 0.02, 6),
+                                     rng.uniform(-0.05, 0.05, 6), kp, kd, rng.uniform(-2, 2, 6))
+    command.mode[[2, 5]] = 0       # two motors on raw voltage
+    command.voltage[[2, 5]] = [3.0, -4.0]
+    plant.set_command(command)
+    voltage, current = plant.motor_voltages(), plant.motor_currents()
+    assert np.all(np.abs(voltage) < config.motor.supply_voltage)
+    mujoco.mj_forward(plant.model, plant.data)
+    g = config.motor.torque_per_volt
+    force = plant.data.actuator_force
+    np.testing.assert_allclose(force[plant.index.drive_actuator] / g, voltage, rtol=1e-12, atol=1e-12)
+    motor_torque = force[plant.index.drive_actuator] + force[plant.index.emf_actuator]
+    np.testing.assert_allclose(motor_torque, plant.motor_torques(), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(plant.motor_torques(), MotorModel(config.motor).torque_per_amp * current, rtol=1e-12)
 
 
 def test_drive_saturates_at_the_supply(config, plant_factory):

@@ -27,7 +27,7 @@ import dataclasses
 
 import numpy as np
 
-from biobiped_sim.config import ACTUATED, JOINT_TYPES, SIDES, PlantConfig
+from biobiped_sim.config import JOINT_TYPES, SIDES, PlantConfig
 from biobiped_sim.geometry import USEAS, CablePath, LegGeometry, cable_paths, path_vector
 
 
@@ -235,11 +235,6 @@ class Actuation:
         a, b = self.leg.inverse(ql, tl), self.leg.inverse(qr, tr)
         return InverseResult(*(np.concatenate([getattr(a, f.name), getattr(b, f.name)], -1)
                                for f in dataclasses.fields(InverseResult)))
-
-
-def actuated_structure(joint_type: str) -> str:
-    """Name of the actuated structure of a joint type (``knee`` -> ``vas``)."""
-    return ACTUATED[joint_type]
 
 
 def structure_names(config: PlantConfig) -> tuple[str, ...]:

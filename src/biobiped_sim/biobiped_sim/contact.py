@@ -14,7 +14,9 @@ documented here as ours:
   sign change is how it shows, and without it the friction force chatters between +-mu_fk F_n);
   the anchor is set where the point touches down.
 
-State (anchor, sticking) advances once per physics step, in :meth:`PaperContact.forces`.
+State (anchors, stick/slip, in contact, slip velocity) advances once per physics step:
+:meth:`PaperContact.evaluate` computes the forces and the next state from the current one, and
+:meth:`PaperContact.commit` takes it when the step is taken (so reading forces changes nothing).
 """
 
 from __future__ import annotations

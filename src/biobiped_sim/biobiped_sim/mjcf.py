@@ -59,7 +59,6 @@ def build_xml(config: PlantConfig, keyframes: Mapping[str, Sequence[float]] | No
     saturation = g_per_volt * motor.supply_voltage
     rotor_inertia = motor.reflected_inertia
     substeps = sim.substeps
-    seg_mass = {"thigh": robot.thigh, "shank": robot.shank}
 
     out: list[str] = []
     w = out.append

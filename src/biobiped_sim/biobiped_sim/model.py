@@ -12,6 +12,7 @@ import dataclasses
 import mujoco
 import numpy as np
 
+from biobiped_sim.actuation import structure_names
 from biobiped_sim.config import CONTACT_POINTS, SIDES, PlantConfig, joint_names, motor_names
 from biobiped_sim.geometry import USEAS, cable_paths
 from biobiped_sim.mjcf import build_xml
@@ -58,13 +59,12 @@ class ModelIndex:
         J = mujoco.mjtObj
         joints = joint_names()
         motors = motor_names()
-        enabled = ("gl_ilio",) + tuple(cable_paths(config))  # the TendonStates order
-        structures = tuple(f"{s}_{n}" for s in SIDES for n in enabled)
+        paths = cable_paths(config)
+        structures = structure_names(config)   # the TendonStates order
         contacts = tuple(f"{s}_{p}" for s in SIDES for p in CONTACT_POINTS)
         jid = [_id(model, J.mjOBJ_JOINT, n) for n in joints]
         mid = [_id(model, J.mjOBJ_JOINT, n) for n in motors]
         base = mujoco.mj_name2id(model, J.mjOBJ_JOINT, "base_z")
-        paths = cable_paths(config)
         usea_joint = {"vas": "knee", "sol": "ankle"}
         usea_pairs = [(s, n) for s in SIDES for n in USEAS if n in paths]
         usea_names = tuple(f"{s}_{n}" for s, n in usea_pairs)
