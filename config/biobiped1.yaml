@@ -113,3 +113,14 @@
     postures:                      # paper §4
       q_flex: {hip_deg: 26.0, knee_deg: -63.0, ankle_deg: 13.0}
       q_ex: {hip_deg: 13.0, knee_deg: -26.0, ankle_deg: -13.0}
+
+# The simulation node's own parameters (ros2 run biobiped_sim sim_node --ros-args --params-file config/biobiped1.yaml).
+sim_node:
+  ros__parameters:
+    sim:
+      mode: lockstep               # lockstep | realtime | free
+      watchdog_timeout: 0.02       # s   realtime: an older command trips the drives to 0 V
+      initial_keyframe: q_flex     # q_flex | q_ex
+      diagnostics_period: 0.1      # s of sim time
+      lockstep_republish: 0.2      # s of wall time: republish the waiting state (late subscribers)
+      start_paused: false

@@ -19,5 +19,5 @@ setup(
     maintainer_email="biobiped@example.com",
     description="BioBiped1 plant: MuJoCo model with SEAs, tendon springs, DC motors and compliant contact; the simulation node.",
     license="Apache-2.0",
-    entry_points={"console_scripts": ["model_info = biobiped_sim.model_info:main"]},
+    entry_points={"console_scripts": ["model_info = biobiped_sim.model_info:main", "sim_node = biobiped_sim.sim_node:main"]},
 )

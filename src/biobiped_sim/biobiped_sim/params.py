@@ -59,7 +59,7 @@ def param(
     return dataclasses.field(default=default, metadata=meta)
 
 
-def _describe_range(meta: Mapping[str, Any]) -> str:
+def describe_range(meta: Mapping[str, Any]) -> str:
     parts = []
     if meta.get("choices") is not None:
         parts.append("one of " + ", ".join(repr(c) for c in meta["choices"]))
@@ -77,15 +77,15 @@ def _describe_range(meta: Mapping[str, Any]) -> str:
 def _check_number(value: Any, want: type, where: str, meta: Mapping[str, Any]) -> Any:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ConfigError(f"{where}: expected a {want.__name__}, got {value!r} "
-                          f"({type(value).__name__}); valid: {_describe_range(meta)}")
+                          f"({type(value).__name__}); valid: {describe_range(meta)}")
     if want is int and not float(value).is_integer():
-        raise ConfigError(f"{where}: expected an integer, got {value!r}; valid: {_describe_range(meta)}")
+        raise ConfigError(f"{where}: expected an integer, got {value!r}; valid: {describe_range(meta)}")
     value = want(value)
     if isinstance(value, float) and not math.isfinite(value):
-        raise ConfigError(f"{where}: {value!r} is not finite; valid: {_describe_range(meta)}")
+        raise ConfigError(f"{where}: {value!r} is not finite; valid: {describe_range(meta)}")
     low, high = meta.get("low"), meta.get("high")
     if (low is not None and value < low) or (high is not None and value > high):
-        raise ConfigError(f"{where}: {value!r} is out of range; valid: {_describe_range(meta)}")
+        raise ConfigError(f"{where}: {value!r} is out of range; valid: {describe_range(meta)}")
     return value
 
 
@@ -97,10 +97,10 @@ def _convert(value: Any, hint: Any, where: str, meta: Mapping[str, Any]) -> Any:
         return build(hint, value, where)
     if origin is tuple:
         if isinstance(value, (str, bytes)) or not isinstance(value, (list, tuple)):
-            raise ConfigError(f"{where}: expected a list, got {value!r}; valid: {_describe_range(meta)}")
+            raise ConfigError(f"{where}: expected a list, got {value!r}; valid: {describe_range(meta)}")
         if meta.get("length") is not None and len(value) != meta["length"]:
             raise ConfigError(f"{where}: expected {meta['length']} elements, got {len(value)}; "
-                              f"valid: {_describe_range(meta)}")
+                              f"valid: {describe_range(meta)}")
         (elem,) = {a for a in typing.get_args(hint) if a is not Ellipsis}
         return tuple(_convert(v, elem, f"{where}[{i}]", meta) for i, v in enumerate(value))
     if hint is bool:
@@ -111,9 +111,9 @@ def _convert(value: Any, hint: Any, where: str, meta: Mapping[str, Any]) -> Any:
         return _check_number(value, hint, where, meta)
     if hint is str:
         if not isinstance(value, str):
-            raise ConfigError(f"{where}: expected a string, got {value!r}; valid: {_describe_range(meta)}")
+            raise ConfigError(f"{where}: expected a string, got {value!r}; valid: {describe_range(meta)}")
         if meta.get("choices") is not None and value not in meta["choices"]:
-            raise ConfigError(f"{where}: {value!r} is not valid; valid: {_describe_range(meta)}")
+            raise ConfigError(f"{where}: {value!r} is not valid; valid: {describe_range(meta)}")
         return value
     raise TypeError(f"{where}: unsupported type hint {hint!r}")
 
@@ -146,7 +146,7 @@ def build(cls: type, values: Mapping[str, Any], where: str = "") -> Any:
                 and field.default_factory is dataclasses.MISSING:
             kwargs[name] = build(hints[name], {}, key)
         elif field.default is dataclasses.MISSING and field.default_factory is dataclasses.MISSING:
-            raise ConfigError(f"{key}: required key is missing; valid: {_describe_range(field.metadata)}")
+            raise ConfigError(f"{key}: required key is missing; valid: {describe_range(field.metadata)}")
     try:
         return cls(**kwargs)
     except ConfigError as err:

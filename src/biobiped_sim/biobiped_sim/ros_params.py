@@ -1,0 +1,57 @@
+"""Typed configs as declared ROS parameters.
+
+A node declares every leaf of its config dataclass as a ROS parameter (dotted names, e.g.
+``structures.vas.stiffness``), with the leaf's doc, unit and range in the descriptor and its
+default as the value; a params file (``--ros-args --params-file config/biobiped1.yaml``) or
+parameter overrides set them. The values are then built into the frozen config with the same
+validation as everywhere else, so a bad value stops start-up with the key, the value and the valid
+range in the message.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import typing
+from typing import Any
+
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.node import Node
+
+from biobiped_sim import params
+
+
+def _leaves(cls: type, prefix: str = ""):
+    hints = typing.get_type_hints(cls)
+    for field in dataclasses.fields(cls):
+        hint = hints[field.name]
+        key = f"{prefix}{field.name}"
+        if dataclasses.is_dataclass(hint):
+            yield from _leaves(hint, key + ".")
+        else:
+            yield key, field.metadata
+
+
+def declare_config(node: Node, cls: type, defaults: Any | None = None, prefix: str = "") -> Any:
+    """Declares ``cls``'s leaves on ``node`` and builds the config from their values.
+
+    Args:
+        node: The node that owns the parameters.
+        cls: The config dataclass.
+        defaults: An instance whose values are the declared defaults (default: ``cls()``).
+        prefix: Parameter name prefix, e.g. ``"sim."`` for ``sim.mode``.
+
+    Raises:
+        ConfigError: a value has the wrong type or is out of range.
+    """
+    defaults = cls() if defaults is None else defaults
+    flat_defaults = params.flatten(defaults)
+    values = {}
+    for key, meta in _leaves(cls):
+        description = " ".join(x for x in (meta.get("doc", ""), f"[{meta['unit']}]" if meta.get("unit") else "") if x)
+        descriptor = ParameterDescriptor(description=description,
+                                         additional_constraints=params.describe_range(meta),
+                                         dynamic_typing=True)
+        value = node.declare_parameter(prefix + key, flat_defaults[key], descriptor).value
+        values[key] = list(value) if isinstance(value, (list, tuple)) or hasattr(value, "tolist") else value
+    where = f"node {node.get_name()!r} parameter " + prefix.rstrip(".")
+    return params.build(cls, params.unflatten(values), where.rstrip() + (":" if not prefix else ""))

@@ -1,0 +1,306 @@
+"""sim_node in-process (private rclpy context) and as the installed executable."""
+
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+
+import numpy as np
+import pytest
+from biobiped_msgs.msg import FootContacts, MotorCommands, MotorStates, TendonStates
+from biobiped_msgs.srv import ResetToKeyframe
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from nav_msgs.msg import Odometry
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_srvs.srv import SetBool
+
+from biobiped_sim.config import load_plant_config
+from biobiped_sim.messages import msg_from_command, stamp_ns
+from biobiped_sim.params import ConfigError
+from biobiped_sim.plant import MotorCommand, Plant
+from biobiped_sim.sim_node import COMMAND_QOS, STATE_QOS, SimNode
+from rosutil import RosHarness
+
+PERIOD_NS = 1_000_000
+
+
+@pytest.fixture
+def ros():
+    harness = RosHarness()
+    yield harness
+    harness.close()
+
+
+def make_sim(ros, **params):
+    overrides = [Parameter(k, value=v) for k, v in {"sim.lockstep_republish": 0.05, **params}.items()]
+    return ros.add(SimNode(context=ros.context, parameter_overrides=overrides))
+
+
+class Recorder:
+    """Subscribes to the sim's topics and keeps what arrives."""
+
+    TOPICS = {"/clock": Clock, "/joint_states": JointState, "/biobiped/motor_states": MotorStates,
+              "/biobiped/tendon_states": TendonStates, "/biobiped/contacts": FootContacts,
+              "/biobiped/base_odometry": Odometry, "/diagnostics": DiagnosticArray}
+
+    def __init__(self, ros):
+        self.node = ros.node("recorder")
+        self.msgs = {t: [] for t in self.TOPICS}
+        for topic, kind in self.TOPICS.items():
+            self.node.create_subscription(kind, topic, lambda m, t=topic: self.msgs[t].append(m), STATE_QOS)
+        self.commands = self.node.create_publisher(MotorCommands, "/biobiped/motor_commands", COMMAND_QOS)
+
+    def ready(self, ros):
+        """Waits until the sim's first state is here and the command link is matched."""
+        ros.spin_until(lambda: self.msgs["/joint_states"] and self.commands.get_subscription_count() > 0,
+                       what="the sim's state and a matched command subscription")
+
+    def last(self, topic):
+        return self.msgs[topic][-1]
+
+    def joint_stamps(self):
+        return [stamp_ns(m.header.stamp) for m in self.msgs["/joint_states"]]
+
+    def status(self, name):
+        for array in reversed(self.msgs["/diagnostics"]):
+            for status in array.status:
+                if status.name == name:
+                    return status
+        return None
+
+
+def hold(plant: Plant) -> MotorCommand:
+    return plant.hold_command("q_flex")
+
+
+def test_every_topic_publishes_with_the_design_names_fields_and_units(ros):
+    sim = make_sim(ros)
+    rec = Recorder(ros)
+    ros.spin_until(lambda: all(rec.msgs[t] for t in Recorder.TOPICS), what="a message on every topic")
+    plant = sim.plant
+    joints = rec.last("/joint_states")
+    assert list(joints.name) == ["left_hip", "left_knee", "left_ankle", "right_hip", "right_knee", "right_ankle"]
+    np.testing.assert_allclose(joints.position, np.radians([26, -63, 13, 26, -63, 13]), atol=1e-12)   # rad
+    np.testing.assert_allclose(joints.effort, plant.standing["q_flex"].joint_torque, rtol=1e-9, atol=1e-9)  # N m
+    motors = rec.last("/biobiped/motor_states")
+    assert list(motors.name) == [f"{n}_motor" for n in joints.name]
+    for field in ("position", "velocity", "current", "voltage", "torque"):
+        assert len(getattr(motors, field)) == 6
+    np.testing.assert_allclose(motors.position, plant.standing["q_flex"].theta, atol=1e-12)
+    tendons = rec.last("/biobiped/tendon_states")
+    assert list(tendons.name) == ["left_gl_ilio", "left_vas", "left_pl", "left_sol", "left_ta",
+                                  "right_gl_ilio", "right_vas", "right_pl", "right_sol", "right_ta"]
+    assert len(tendons.force) == len(tendons.elongation) == len(tendons.slack) == 10
+    contacts = rec.last("/biobiped/contacts")
+    assert list(contacts.name) == ["left_foot", "right_foot"] and all(contacts.in_contact)
+    weight = plant.total_mass() * 9.81
+    assert sum(f.z for f in contacts.force) == pytest.approx(weight, rel=1e-6)     # N
+    odom = rec.last("/biobiped/base_odometry")
+    assert odom.pose.pose.position.z == pytest.approx(plant.standing["q_flex"].hip_height)   # m
+    assert {s.name for s in rec.last("/diagnostics").status} == {
+        "biobiped_sim: drives", "biobiped_sim: commands", "biobiped_sim: tendons"}
+    assert stamp_ns(rec.last("/clock").clock) == 0
+
+
+def test_lockstep_advances_one_period_per_command_and_never_without(ros):
+    sim = make_sim(ros)
+    rec = Recorder(ros)
+    rec.ready(ros)
+    ros.spin_for(0.3)
+    assert set(rec.joint_stamps()) == {0}, "no command, no progress"
+    command = hold(sim.plant)
+    for k in range(5):
+        rec.commands.publish(msg_from_command(command, k * PERIOD_NS))
+        ros.spin_until(lambda k=k: max(rec.joint_stamps()) == (k + 1) * PERIOD_NS, what=f"state {k + 1}")
+    ros.spin_for(0.3)
+    assert max(rec.joint_stamps()) == 5 * PERIOD_NS
+    assert stamp_ns(rec.last("/clock").clock) == 5 * PERIOD_NS
+    # A command for a period that is over is ignored.
+    rec.commands.publish(msg_from_command(command, 2 * PERIOD_NS))
+    ros.spin_for(0.2)
+    assert max(rec.joint_stamps()) == 5 * PERIOD_NS
+    assert sim.stale == 1
+
+
+@pytest.mark.parametrize("breakage", ["nan", "length", "name", "mode"])
+def test_malformed_commands_are_rejected_and_the_node_lives_on(ros, breakage):
+    sim = make_sim(ros)
+    rec = Recorder(ros)
+    rec.ready(ros)
+    good = msg_from_command(hold(sim.plant), 0)
+    bad = msg_from_command(hold(sim.plant), 0)
+    if breakage == "nan":
+        bad.kp[1] = math.nan
+    elif breakage == "length":
+        bad.voltage = bad.voltage[:4]
+    elif breakage == "name":
+        bad.name[0] = "left_elbow_motor"
+    else:
+        bad.mode = bytes([1, 1, 9, 1, 1, 1])
+    rec.commands.publish(bad)
+    ros.spin_until(lambda: (s := rec.status("biobiped_sim: commands")) is not None and s.level == DiagnosticStatus.WARN,
+                   what="a WARN diagnostics entry for the rejected command")
+    assert sim.rejected == 1
+    assert max(rec.joint_stamps()) == 0, "a rejected command must not advance the sim"
+    rec.commands.publish(good)
+    ros.spin_until(lambda: max(rec.joint_stamps()) == PERIOD_NS, what="the valid command to be executed")
+
+
+def test_realtime_watchdog_zeroes_the_drives_within_the_timeout_and_recovers(ros):
+    timeout = 0.02
+    sim = make_sim(ros, **{"sim.mode": "realtime", "sim.watchdog_timeout": timeout})
+    rec = Recorder(ros)
+    commander = ros.node("commander")
+    sending = {"on": True}
+    command = hold(sim.plant)
+
+    def send():
+        if sending["on"]:
+            rec.commands.publish(msg_from_command(command, 0))
+
+    commander.create_timer(0.004, send)
+    ros.spin_until(lambda: not sim.tripped and len(rec.msgs["/joint_states"]) > 200, what="commanded running")
+    assert np.all(np.abs(rec.last("/biobiped/motor_states").voltage) > 0.01)
+    sending["on"] = False
+    ros.spin_until(lambda: sim.tripped, timeout=5, what="the watchdog to trip")
+    ros.spin_until(lambda: (s := rec.status("biobiped_sim: drives")) is not None and s.level == DiagnosticStatus.ERROR,
+                   what="diagnostics ERROR")
+    values = {kv.key: kv.value for kv in rec.status("biobiped_sim: drives").values}
+    periods = (float(values["last_trip_sim_time"]) - float(values["last_command_sim_time"])) / 1e-3
+    assert periods <= timeout / 1e-3 + 2, "tripped later than one period after the timeout"
+    trip_ns = sim.trip_ns
+    ros.spin_until(lambda: max(rec.joint_stamps()) > trip_ns, what="a state after the trip")
+    after = [m for m in rec.msgs["/biobiped/motor_states"] if stamp_ns(m.header.stamp) > trip_ns]
+    assert all(np.all(np.asarray(m.voltage) == 0.0) for m in after)
+    sending["on"] = True
+    ros.spin_until(lambda: not sim.tripped, what="recovery")
+    ros.spin_until(lambda: rec.status("biobiped_sim: drives").level == DiagnosticStatus.OK, what="diagnostics OK again")
+    n = len(rec.msgs["/biobiped/motor_states"])
+    ros.spin_until(lambda: len(rec.msgs["/biobiped/motor_states"]) > n + 5, what="states after recovery")
+    assert np.any(np.abs(rec.last("/biobiped/motor_states").voltage) > 0.01)
+
+
+def test_reset_and_pause_services(ros):
+    sim = make_sim(ros)
+    rec = Recorder(ros)
+    client = rec.node.create_client(ResetToKeyframe, "/sim_node/reset")
+    pause = rec.node.create_client(SetBool, "/sim_node/set_paused")
+    ros.spin_until(lambda: client.service_is_ready() and pause.service_is_ready(), what="services")
+    rec.ready(ros)
+    command = hold(sim.plant)
+    rec.commands.publish(msg_from_command(command, 0))
+    ros.spin_until(lambda: max(rec.joint_stamps()) == PERIOD_NS, what="one step")
+    future = pause.call_async(SetBool.Request(data=True))
+    ros.spin_until(future.done, what="pause")
+    rec.commands.publish(msg_from_command(command, PERIOD_NS))
+    ros.spin_for(0.2)
+    assert max(rec.joint_stamps()) == PERIOD_NS, "paused: no progress"
+    future = pause.call_async(SetBool.Request(data=False))
+    ros.spin_until(future.done, what="resume")
+    ros.spin_until(lambda: max(rec.joint_stamps()) == 2 * PERIOD_NS, what="the held command to run on resume")
+    future = client.call_async(ResetToKeyframe.Request(keyframe="q_ex"))
+    ros.spin_until(future.done, what="reset")
+    assert future.result().success
+    ros.spin_until(lambda: rec.joint_stamps()[-1] == 0, what="state at t = 0")
+    np.testing.assert_allclose(rec.last("/joint_states").position, np.radians([13, -26, -13] * 2), atol=1e-12)
+    future = client.call_async(ResetToKeyframe.Request(keyframe="sitting"))
+    ros.spin_until(future.done, what="reset reply")
+    assert not future.result().success and "valid: q_flex, q_ex" in future.result().message
+
+
+@pytest.mark.parametrize("name, value, pattern", [
+    ("structures.vas.stiffness", -1.0, r"parameter: structures\.vas\.stiffness: -1\.0 is out of range"),
+    ("sim.mode", "fast", r"parameter sim\.mode: 'fast' is not valid; valid: one of 'lockstep', 'realtime', 'free'"),
+    ("simulation.physics_step", 3e-4, r"integer multiple"),
+    ("structures.vas.attachment", "four", r"structures\.vas\.attachment: expected a int"),
+])
+def test_a_bad_parameter_fails_start_up_with_a_clear_message(ros, name, value, pattern):
+    with pytest.raises(ConfigError, match=pattern):
+        SimNode(context=ros.context, parameter_overrides=[Parameter(name, value=value)])
+
+
+def run_lockstep(ros, periods: int):
+    """Closes the loop through sim_node with a scripted commander; returns joint_states and commands."""
+    sim = make_sim(ros)
+    node = ros.node("scripted")
+    log, sent = [], []
+    pub = node.create_publisher(MotorCommands, "/biobiped/motor_commands", COMMAND_QOS)
+    plant_cfg = load_plant_config()
+    pose = Plant(plant_cfg).standing["q_flex"]
+    kp = np.array([200.0, 30, 30, 200, 30, 30])
+    kd = np.array([50.0, 8, 4, 50, 8, 4])
+    names = sim.plant.index.motor_names
+
+    def on_state(msg):
+        ns = stamp_ns(msg.header.stamp)
+        if log and ns == stamp_ns(log[-1].header.stamp):
+            return          # a republished copy
+        log.append(msg)
+        k = ns // PERIOD_NS
+        if k >= periods:
+            return
+        target = pose.theta + 0.3 * np.sin(2 * np.pi * 2.0 * k * 1e-3) * np.array([1, 1, 1, -1, -1, -1])
+        command = MotorCommand.impedance(names, target, 0.0, kp, kd, pose.voltage)
+        sent.append(command)
+        pub.publish(msg_from_command(command, ns))
+
+    node.create_subscription(JointState, "/joint_states", on_state, STATE_QOS)
+    ros.spin_until(lambda: pub.get_subscription_count() > 0, what="the command link")
+    ros.spin_until(lambda: len(log) > periods, timeout=60, what=f"{periods} lockstep periods")
+    ros.executor.remove_node(sim)
+    ros.nodes.remove(sim)
+    sim.destroy_node()
+    ros.executor.remove_node(node)
+    ros.nodes.remove(node)
+    node.destroy_node()
+    return np.array([np.concatenate([m.position, m.velocity, m.effort]) for m in log]), sent
+
+
+def test_lockstep_is_deterministic_and_equals_the_plant_in_process(ros):
+    periods = 300
+    first, sent = run_lockstep(ros, periods)
+    second, _ = run_lockstep(ros, periods)
+    assert np.array_equal(first, second), "two lockstep runs differ"
+    plant = Plant(load_plant_config())
+    plant.reset("q_flex")
+    direct = [np.concatenate([plant.joint_positions(), plant.joint_velocities(), plant.elastic_joint_torques()])]
+    for command in sent:
+        plant.set_command(command)
+        plant.advance()
+        direct.append(np.concatenate([plant.joint_positions(), plant.joint_velocities(), plant.elastic_joint_torques()]))
+    assert np.array_equal(first, np.array(direct)), "the ROS path differs from the in-process plant"
+    assert np.ptp(first[:, 1]) > 0.01, "the knee must actually move"
+
+
+def test_the_installed_executable_runs_as_ros2_run_would_start_it(ros, tmp_path):
+    from test_packages import ros2_run_path
+
+    params = tmp_path / "params.yaml"
+    params.write_text("sim_node:\n  ros__parameters:\n    sim:\n      mode: free\n")
+    exe = ros2_run_path("biobiped_sim", "sim_node")
+    proc = subprocess.Popen([str(exe), "--ros-args", "--params-file", str(params)],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=os.environ.copy())
+    try:
+        rec = Recorder(ros)
+        ros.spin_until(lambda: len(rec.msgs["/joint_states"]) > 50 and rec.msgs["/biobiped/contacts"],
+                       timeout=60, what="topics from the sim_node process")
+        stamps = rec.joint_stamps()
+        assert stamps == sorted(stamps) and stamps[-1] > stamps[0], "free mode: sim time runs"
+    finally:
+        proc.terminate()
+        out, _ = proc.communicate(timeout=20)
+    assert "sim_node: free" in out
+
+
+def test_the_executable_refuses_a_bad_parameter(tmp_path):
+    from test_packages import ros2_run_path
+
+    params = tmp_path / "params.yaml"
+    params.write_text("sim_node:\n  ros__parameters:\n    motor:\n      gear_ratio: -3.0\n")
+    out = subprocess.run([str(ros2_run_path("biobiped_sim", "sim_node")), "--ros-args", "--params-file", str(params)],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2
+    assert "motor.gear_ratio: -3.0 is out of range; valid: in [1.0, 1000.0]" in out.stderr
