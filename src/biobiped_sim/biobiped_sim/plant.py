@@ -202,7 +202,7 @@ class Plant:
                 raise CommandError(f"motor command field '{field}' has {value.size} values for "
                                    f"{len(names)} motors; it must have one per name")
             arrays[field] = value
-        bad_mode = ~np.isin(arrays["mode"], (VOLTAGE, IMPEDANCE))
+        bad_mode = (arrays["mode"] != VOLTAGE) & (arrays["mode"] != IMPEDANCE)
         if np.any(bad_mode):
             i = int(np.flatnonzero(bad_mode)[0])
             raise CommandError(f"motor {names[i]!r}: unknown mode {int(arrays['mode'][i])}; "
@@ -289,10 +289,11 @@ class Plant:
         d = self.data
         if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
             raise PlantDiverged(f"non-finite state at t = {d.time:.6f} s")
-        for i, w in enumerate(d.warning):
-            if w.number:
-                raise PlantDiverged(f"MuJoCo warning {mujoco.mjtWarning(i).name} ({w.number}x) by "
-                                    f"t = {d.time:.6f} s")
+        counts = d.warning.number          # one array (iterating d.warning costs ~80 us)
+        if counts.any():
+            i = int(counts.nonzero()[0][0])
+            raise PlantDiverged(f"MuJoCo warning {mujoco.mjtWarning(i).name} ({int(counts[i])}x) by "
+                                f"t = {d.time:.6f} s")
 
     # ------------------------------------------------------------------ reading
     @property

@@ -131,12 +131,13 @@ class SimNode(Node):
         ns = self.now_ns
         m = self.messages
         self.pub_clock.publish(m.clock(ns))
+        # What a controller reads first, joint states last of those (a lockstep controller acts on
+        # them); then what only recorders read, while the controller computes.
         self.pub_motors.publish(m.motor_states(ns))
+        self.pub_joints.publish(m.joint_states(ns))
         self.pub_tendons.publish(m.tendon_states(ns))
         self.pub_contacts.publish(m.contacts(ns))
         self.pub_odometry.publish(m.base_odometry(ns))
-        # Joint states last: a lockstep controller waits for them, and by then the rest is out.
-        self.pub_joints.publish(m.joint_states(ns))
         self.last_idle_publish = time.monotonic()
 
     def advance(self) -> bool:
