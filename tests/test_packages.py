@@ -80,3 +80,13 @@ def test_pure_modules_import_without_mujoco():
     code = ("import sys; import biobiped_sim.actuation, biobiped_sim.motor, biobiped_sim.config; "
             "assert 'mujoco' not in sys.modules and 'rclpy' not in sys.modules")
     subprocess.run([sys.executable, "-c", code], check=True, timeout=60)
+
+
+def test_biobiped_run_resolves_like_ros2_run():
+    cli = [sys.executable, "-m", "biobiped_bringup.cli", "run"]
+    out = subprocess.run(cli + ["biobiped_sim", "model_info"], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0 and "standing q_ex" in out.stdout
+    out = subprocess.run(cli + ["biobiped_sim", "sim_nod"], capture_output=True, text=True, timeout=60)
+    assert out.returncode != 0 and "no executable 'sim_nod' in package 'biobiped_sim'; found: model_info, sim_node" in out.stderr
+    out = subprocess.run(cli + ["biobiped_simm", "sim_node"], capture_output=True, text=True, timeout=60)
+    assert out.returncode != 0 and "package 'biobiped_simm' not found" in out.stderr
