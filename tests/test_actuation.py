@@ -95,7 +95,8 @@ def test_inverse_reports_a_usea_that_would_have_to_push(config):
     tau = np.array([0.0, -50.0, 0.0, 0.0, 0.0, 20.0])   # knee flexion asked of VAS, dorsiflexion of SOL
     inv = actuation.inverse(q, tau)
     assert inv.push.tolist() == [False, True, False, False, False, True]
-    assert inv.tension[1] == 0.0 and inv.tension[5] == 0.0
+    assert inv.tension[1] < 0.0 and inv.tension[5] < 0.0       # the push that would be needed
+    assert inv.motor_load[1] == 0.0 and inv.motor_load[5] == 0.0   # theta leaves the cable just taut
 
 
 def test_vectorized_equals_elementwise(config):

@@ -184,7 +184,7 @@ class LegActuation:
             push[..., joint] = required < 0.0
             force = np.maximum(required, 0.0)
             theta[..., joint] = (force / path.stiffness - self.length(name, q_leg) + path.rest_length) / self.spool_radius
-            tension[..., joint] = force
+            tension[..., joint] = required
         return InverseResult(theta, self.motor_load_torques(q_leg, theta), tension, push)
 
 
@@ -194,7 +194,7 @@ class InverseResult:
 
     theta: np.ndarray          # motor angles [rad]
     motor_load: np.ndarray     # tau_e,M [N m]
-    tension: np.ndarray        # u-SEA cable tension [N] (NaN for the b-SEA)
+    tension: np.ndarray        # u-SEA cable tension asked for [N]: negative = a push (NaN for the b-SEA)
     push: np.ndarray           # True where a u-SEA would have to push
 
 

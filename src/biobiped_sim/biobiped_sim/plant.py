@@ -88,9 +88,20 @@ class TendonState:
 class Plant:
     """BioBiped1 on its rig, stepped at the physics rate and read per control period."""
 
-    def __init__(self, config: PlantConfig):
+    def __init__(self, config: PlantConfig, rigid: bool = False):
+        """Builds the plant.
+
+        Args:
+            config: The plant configuration.
+            rigid: The paper's rigid model (Step 1): same bodies, masses and contact, but every
+                elastic structure removed; the joints are driven by :meth:`set_joint_pd` instead,
+                and :meth:`elastic_joint_torques` reports the torques that PD applies.
+        """
         self.config = config
+        self.rigid = rigid
         self.model, self.index, self.standing = compile_model(config)
+        if rigid:
+            self.model.tendon_stiffness[:] = 0.0
         self.data = mujoco.MjData(self.model)
         self.motor = MotorModel(config.motor)
         self.actuation = Actuation(config)
@@ -127,6 +138,10 @@ class Plant:
         self._contact_force = np.zeros((len(idx.contact_site), 3))
         self._usea_tension = np.zeros(len(idx.usea_names))
         self._pending_contact_state = None
+        self._joint_pd = None
+        self._joint_qfrc = np.zeros(self.model.nv)
+        self._torque_sum = np.zeros(len(idx.motor_names))
+        self._period_torque = np.zeros(len(idx.motor_names))
         self._prepared = False
         self.electrical_energy = 0.0
         self.reset("q_flex")
@@ -139,6 +154,8 @@ class Plant:
             names = [self.model.key(i).name for i in range(self.model.nkey)]
             raise KeyError(f"unknown keyframe {keyframe!r}; valid: {', '.join(names)}")
         mujoco.mj_resetDataKeyframe(self.model, self.data, key)
+        self._joint_pd = None
+        self._joint_qfrc[:] = 0.0
         self.data.time = 0.0
         self.contact.reset()
         if keyframe in self.standing:
@@ -166,6 +183,16 @@ class Plant:
             d.qvel[idx.base_dof] = base_velocity
         self._prepared = False
         self._prepare()
+
+    def set_joint_pd(self, position: np.ndarray, velocity: np.ndarray, kp: np.ndarray, kd: np.ndarray,
+                     feedforward: np.ndarray | float = 0.0) -> None:
+        """Rigid model only: joint torques tau = ff + kp (q_d - q) + kd (q_dot_d - q_dot), evaluated
+        every physics step (like a drive), held until the next call. Units N m/rad, N m s/rad."""
+        if not self.rigid:
+            raise RuntimeError("set_joint_pd drives the rigid model's joints; build Plant(config, rigid=True)")
+        self._joint_pd = tuple(np.broadcast_to(np.asarray(a, float), (6,)).copy()
+                               for a in (position, velocity, kp, kd, feedforward))
+        self._prepared = False
 
     def hold_command(self, keyframe: str = "q_flex") -> MotorCommand:
         """Impedance command holding a standing keyframe: its motor angles, the paper's PD gains,
@@ -238,6 +265,8 @@ class Plant:
         # u-SEA cables: MuJoCo's path length and moment arms, the shared cable law.
         tension = cable_tension(d.ten_length[idx.usea_tendon], self._usea_rest, self._usea_stiffness,
                                 self._spool * d.qpos[self._usea_motor_qpos])
+        if self.rigid:
+            tension = tension * 0.0
         self._usea_tension = tension
         # generalized force of a cable: -F dL/dq
         self._usea_qfrc = -np.bincount(self._usea_jac_cols,
@@ -254,7 +283,11 @@ class Plant:
             for i, body in enumerate(self._contact_bodies):
                 if force[i, 2] != 0.0:
                     mujoco.mj_applyFT(m, d, force[i], self._zero3, pos[i], body, self._contact_qfrc)
-        d.qfrc_applied[:] = self._usea_qfrc + self._contact_qfrc
+        if self._joint_pd is not None:
+            q_d, qd_d, kp, kd, ff = self._joint_pd
+            dof = idx.joint_dof
+            self._joint_qfrc[dof] = ff + kp * (q_d - d.qpos[idx.joint_qpos]) + kd * (qd_d - d.qvel[dof])
+        d.qfrc_applied[:] = self._usea_qfrc + self._contact_qfrc + self._joint_qfrc
         self._prepared = True
 
     def step(self) -> None:
@@ -270,7 +303,9 @@ class Plant:
         idx = self.index
         drive = d.actuator_force[idx.drive_actuator]
         voltage = drive / self._g_per_volt
-        current = (drive + d.actuator_force[idx.emf_actuator]) / self.motor.torque_per_amp
+        torque = drive + d.actuator_force[idx.emf_actuator]
+        self._torque_sum += torque
+        current = torque / self.motor.torque_per_amp
         self.electrical_energy += float(voltage @ current) * self.dt
 
     def advance(self, periods: int = 1) -> None:
@@ -279,8 +314,10 @@ class Plant:
         Raises:
             PlantDiverged: the state became non-finite or MuJoCo raised a warning.
         """
+        self._torque_sum[:] = 0.0
         for _ in range(periods * self.substeps):
             self.step()
+        self._period_torque = self._torque_sum / (periods * self.substeps)
         self._prepare()
         self.check()
 
@@ -311,7 +348,7 @@ class Plant:
     def elastic_joint_torques(self) -> np.ndarray:
         """tau_e,J (6,): what all elastic structures apply to the joints now [N m]."""
         dof = self.index.joint_dof
-        return self.data.qfrc_passive[dof] + self._usea_qfrc[dof]
+        return self.data.qfrc_passive[dof] + self._usea_qfrc[dof] + self._joint_qfrc[dof]
 
     def motor_positions(self) -> np.ndarray:
         """theta (6,), output side [rad]."""
@@ -335,6 +372,11 @@ class Plant:
     def motor_torques(self) -> np.ndarray:
         """Output-side motor torques n_g k_t i [N m]."""
         return self.motor.torque_per_amp * self.motor_currents()
+
+    def mean_motor_torques(self) -> np.ndarray:
+        """Output-side motor torques averaged over the last :meth:`advance` [N m]: what the drive
+        delivered over the period (the instantaneous value jumps when a new command arrives)."""
+        return self._period_torque.copy()
 
     def motor_loads(self) -> np.ndarray:
         """tau_e,M (6,): the transmission torque the elastic structures put on each motor [N m]."""

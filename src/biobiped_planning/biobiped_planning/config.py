@@ -1,0 +1,51 @@
+"""Planning parameters (``planning.*`` in the ``planning_node`` section of the params file)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+from biobiped_sim.params import param
+
+
+@dataclasses.dataclass(frozen=True)
+class JointPD:
+    kp: float = param(unit="N m/rad", low=0.0, high=1e5)
+    kd: float = param(unit="N m s/rad", low=0.0, high=1e4)
+
+
+@dataclasses.dataclass(frozen=True)
+class Step1:
+    """The rigid model's low-gain joint PD (paper Step 1)."""
+
+    hip: JointPD = param(JointPD(kp=150.0, kd=3.0))
+    knee: JointPD = param(JointPD(kp=150.0, kd=3.0))
+    ankle: JointPD = param(JointPD(kp=80.0, kd=1.5))
+    keyframe: str = param("q_flex", choices=("q_flex", "q_ex"), doc="initial state of the rollout")
+
+
+@dataclasses.dataclass(frozen=True)
+class Filtering:
+    """Zero-phase (forward-backward Butterworth) low-pass filters of Step 2."""
+
+    order: int = param(2, low=1, high=8, doc="per pass; forward-backward doubles it")
+    input_cutoff: float = param(25.0, unit="Hz", low=0.0, high=1e4,
+                                doc="on q_hat and tau_hat before the inverse; 0 = no filter")
+    output_cutoff: float = param(20.0, unit="Hz", low=0.0, high=1e4,
+                                 doc="on theta_d before it is differentiated; 0 = no filter")
+
+
+@dataclasses.dataclass(frozen=True)
+class Excitation:
+    """The paper's open-loop sinusoidal motor excitation (§4)."""
+
+    frequency: float = param(2.0, unit="Hz", low=0.01, high=50.0, doc="f0")
+    cycles: int = param(10, low=1, high=100000)
+
+
+@dataclasses.dataclass(frozen=True)
+class PlanningConfig:
+    step1: Step1 = param(Step1())
+    filtering: Filtering = param(Filtering())
+    excitation: Excitation = param(Excitation())
+    on_violation: str = param("clamp", choices=("clamp", "fail"),
+                              doc="a u-SEA that would push, or a voltage beyond the supply: clamp and report, or fail")

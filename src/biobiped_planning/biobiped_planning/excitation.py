@@ -1,0 +1,38 @@
+"""The paper's open-loop excitation (§4): sinusoidal motor positions between two postures.
+
+1. The gravity-compensating motor positions of q_flex and q_ex are the standing equilibria of
+   the plant (:mod:`biobiped_sim.statics`: hip height from the contact law's vertical balance, joint
+   torques from MuJoCo's gravity and contact Jacobians, motor angles from the inverse actuation,
+   eqs. 5-8). They are the plant's keyframes.
+2. Per motor y = A sin(w t + phi) + B with A = (theta_ex - theta_flex) / 2,
+   B = (theta_ex + theta_flex) / 2, w = 2 pi f0 and phi = -pi/2, so the motion starts at rest in
+   q_flex's motor positions and reaches q_ex's half a period later.
+The controller tracks it with PD only (no model feedforward): that is the baseline.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from biobiped_sim.plant import Plant
+
+from biobiped_planning.trajectory import MotorTrajectory
+
+
+def excitation(plant: Plant, frequency: float, cycles: int) -> MotorTrajectory:
+    """The excitation motor trajectory for ``cycles`` periods at ``frequency`` [Hz], sampled at the
+    plant's control period."""
+    flex, ex = plant.standing["q_flex"], plant.standing["q_ex"]
+    period = plant.control_period
+    t = np.arange(int(round(cycles / frequency / period)) + 1) * period
+    amplitude = (ex.theta - flex.theta) / 2
+    offset = (ex.theta + flex.theta) / 2
+    w = 2 * np.pi * frequency
+    phase = w * t[:, None] - np.pi / 2
+    position = amplitude * np.sin(phase) + offset
+    velocity = amplitude * w * np.cos(phase)
+    acceleration = -amplitude * w**2 * np.sin(phase)
+    q_amp, q_off = (ex.q - flex.q) / 2, (ex.q + flex.q) / 2
+    joint = q_amp * np.sin(phase) + q_off
+    zero = np.zeros_like(position)
+    return MotorTrajectory("excitation", t, position, velocity, acceleration, zero, zero, zero, joint, zero)

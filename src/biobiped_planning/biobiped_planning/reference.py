@@ -1,0 +1,188 @@
+"""Joint reference trajectories q_d(t): from a sinusoid spec, a CSV file, or a recorded bag.
+
+A reference is sampled at increasing times with one column per joint, in the stack's joint order
+(``left_hip ... right_ankle``). A bag reference also carries the recorded elastic joint torques
+(``/joint_states`` efforts = tau_e,J): the paper's own route, Step 2 straight on the excitation
+run, skipping Step 1.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import pathlib
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from biobiped_sim.config import joint_names
+
+
+class ReferenceError(ValueError):
+    """A reference is malformed; the message says what and where."""
+
+
+@dataclasses.dataclass(frozen=True)
+class JointReference:
+    """q(t) for the six joints, optionally with the measured tau_e,J(t)."""
+
+    time: np.ndarray                  # (N,) [s], strictly increasing
+    position: np.ndarray              # (N, 6) [rad]
+    torque: np.ndarray | None = None  # (N, 6) [N m], tau_e,J where known (bags)
+    source: str = ""
+
+    def __post_init__(self) -> None:
+        validate(self.time, self.position, self.torque, self.source or "reference")
+
+    @property
+    def duration(self) -> float:
+        return float(self.time[-1] - self.time[0])
+
+    @property
+    def sample_period(self) -> float:
+        return float(np.median(np.diff(self.time)))
+
+
+def validate(time: np.ndarray, position: np.ndarray, torque: np.ndarray | None, where: str) -> None:
+    """Checks shape, finiteness and monotonic time; raises :class:`ReferenceError` naming the spot."""
+    time = np.asarray(time)
+    position = np.asarray(position)
+    if time.ndim != 1 or position.shape != (time.size, 6):
+        raise ReferenceError(f"{where}: expected {time.size} samples of 6 joints, got positions of shape "
+                             f"{position.shape}")
+    if time.size < 2:
+        raise ReferenceError(f"{where}: needs at least 2 samples, got {time.size}")
+    bad_t = ~np.isfinite(time)
+    if bad_t.any():
+        raise ReferenceError(f"{where}: time is not finite at sample {int(np.flatnonzero(bad_t)[0])}")
+    step = np.diff(time)
+    if np.any(step <= 0):
+        i = int(np.flatnonzero(step <= 0)[0])
+        raise ReferenceError(f"{where}: time is not increasing at sample {i + 1} "
+                             f"(t = {time[i + 1]!r} s after {time[i]!r} s)")
+    for name, values in (("position", position), ("torque", torque)):
+        if values is None:
+            continue
+        bad = ~np.isfinite(np.asarray(values, float))
+        if bad.any():
+            k, j = (int(x[0]) for x in np.nonzero(bad))
+            raise ReferenceError(f"{where}: {name} of joint {joint_names()[j]} is {float(values[k, j])!r} "
+                                 f"at sample {k} (t = {time[k]:.6f} s)")
+
+
+def resample(reference: JointReference, period: float) -> JointReference:
+    """The reference at a uniform ``period`` [s] (linear interpolation), from its first sample."""
+    t = reference.time[0] + np.arange(int(np.floor(reference.duration / period + 1e-9)) + 1) * period
+    pos = np.stack([np.interp(t, reference.time, reference.position[:, j]) for j in range(6)], -1)
+    tau = None if reference.torque is None else \
+        np.stack([np.interp(t, reference.time, reference.torque[:, j]) for j in range(6)], -1)
+    return JointReference(t - t[0], pos, tau, reference.source)
+
+
+def sinusoid(flex: Sequence[float], ex: Sequence[float], frequency: float, duration: float,
+             period: float, start_flexed: bool = True) -> JointReference:
+    """q(t) = A sin(w t + phi) + B per joint between two postures (both legs alike) [rad].
+
+    A = (q_ex - q_flex)/2, B = (q_ex + q_flex)/2, w = 2 pi f; phi = -pi/2 starts in q_flex.
+    """
+    flex, ex = np.asarray(flex, float), np.asarray(ex, float)
+    if flex.shape == (3,):
+        flex, ex = np.tile(flex, 2), np.tile(ex, 2)
+    t = np.arange(int(round(duration / period)) + 1) * period
+    phase = -np.pi / 2 if start_flexed else np.pi / 2
+    q = (ex - flex) / 2 * np.sin(2 * np.pi * frequency * t + phase)[:, None] + (ex + flex) / 2
+    return JointReference(t, q, None, f"sinusoid {frequency:g} Hz")
+
+
+def from_spec(spec: Mapping, period: float) -> JointReference:
+    """A sinusoid from a YAML mapping: ``{flex_deg: [h, k, a], ex_deg: [h, k, a], frequency: Hz,
+    duration: s}``."""
+    known = {"flex_deg", "ex_deg", "frequency", "duration"}
+    unknown = set(spec) - known
+    if unknown:
+        raise ReferenceError(f"sinusoid spec: unknown key {sorted(unknown)[0]!r}; valid: {', '.join(sorted(known))}")
+    missing = known - set(spec)
+    if missing:
+        raise ReferenceError(f"sinusoid spec: missing key {sorted(missing)[0]!r}")
+    try:
+        flex = np.radians(np.asarray(spec["flex_deg"], float))
+        ex = np.radians(np.asarray(spec["ex_deg"], float))
+        frequency, duration = float(spec["frequency"]), float(spec["duration"])
+    except (TypeError, ValueError) as err:
+        raise ReferenceError(f"sinusoid spec: {err}") from None
+    if flex.shape != (3,) or ex.shape != (3,):
+        raise ReferenceError("sinusoid spec: flex_deg and ex_deg need 3 angles (hip, knee, ankle)")
+    if not (frequency > 0 and duration > 0):
+        raise ReferenceError(f"sinusoid spec: frequency and duration must be positive, got {frequency}, {duration}")
+    return sinusoid(flex, ex, frequency, duration, period)
+
+
+def from_csv(path: str | pathlib.Path) -> JointReference:
+    """CSV with a header ``t`` plus one column per joint (any order, names as ``joint_names()``),
+    angles in rad; ``*_deg`` column names are read as degrees."""
+    path = pathlib.Path(path)
+    try:
+        with path.open(newline="") as f:
+            rows = list(csv.reader(f))
+    except OSError as err:
+        raise ReferenceError(f"{path}: {err.strerror}") from None
+    if len(rows) < 2:
+        raise ReferenceError(f"{path}: needs a header and at least one row")
+    header = [h.strip() for h in rows[0]]
+    if header[0] != "t":
+        raise ReferenceError(f"{path}: the first column must be 't' (time in s), got {header[0]!r}")
+    columns = {}
+    for k, name in enumerate(header[1:], start=1):
+        base, deg = (name[:-4], True) if name.endswith("_deg") else (name, False)
+        if base not in joint_names():
+            raise ReferenceError(f"{path}: unknown joint column {name!r}; valid: {', '.join(joint_names())}")
+        columns[base] = (k, deg)
+    missing = [j for j in joint_names() if j not in columns]
+    if missing:
+        raise ReferenceError(f"{path}: missing joint column(s) {', '.join(missing)}")
+    data = np.full((len(rows) - 1, len(header)), np.nan)
+    for r, row in enumerate(rows[1:]):
+        if len(row) != len(header):
+            raise ReferenceError(f"{path}: line {r + 2} has {len(row)} values, the header {len(header)}")
+        for c, value in enumerate(row):
+            try:
+                data[r, c] = float(value)
+            except ValueError:
+                raise ReferenceError(f"{path}: line {r + 2}, column {header[c]!r}: {value!r} is not a number") from None
+    q = np.stack([data[:, columns[j][0]] * (np.pi / 180 if columns[j][1] else 1.0) for j in joint_names()], -1)
+    return JointReference(data[:, 0], q, None, str(path))
+
+
+def from_bag(path: str | pathlib.Path, topic: str = "/joint_states") -> JointReference:
+    """q and tau_e,J from a bag's ``/joint_states`` (positions and efforts), by joint name."""
+    from rosbags.highlevel import AnyReader  # noqa: PLC0415
+
+    path = pathlib.Path(path)
+    times, positions, efforts = [], [], []
+    try:
+        with AnyReader([path]) as reader:
+            connections = [c for c in reader.connections if c.topic == topic]
+            if not connections:
+                raise ReferenceError(f"{path}: no topic {topic!r}; it has "
+                                     f"{', '.join(sorted({c.topic for c in reader.connections}))}")
+            for connection, _, raw in reader.messages(connections=connections):
+                msg = reader.deserialize(raw, connection.msgtype)
+                names = list(msg.name)
+                try:
+                    order = [names.index(j) for j in joint_names()]
+                except ValueError:
+                    raise ReferenceError(f"{path}: {topic} lacks joint(s) "
+                                         f"{', '.join(j for j in joint_names() if j not in names)}") from None
+                stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+                if times and stamp == times[-1]:
+                    continue    # a republished state
+                times.append(stamp)
+                positions.append(np.asarray(msg.position)[order])
+                efforts.append(np.asarray(msg.effort)[order] if len(msg.effort) == len(names) else np.full(6, np.nan))
+    except ReferenceError:
+        raise
+    except Exception as err:  # noqa: BLE001  (rosbags raises many kinds for unreadable bags)
+        raise ReferenceError(f"{path}: cannot read the bag: {err}") from None
+    if not times:
+        raise ReferenceError(f"{path}: {topic} has no messages")
+    return JointReference(np.asarray(times), np.asarray(positions), np.asarray(efforts), str(path))

@@ -1,0 +1,98 @@
+"""The planned motor trajectory (the result of Step 2, or the excitation pattern), with a file form.
+
+Arrays are sampled at ``time`` (uniform, the control period), one column per motor in the stack's
+motor order. Saved as ``.npz`` (numpy's zip of arrays), loaded back identical.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import pathlib
+
+import numpy as np
+
+from biobiped_sim.config import joint_names, motor_names
+
+ARRAYS = ("time", "position", "velocity", "acceleration", "torque", "feedforward_voltage",
+          "feedforward_current", "joint_position", "joint_torque")
+
+
+class TrajectoryError(ValueError):
+    """A trajectory file or message is malformed."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Violation:
+    """A span of time in which a plan could not be met as computed."""
+
+    kind: str            # "push" (u-SEA would have to push) or "voltage" (beyond the supply)
+    name: str            # joint or motor
+    start: float         # [s]
+    end: float           # [s]
+    worst: float         # most negative required tension [N], or largest |u| [V]
+
+    def __str__(self) -> str:
+        unit = "N" if self.kind == "push" else "V"
+        what = "u-SEA would have to push" if self.kind == "push" else "voltage beyond the supply"
+        return f"{self.name}: {what} from {self.start:.3f} s to {self.end:.3f} s (worst {self.worst:.3g} {unit})"
+
+
+@dataclasses.dataclass(frozen=True)
+class MotorTrajectory:
+    """theta_d, its derivatives, tau_m,d and the feedforward, per motor, over time."""
+
+    kind: str                          # "model_based" or "excitation"
+    time: np.ndarray                   # (N,) [s]
+    position: np.ndarray               # theta_d (N, 6) [rad]
+    velocity: np.ndarray               # [rad/s]
+    acceleration: np.ndarray           # [rad/s^2]
+    torque: np.ndarray                 # tau_m,d, output side [N m]
+    feedforward_voltage: np.ndarray    # u_ff [V]
+    feedforward_current: np.ndarray    # i_d [A]
+    joint_position: np.ndarray         # q_hat it came from (N, 6) [rad]
+    joint_torque: np.ndarray           # tau_hat_e,J it came from (N, 6) [N m]
+    violations: tuple[Violation, ...] = ()
+    motor_names: tuple[str, ...] = dataclasses.field(default_factory=motor_names)
+    joint_names: tuple[str, ...] = dataclasses.field(default_factory=joint_names)
+
+    def __post_init__(self) -> None:
+        n = np.asarray(self.time).shape[0]
+        for name in ARRAYS[1:]:
+            shape = np.asarray(getattr(self, name)).shape
+            if shape != (n, 6):
+                raise TrajectoryError(f"trajectory {name}: shape {shape}, expected ({n}, 6)")
+            if not np.all(np.isfinite(getattr(self, name))):
+                raise TrajectoryError(f"trajectory {name}: contains a non-finite value")
+        if n < 2 or np.any(np.diff(self.time) <= 0):
+            raise TrajectoryError("trajectory time must be increasing with at least 2 samples")
+
+    @property
+    def sample_period(self) -> float:
+        return float(self.time[1] - self.time[0])
+
+    @property
+    def duration(self) -> float:
+        return float(self.time[-1] - self.time[0])
+
+    def save(self, path: str | pathlib.Path) -> pathlib.Path:
+        path = pathlib.Path(path)
+        meta = {"kind": self.kind, "motor_names": list(self.motor_names), "joint_names": list(self.joint_names),
+                "violations": [dataclasses.asdict(v) for v in self.violations], "format": 1}
+        with path.open("wb") as f:
+            np.savez(f, meta=np.array(json.dumps(meta)), **{a: getattr(self, a) for a in ARRAYS})
+        return path
+
+    @classmethod
+    def load(cls, path: str | pathlib.Path) -> MotorTrajectory:
+        path = pathlib.Path(path)
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                meta = json.loads(str(data["meta"]))
+                arrays = {a: data[a] for a in ARRAYS}
+        except FileNotFoundError:
+            raise TrajectoryError(f"{path}: no such trajectory file") from None
+        except (KeyError, ValueError, OSError) as err:
+            raise TrajectoryError(f"{path}: not a trajectory file ({err})") from None
+        return cls(kind=meta["kind"], violations=tuple(Violation(**v) for v in meta["violations"]),
+                   motor_names=tuple(meta["motor_names"]), joint_names=tuple(meta["joint_names"]), **arrays)

@@ -1,0 +1,227 @@
+"""Planning: excitation, Step 1, Step 2, references, trajectory files."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from scipy import signal
+
+from biobiped_planning.config import PlanningConfig
+from biobiped_planning.excitation import excitation
+from biobiped_planning.filtering import FilterError, lowpass
+from biobiped_planning.reference import JointReference, ReferenceError, from_bag, from_csv, from_spec, sinusoid
+from biobiped_planning.steps import PlanningError, plan, step1, step2
+from biobiped_planning.trajectory import MotorTrajectory, TrajectoryError
+from biobiped_sim.config import joint_names
+from biobiped_sim.plant import MotorCommand, Plant
+
+
+def with_filter(planning: PlanningConfig, cutoff: float) -> PlanningConfig:
+    return dataclasses.replace(planning, filtering=dataclasses.replace(planning.filtering, input_cutoff=cutoff,
+                                                                         output_cutoff=cutoff))
+
+
+@pytest.fixture(scope="module")
+def excitation_run(config):
+    """Two cycles of the open-loop excitation on the elastic plant, PD only, with ground contact:
+    per control period q, tau_e,J, theta (at the sample) and the mean motor torque over the period."""
+    plant = Plant(config)
+    plant.reset("q_flex")
+    pattern = excitation(plant, 2.0, 2)
+    kp, kd = plant.gains()
+    names = plant.index.motor_names
+    q, tau, theta, torque, grf = [], [], [], [], []
+    for k in range(pattern.time.size):
+        q.append(plant.joint_positions())
+        tau.append(plant.elastic_joint_torques())
+        theta.append(plant.motor_positions())
+        grf.append(plant.foot_forces()[1][:, 2].sum())
+        plant.set_command(MotorCommand.impedance(names, pattern.position[k], pattern.velocity[k], kp, kd, 0.0))
+        plant.advance()
+        torque.append(plant.mean_motor_torques())
+    return dict(time=pattern.time, q=np.array(q), tau=np.array(tau), theta=np.array(theta),
+                torque=np.array(torque), grf=np.array(grf), plant=plant)
+
+
+def test_inverse_round_trip_recovers_the_applied_motor_angles_and_torques(config, excitation_run):
+    run = excitation_run
+    assert run["grf"].min() > 1.0 and np.ptp(run["grf"]) > 50.0, "a motion with real ground contact"
+    reference = JointReference(run["time"], run["q"], run["tau"], "excitation run")
+    # Unfiltered, Step 2 inverts the simulator's own forces: theta comes back to rounding error
+    # wherever the u-SEA cable is taut (a slack cable leaves theta undetermined).
+    exact = step2(reference, config, with_filter(PlanningConfig(), 0.0))
+    loads = run["plant"].actuation.motor_load_torques(run["q"], run["theta"])
+    taut = loads > 1e-3
+    taut[:, [0, 3]] = True
+    assert taut.mean() > 0.95
+    np.testing.assert_allclose(exact.position[taut], run["theta"][taut], rtol=0, atol=1e-9)
+    # With the default zero-phase filters (25 Hz in, 20 Hz out) the impacts are smoothed: a few mrad
+    # at touch-down, a fraction of a mrad on average.
+    filtered = step2(reference, config, PlanningConfig())
+    err = np.abs(filtered.position - run["theta"])[taut]
+    assert err.max() < 0.01 and np.sqrt(np.mean(err**2)) < 5e-4
+    # tau_m,d (eq. 4 from theta samples) against what the drives delivered over each period, which
+    # is the torque at the period's middle. Tolerance 10 % RMS: the 1 kHz samples do not resolve the
+    # drive's 0.1 ms response to each new command (measured 5-8 %).
+    mid = (filtered.torque[:-1] + filtered.torque[1:]) / 2
+    delivered = run["torque"][:-1]
+    rms_err = np.sqrt(np.mean((mid - delivered) ** 2, axis=0))
+    rms = np.sqrt(np.mean(delivered**2, axis=0))
+    assert np.all(rms_err < 0.1 * rms), f"relative RMS error {np.round(rms_err / rms, 3)}"
+
+
+@pytest.mark.parametrize("keyframe", ["q_flex", "q_ex"])
+def test_gravity_compensating_voltages_alone_hold_both_postures(config, keyframe):
+    plant = Plant(config)
+    plant.reset(keyframe)
+    pose = plant.standing[keyframe]
+    plant.set_command(MotorCommand.voltages(plant.index.motor_names, pose.voltage))   # feedforward only
+    q0 = plant.joint_positions()
+    drift = 0.0
+    for _ in range(2000):
+        plant.advance()
+        drift = max(drift, float(np.max(np.abs(plant.joint_positions() - q0))))
+    assert np.degrees(drift) < 0.5
+    np.testing.assert_allclose(q0, pose.q, atol=1e-12)
+
+
+def test_excitation_runs_between_the_two_postures_motor_positions(config):
+    plant = Plant(config)
+    pattern = excitation(plant, 2.0, 3)
+    flex, ex = plant.standing["q_flex"].theta, plant.standing["q_ex"].theta
+    np.testing.assert_allclose(pattern.position[0], flex, atol=1e-12)
+    np.testing.assert_allclose(pattern.velocity[0], 0.0, atol=1e-9)
+    np.testing.assert_allclose(pattern.position[250], ex, atol=1e-9)       # half a period at 2 Hz
+    np.testing.assert_allclose(pattern.position[500], flex, atol=1e-9)
+    assert pattern.duration == pytest.approx(1.5)
+
+
+def test_filter_has_no_phase_lag_where_a_causal_one_does():
+    dt = 1e-3
+    t = np.arange(0, 4, dt)
+    clean = np.sin(2 * np.pi * 3.0 * t)
+    noisy = clean + 0.2 * np.sin(2 * np.pi * 180.0 * t)
+    zero_phase = lowpass(noisy, 25.0, dt)
+    inner = slice(500, -500)
+    assert np.max(np.abs(zero_phase[inner] - clean[inner])) < 0.01
+
+    def lag(x):
+        c = np.correlate(x[inner], clean[inner], mode="full")
+        return int(np.argmax(c) - (len(clean[inner]) - 1))
+
+    assert lag(zero_phase) == 0
+    b, a = signal.butter(2, 25.0 / 500.0)
+    assert lag(signal.lfilter(b, a, noisy)) > 3, "a causal filter lags: the test can tell"
+
+
+def test_step1_tracks_a_sinusoid_with_ground_contact_and_step2_plans_it(config):
+    planning = PlanningConfig()
+    reference = sinusoid(np.radians([26, -63, 13]), np.radians([13, -26, -13]), 2.0, 1.0, 1e-3)
+    rigid = step1(reference, config, planning)
+    assert rigid.torque is not None
+    error = np.degrees(np.abs(rigid.position - reference.position)).max(axis=0)
+    assert np.all(error < 6.0), f"low-gain PD tracking error {error.round(2)} deg"
+    trajectory = step2(rigid, config, planning)
+    assert trajectory.kind == "model_based" and trajectory.time.size == reference.time.size
+    assert np.all(np.abs(trajectory.feedforward_voltage) <= config.motor.supply_voltage)
+    motor_model_current = trajectory.torque / (config.motor.gear_ratio * config.motor.torque_constant)
+    unsaturated = np.abs(trajectory.feedforward_voltage) < config.motor.supply_voltage
+    np.testing.assert_allclose(trajectory.feedforward_current[unsaturated], motor_model_current[unsaturated], rtol=1e-9)
+
+
+def test_violations_are_reported_with_joint_and_time_span_or_fail(config):
+    planning = dataclasses.replace(PlanningConfig(), on_violation="fail")
+    t = np.arange(0, 1.0, 1e-3)
+    q = np.tile(np.radians([20, -40, 0, 20, -40, 0]), (t.size, 1))
+    tau = np.zeros_like(q)
+    tau[:, 1] = -60.0 * (t > 0.5)       # knee flexion asked of VAS for the second half: a push
+    reference = JointReference(t, q, tau, "pushing knee")
+    with pytest.raises(PlanningError, match=r"left_knee: u-SEA would have to push from 0\.4\d+ s to 0\.999 s"):
+        step2(reference, config, planning)
+    clamped = step2(reference, config, dataclasses.replace(planning, on_violation="clamp"))
+    assert any(v.kind == "push" and v.name == "left_knee" for v in clamped.violations)
+
+
+def test_sinusoid_spec_csv_and_bag_references(config, tmp_path, excitation_run):
+    spec = from_spec({"flex_deg": [26, -63, 13], "ex_deg": [13, -26, -13], "frequency": 2.0, "duration": 1.0}, 1e-3)
+    np.testing.assert_allclose(np.degrees(spec.position[0]), [26, -63, 13] * 2, atol=1e-9)
+    path = tmp_path / "ref.csv"
+    header = ["t"] + [f"{n}_deg" for n in reversed(joint_names())]
+    rows = [",".join(header)] + [",".join(repr(float(v)) for v in [t, *np.degrees(q[::-1])]) for t, q in
+                                 zip(spec.time, spec.position)]
+    path.write_text("\n".join(rows) + "\n")
+    csv_ref = from_csv(path)
+    np.testing.assert_allclose(csv_ref.position, spec.position, atol=1e-12)
+    bag = write_joint_states_bag(tmp_path / "bag", excitation_run)
+    bag_ref = from_bag(bag)
+    np.testing.assert_array_equal(bag_ref.position, excitation_run["q"])
+    np.testing.assert_array_equal(bag_ref.torque, excitation_run["tau"])
+    # The paper's route: Step 2 on the recorded run, no Step 1.
+    trajectory = plan(bag_ref, config, PlanningConfig())
+    assert np.max(np.abs(trajectory.joint_position - excitation_run["q"])) < 0.01
+
+
+def write_joint_states_bag(path, run):
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    JointState = store.types["sensor_msgs/msg/JointState"]
+    Header = store.types["std_msgs/msg/Header"]
+    Time = store.types["builtin_interfaces/msg/Time"]
+    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        conn = writer.add_connection("/joint_states", JointState.__msgtype__, typestore=store)
+        for t, q, tau in zip(run["time"], run["q"], run["tau"]):
+            ns = int(round(t * 1e9))
+            msg = JointState(Header(Time(sec=ns // 10**9, nanosec=ns % 10**9), ""), list(joint_names()),
+                             q, np.zeros(6), tau)
+            writer.write(conn, ns, store.serialize_cdr(msg, JointState.__msgtype__))
+    return path
+
+
+@pytest.mark.parametrize("make, pattern", [
+    (lambda: JointReference(np.array([0, 1e-3, 2e-3]), np.array([[0.0] * 6, [np.nan] + [0.0] * 5, [0.0] * 6])),
+     r"position of joint left_hip is nan at sample 1 \(t = 0\.001000 s\)"),
+    (lambda: JointReference(np.array([0, 2e-3, 1e-3]), np.zeros((3, 6))), r"time is not increasing at sample 2"),
+    (lambda: JointReference(np.array([0, 1e-3]), np.zeros((2, 5))), r"expected 2 samples of 6 joints"),
+])
+def test_bad_references_are_named(make, pattern):
+    with pytest.raises(ReferenceError, match=pattern):
+        make()
+
+
+def test_bad_csv_references(tmp_path):
+    path = tmp_path / "bad.csv"
+    path.write_text("t,left_hip,left_knee,left_ankle,right_hip,right_knee,right_elbow\n0,0,0,0,0,0,0\n")
+    with pytest.raises(ReferenceError, match=r"bad\.csv: unknown joint column 'right_elbow'; valid: left_hip"):
+        from_csv(path)
+    path.write_text("t,left_hip,left_knee,left_ankle,right_hip,right_knee\n0,0,0,0,0,0\n")
+    with pytest.raises(ReferenceError, match=r"missing joint column\(s\) right_ankle"):
+        from_csv(path)
+    path.write_text("t," + ",".join(joint_names()) + "\n0,0,0,0,0,0,x\n")
+    with pytest.raises(ReferenceError, match=r"line 2, column 'right_ankle': 'x' is not a number"):
+        from_csv(path)
+
+
+def test_a_reference_too_short_for_the_filters_is_refused(config):
+    t = np.arange(0, 0.03, 1e-3)
+    reference = JointReference(t, np.zeros((t.size, 6)), np.zeros((t.size, 6)), "short.csv")
+    with pytest.raises(ReferenceError, match=r"short\.csv: joint positions: 30 samples \(0\.030 s\) are too short "
+                                             r"for the 25 Hz filter; it needs at least 80"):
+        step2(reference, config, PlanningConfig())
+    with pytest.raises(FilterError):
+        lowpass(np.zeros(10), 25.0, 1e-3)
+
+
+def test_trajectory_file_round_trip(config, tmp_path, excitation_run):
+    reference = JointReference(excitation_run["time"], excitation_run["q"], excitation_run["tau"], "run")
+    trajectory = step2(reference, config, PlanningConfig())
+    loaded = MotorTrajectory.load(trajectory.save(tmp_path / "plan.npz"))
+    for field in dataclasses.fields(MotorTrajectory):
+        a, b = getattr(trajectory, field.name), getattr(loaded, field.name)
+        assert np.array_equal(a, b) if isinstance(a, np.ndarray) else a == b, field.name
+    (tmp_path / "junk.npz").write_bytes(b"not a zip")
+    with pytest.raises(TrajectoryError, match="junk.npz: not a trajectory file"):
+        MotorTrajectory.load(tmp_path / "junk.npz")
