@@ -124,3 +124,25 @@ sim_node:
       diagnostics_period: 0.1      # s of sim time
       lockstep_republish: 0.2      # s of wall time: republish the waiting state (late subscribers)
       start_paused: false
+
+# The planning node (ros2 run biobiped_planning planning_node --ros-args --params-file config/biobiped1.yaml).
+planning_node:
+  ros__parameters:
+    reference:
+      source: excitation           # excitation | sinusoid | csv | bag | file
+      path: ""                     # the csv, bag or .npz for those sources
+      output: ""                   # save the plan here (.npz); empty: do not
+    planning:
+      on_violation: clamp          # clamp (and report) | fail
+      step1:                       # the rigid model's low-gain joint PD (paper Step 1); estimates
+        hip: {kp: 150.0, kd: 3.0}       # N m/rad, N m s/rad
+        knee: {kp: 150.0, kd: 3.0}
+        ankle: {kp: 80.0, kd: 1.5}
+        keyframe: q_flex
+      filtering:                   # zero-phase Butterworth (forward-backward), per pass
+        order: 2
+        input_cutoff: 25.0         # Hz  on q_hat and tau_hat; 0 = none
+        output_cutoff: 20.0        # Hz  on theta_d before differentiating; 0 = none
+      excitation:
+        frequency: 2.0             # Hz  f0 (paper §4)
+        cycles: 10

@@ -14,6 +14,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/FootContacts.msg"
   "msg/MotorTrajectory.msg"
   "srv/ResetToKeyframe.srv"
+  "srv/Replan.srv"
   DEPENDENCIES std_msgs geometry_msgs builtin_interfaces
 )
 

@@ -12,3 +12,5 @@ float64[] torque                   # tau_m,d, motor torque on the output side [N
 float64[] feedforward_voltage      # u_ff [V]
 float64[] feedforward_current      # i_d [A]
 float64[] joint_position           # q_hat the plan came from [rad], [sample][joint]
+float64[] joint_torque             # tau_hat_e,J the plan came from [N m], [sample][joint]
+string[] violations                # spans where the plan was clamped (u-SEA push, supply voltage)

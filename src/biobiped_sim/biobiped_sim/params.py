@@ -232,6 +232,12 @@ def merge(base: dict[str, Any], overrides: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
+def override(obj: Any, overrides: Iterable[str], where: str = "override:") -> Any:
+    """A copy of the config ``obj`` with ``KEY=VALUE`` overrides applied and validated."""
+    flat = dict(parse_override(text) for text in overrides)
+    return build(type(obj), merge(unflatten(flatten(obj)), unflatten(flat)), where)
+
+
 def read_params_file(path: str | pathlib.Path, node: str = "/**") -> dict[str, Any]:
     """The ``ros__parameters`` of ``node`` in a ROS params file (``{}`` when it has none).
 

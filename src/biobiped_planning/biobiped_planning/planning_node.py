@@ -1,0 +1,143 @@
+"""``ros2 run biobiped_planning planning_node``: plans offline and publishes the motor trajectory.
+
+At start-up it makes the plan of ``reference.source`` and publishes it on ``/biobiped/trajectory``
+(biobiped_msgs/MotorTrajectory, reliable, transient local, depth 1: a controller that starts later
+still gets it). ``~/replan`` (biobiped_msgs/Replan) plans again from another source and/or with
+``KEY=VALUE`` overrides and republishes; a failed replan keeps the last plan and says why.
+
+Sources (``reference.source``):
+- ``excitation``: the paper's open-loop sinusoidal motor excitation (PD only, no feedforward);
+- ``sinusoid``: joint sinusoids between q_flex and q_ex at ``planning.excitation.frequency`` for
+  ``planning.excitation.cycles``, through Steps 1 and 2;
+- ``csv``: a joint reference file (``t`` plus one column per joint), Steps 1 and 2;
+- ``bag``: a recorded run's ``/joint_states`` (positions and efforts = tau_e,J), Step 2 only — the
+  paper's own route;
+- ``file``: a saved trajectory (``.npz``), published as it is.
+``reference.output`` (optional) saves the plan there.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+import time
+
+import rclpy
+from biobiped_msgs.msg import MotorTrajectory as MotorTrajectoryMsg
+from biobiped_msgs.srv import Replan
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+from biobiped_sim import params
+from biobiped_sim.config import PlantConfig
+from biobiped_sim.params import ConfigError, param
+from biobiped_sim.plant import Plant
+from biobiped_sim.ros_params import declare_config
+
+from biobiped_planning.config import PlanningConfig
+from biobiped_planning.excitation import excitation
+from biobiped_planning.messages import to_msg
+from biobiped_planning.reference import from_bag, from_csv, sinusoid
+from biobiped_planning.steps import plan
+from biobiped_planning.trajectory import MotorTrajectory
+
+TRAJECTORY_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                            durability=DurabilityPolicy.TRANSIENT_LOCAL)
+SOURCES = ("excitation", "sinusoid", "csv", "bag", "file")
+
+
+@dataclasses.dataclass(frozen=True)
+class ReferenceSettings:
+    source: str = param("excitation", choices=SOURCES)
+    path: str = param("", doc="file for csv, bag and file sources")
+    output: str = param("", doc="save the plan here (.npz); empty: do not save")
+
+
+def make_plan(source: str, path: str, plant_config: PlantConfig, planning: PlanningConfig) -> MotorTrajectory:
+    """The plan of a source (see the module doc). Raises ValueError subclasses naming the problem."""
+    if source in ("csv", "bag", "file") and not path:
+        raise ConfigError(f"reference.source {source!r} needs reference.path")
+    if source == "excitation":
+        return excitation(Plant(plant_config), planning.excitation.frequency, planning.excitation.cycles)
+    if source == "file":
+        return MotorTrajectory.load(path)
+    if source == "sinusoid":
+        postures = plant_config.postures
+        reference = sinusoid(postures.q_flex.radians, postures.q_ex.radians, planning.excitation.frequency,
+                             planning.excitation.cycles / planning.excitation.frequency,
+                             plant_config.simulation.control_period)
+    elif source == "csv":
+        reference = from_csv(path)
+    elif source == "bag":
+        reference = from_bag(path)
+    else:
+        raise ConfigError(f"unknown reference source {source!r}; valid: {', '.join(SOURCES)}")
+    return plan(reference, plant_config, planning)
+
+
+class PlanningNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__("planning_node", **kwargs)
+        self.reference: ReferenceSettings = declare_config(self, ReferenceSettings, prefix="reference.")
+        self.planning: PlanningConfig = declare_config(self, PlanningConfig, prefix="planning.")
+        self.plant_config: PlantConfig = declare_config(self, PlantConfig)
+        self.publisher = self.create_publisher(MotorTrajectoryMsg, "/biobiped/trajectory", TRAJECTORY_QOS)
+        self.create_service(Replan, "~/replan", self.on_replan)
+        self.trajectory: MotorTrajectory | None = None
+        self.replan(self.reference.source, self.reference.path, self.plant_config, self.planning)
+
+    def replan(self, source: str, path: str, plant_config: PlantConfig, planning: PlanningConfig) -> str:
+        start = time.perf_counter()
+        trajectory = make_plan(source, path, plant_config, planning)
+        elapsed = time.perf_counter() - start
+        self.trajectory = trajectory
+        if self.reference.output:
+            trajectory.save(self.reference.output)
+        self.publisher.publish(to_msg(trajectory))
+        summary = (f"planned {trajectory.kind} from {source}{' ' + path if path else ''}: {trajectory.time.size} "
+                   f"samples, {trajectory.duration:.3f} s, in {elapsed:.2f} s; {len(trajectory.violations)} violation span(s)")
+        self.get_logger().info(summary)
+        for violation in trajectory.violations[:20]:
+            self.get_logger().warning(f"clamped: {violation}")
+        return summary
+
+    def on_replan(self, request: Replan.Request, response: Replan.Response):
+        source = request.source or self.reference.source
+        path = request.path or (self.reference.path if not request.source else "")
+        try:
+            plant_overrides = [s for s in request.set if not s.startswith("planning.")]
+            planning_overrides = [s[len("planning."):] for s in request.set if s.startswith("planning.")]
+            plant_config = params.override(self.plant_config, plant_overrides, "replan:")
+            planning = params.override(self.planning, planning_overrides, "replan planning:")
+            response.message = self.replan(source, path, plant_config, planning)
+            response.success = True
+            response.samples = self.trajectory.time.size
+        except ValueError as err:   # ConfigError, ReferenceError, PlanningError, TrajectoryError, ...
+            response.success = False
+            response.message = f"replan failed, the last plan stays published: {err}"
+            self.get_logger().error(response.message)
+        return response
+
+
+def main(args=None) -> int:
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = PlanningNode()
+        rclpy.spin(node)
+    except ValueError as err:
+        print(f"planning_node: {err}", file=sys.stderr)
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
