@@ -146,3 +146,23 @@ planning_node:
       excitation:
         frequency: 2.0             # Hz  f0 (paper §4)
         cycles: 10
+
+# The controller (ros2 run biobiped_control controller_node --ros-args --params-file config/biobiped1.yaml).
+# It also reads the /** section: the motor model and the PD gains (gains.*) come from there.
+controller_node:
+  ros__parameters:
+    use_sim_time: true             # false on the robot
+    controller:
+      mode: feedforward_pd         # feedforward_pd (paper) | pd (high gain; the excitation baseline) | feedforward
+      output: impedance            # impedance (the drive runs the PD) | voltage (raw volts; stability-checked)
+      rate: 1000.0                 # Hz
+      trigger: state               # state: one command per new state (lockstep) | timer: at the rate
+      pd_gain_scale: 1.0           # pd mode: gains x this
+      stale_periods: 5             # no fresh state for this many periods: safe command
+      trajectory_file: ""          # a saved plan (.npz) instead of /biobiped/trajectory
+      limits:                      # estimates of the mechanical range
+        hip: {low_deg: -40.0, high_deg: 80.0}
+        knee: {low_deg: -130.0, high_deg: 5.0}
+        ankle: {low_deg: -50.0, high_deg: 50.0}
+        voltage: 24.0              # V
+        current: 20.0              # A

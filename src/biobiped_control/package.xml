@@ -9,6 +9,8 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>biobiped_msgs</exec_depend>
   <exec_depend>biobiped_sim</exec_depend>
+  <exec_depend>biobiped_planning</exec_depend>
+  <exec_depend>lifecycle_msgs</exec_depend>
   <test_depend>python3-pytest</test_depend>
   <export>
     <build_type>ament_python</build_type>

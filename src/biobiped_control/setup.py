@@ -18,5 +18,5 @@ setup(
     maintainer_email="biobiped@example.com",
     description="Feedforward + PD motor control at a fixed rate on hardware-shaped topics; the controller node.",
     license="Apache-2.0",
-    entry_points={"console_scripts": []},
+    entry_points={"console_scripts": ["controller_node = biobiped_control.controller_node:main"]},
 )

@@ -1,4 +1,6 @@
-"""Plant read-outs to ROS messages and MotorCommands messages to plant commands.
+"""Plant read-outs to ROS messages and MotorCommands messages to and from commands.
+
+No MuJoCo import: the controller (which runs on the robot) uses the command conversions too.
 
 The message layouts are DESIGN.md §5: per-item arrays indexed like ``name[]``. Numbers are SI,
 angles in radians; stamps are sim time.
@@ -7,6 +9,7 @@ angles in radians; stamps are sim time.
 from __future__ import annotations
 
 import array
+from typing import TYPE_CHECKING
 
 import numpy as np
 from biobiped_msgs.msg import FootContacts, MotorCommands, MotorStates, TendonStates
@@ -16,7 +19,10 @@ from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from biobiped_sim.plant import MotorCommand, Plant
+from biobiped_sim.motor import MotorCommand
+
+if TYPE_CHECKING:
+    from biobiped_sim.plant import Plant
 
 FOOT_NAMES = ("left_foot", "right_foot")
 

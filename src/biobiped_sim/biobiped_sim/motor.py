@@ -16,6 +16,7 @@ these, and nothing else, for the motor's electrics. No MuJoCo or rclpy import.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -85,3 +86,34 @@ def drive_voltage(mode: np.ndarray, voltage: np.ndarray, position: np.ndarray, v
     impedance = feedforward + kp * (position - theta) + kd * (velocity - theta_dot)
     u = np.where(np.asarray(mode) == IMPEDANCE, impedance, voltage)
     return np.clip(u, -supply, supply)
+
+
+@dataclasses.dataclass(frozen=True)
+class MotorCommand:
+    """Commands for some or all motors, arrays indexed like ``name`` (the MotorCommands message)."""
+
+    name: tuple[str, ...]
+    mode: np.ndarray
+    voltage: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+    kp: np.ndarray
+    kd: np.ndarray
+    feedforward_voltage: np.ndarray
+
+    ARRAYS = ("mode", "voltage", "position", "velocity", "kp", "kd", "feedforward_voltage")
+
+    @classmethod
+    def voltages(cls, names: Sequence[str], voltage: Sequence[float]) -> MotorCommand:
+        """A raw-voltage command."""
+        n = len(names)
+        z = np.zeros(n)
+        return cls(tuple(names), np.full(n, VOLTAGE, dtype=np.uint8), np.asarray(voltage, float),
+                   z, z, z, z, z)
+
+    @classmethod
+    def impedance(cls, names: Sequence[str], position, velocity, kp, kd, feedforward) -> MotorCommand:
+        """An impedance command u = u_ff + kp (theta_d - theta) + kd (theta_dot_d - theta_dot)."""
+        n = len(names)
+        arr = [np.broadcast_to(np.asarray(a, float), (n,)).copy() for a in (position, velocity, kp, kd, feedforward)]
+        return cls(tuple(names), np.full(n, IMPEDANCE, dtype=np.uint8), np.zeros(n), *arr)

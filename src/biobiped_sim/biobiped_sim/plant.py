@@ -34,7 +34,7 @@ from biobiped_sim.config import PlantConfig
 from biobiped_sim.contact import PaperContact
 from biobiped_sim.geometry import cable_paths
 from biobiped_sim.model import ModelIndex, compile_model
-from biobiped_sim.motor import IMPEDANCE, VOLTAGE, MotorModel, drive_voltage
+from biobiped_sim.motor import IMPEDANCE, VOLTAGE, MotorCommand, MotorModel, drive_voltage  # noqa: F401
 from biobiped_sim.statics import StandingPose
 
 
@@ -44,37 +44,6 @@ class CommandError(ValueError):
 
 class PlantDiverged(RuntimeError):
     """The simulation produced non-finite state or MuJoCo reported a warning."""
-
-
-@dataclasses.dataclass(frozen=True)
-class MotorCommand:
-    """Commands for some or all motors, arrays indexed like ``name`` (the MotorCommands message)."""
-
-    name: tuple[str, ...]
-    mode: np.ndarray
-    voltage: np.ndarray
-    position: np.ndarray
-    velocity: np.ndarray
-    kp: np.ndarray
-    kd: np.ndarray
-    feedforward_voltage: np.ndarray
-
-    ARRAYS = ("mode", "voltage", "position", "velocity", "kp", "kd", "feedforward_voltage")
-
-    @classmethod
-    def voltages(cls, names: Sequence[str], voltage: Sequence[float]) -> MotorCommand:
-        """A raw-voltage command."""
-        n = len(names)
-        z = np.zeros(n)
-        return cls(tuple(names), np.full(n, VOLTAGE, dtype=np.uint8), np.asarray(voltage, float),
-                   z, z, z, z, z)
-
-    @classmethod
-    def impedance(cls, names: Sequence[str], position, velocity, kp, kd, feedforward) -> MotorCommand:
-        """An impedance command u = u_ff + kp (theta_d - theta) + kd (theta_dot_d - theta_dot)."""
-        n = len(names)
-        arr = [np.broadcast_to(np.asarray(a, float), (n,)).copy() for a in (position, velocity, kp, kd, feedforward)]
-        return cls(tuple(names), np.full(n, IMPEDANCE, dtype=np.uint8), np.zeros(n), *arr)
 
 
 @dataclasses.dataclass(frozen=True)

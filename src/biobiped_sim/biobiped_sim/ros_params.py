@@ -51,7 +51,11 @@ def declare_config(node: Node, cls: type, defaults: Any | None = None, prefix: s
         descriptor = ParameterDescriptor(description=description,
                                          additional_constraints=params.describe_range(meta),
                                          dynamic_typing=True)
-        value = node.declare_parameter(prefix + key, flat_defaults[key], descriptor).value
+        name = prefix + key
+        if node.has_parameter(name):      # declared before (a lifecycle node configured again)
+            value = node.get_parameter(name).value
+        else:
+            value = node.declare_parameter(name, flat_defaults[key], descriptor).value
         values[key] = list(value) if isinstance(value, (list, tuple)) or hasattr(value, "tolist") else value
     where = f"node {node.get_name()!r} parameter " + prefix.rstrip(".")
     return params.build(cls, params.unflatten(values), where.rstrip() + (":" if not prefix else ""))

@@ -1,0 +1,332 @@
+"""controller_node in-process: lifecycle, timing in sim time, safety, and the closed loop with sim_node."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from biobiped_msgs.msg import MotorCommands, MotorStates
+from biobiped_msgs.msg import MotorTrajectory as MotorTrajectoryMsg
+from lifecycle_msgs.msg import State
+from rclpy.lifecycle import TransitionCallbackReturn
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from biobiped_control.config import ControllerConfig
+from biobiped_control.controller import Controller
+from biobiped_control.controller_node import COMMAND_QOS, STATE_QOS, TRAJECTORY_QOS, ControllerNode
+from biobiped_planning.config import PlanningConfig
+from biobiped_planning.messages import to_msg
+from biobiped_planning.reference import JointReference
+from biobiped_planning.steps import plan
+from biobiped_planning.trajectory import MotorTrajectory
+from biobiped_sim.config import joint_names, load_plant_config, motor_names
+from biobiped_sim.messages import f64, msg_from_command, stamp, stamp_ns
+from biobiped_sim.motor import IMPEDANCE, VOLTAGE
+from biobiped_sim.plant import Plant
+from rosutil import RosHarness
+
+MS = 1_000_000
+
+
+@pytest.fixture
+def ros():
+    harness = RosHarness()
+    yield harness
+    harness.close()
+
+
+def hold_trajectory(config) -> MotorTrajectory:
+    """Stand in q_flex: constant motor angles and the holding torque."""
+    pose = Plant(config).standing["q_flex"]
+    n = 1001
+    t = np.arange(n) * 1e-3
+    rep = lambda a: np.tile(a, (n, 1))  # noqa: E731
+    z = np.zeros((n, 6))
+    return MotorTrajectory("model_based", t, rep(pose.theta), z, z, rep(pose.motor_load), rep(pose.voltage),
+                           z, rep(pose.q), rep(pose.joint_torque))
+
+
+class Rig:
+    """A scripted robot: publishes /clock, encoders and drive states; records the commands."""
+
+    def __init__(self, ros, config):
+        self.node = ros.node("scripted_rig")
+        self.clock = self.node.create_publisher(Clock, "/clock", 10)
+        self.joints = self.node.create_publisher(JointState, "/joint_states", STATE_QOS)
+        self.motors = self.node.create_publisher(MotorStates, "/biobiped/motor_states", STATE_QOS)
+        self.trajectory = self.node.create_publisher(MotorTrajectoryMsg, "/biobiped/trajectory", TRAJECTORY_QOS)
+        self.commands = []
+        self.node.create_subscription(MotorCommands, "/biobiped/motor_commands", self.commands.append, COMMAND_QOS)
+        pose = Plant(config).standing["q_flex"]
+        self.q, self.theta = pose.q.copy(), pose.theta.copy()
+
+    def tick(self, ns: int, state: bool = True, q=None) -> None:
+        self.clock.publish(Clock(clock=stamp(ns)))
+        if not state:
+            return
+        j = JointState(name=list(joint_names()))
+        j.header.stamp = stamp(ns)
+        j.position, j.velocity, j.effort = f64(self.q if q is None else q), f64(np.zeros(6)), f64(np.zeros(6))
+        m = MotorStates(name=list(motor_names()))
+        m.header.stamp = stamp(ns)
+        m.position, m.velocity = f64(self.theta), f64(np.zeros(6))
+        m.current = m.voltage = m.torque = f64(np.zeros(6))
+        self.motors.publish(m)     # the order must not matter: motor states first here
+        self.joints.publish(j)
+
+    def stamps(self):
+        return [stamp_ns(c.header.stamp) for c in self.commands]
+
+
+def make_controller(ros, **params):
+    overrides = [Parameter("use_sim_time", value=True)] + [Parameter(k, value=v) for k, v in params.items()]
+    return ros.add(ControllerNode(context=ros.context, parameter_overrides=overrides))
+
+
+def connected(ros, rig, node):
+    ros.spin_until(lambda: rig.joints.get_subscription_count() > 0 and rig.motors.get_subscription_count() > 0
+                   and len(rig.node.get_publishers_info_by_topic("/biobiped/motor_commands")) > 0,
+                   what="the controller's topics")
+
+
+def activated(ros, rig, node, config):
+    assert node.trigger_configure() == TransitionCallbackReturn.SUCCESS
+    rig.trajectory.publish(to_msg(hold_trajectory(config)))
+    ros.spin_until(lambda: node.trajectory is not None, what="the trajectory")
+    assert node.trigger_activate() == TransitionCallbackReturn.SUCCESS
+    connected(ros, rig, node)
+
+
+def run_ticks(ros, rig, ticks, **kwargs):
+    for ns in ticks:
+        before = len(rig.commands)
+        rig.tick(ns, **kwargs)
+        if kwargs.get("state", True):
+            ros.spin_until(lambda: len(rig.commands) > before, what=f"a command for {ns / MS:g} ms")
+        else:
+            ros.spin_for(0.02)
+
+
+def test_lifecycle_transitions(ros, config):
+    rig = Rig(ros, config)
+    node = make_controller(ros)
+    assert node.trigger_configure() == TransitionCallbackReturn.SUCCESS
+    assert node.trigger_activate() == TransitionCallbackReturn.FAILURE, "no trajectory yet"
+    rig.trajectory.publish(to_msg(hold_trajectory(config)))
+    ros.spin_until(lambda: node.trajectory is not None, what="the trajectory")
+    assert node.trigger_activate() == TransitionCallbackReturn.SUCCESS
+    assert node._state_machine.current_state[0] == State.PRIMARY_STATE_ACTIVE
+    connected(ros, rig, node)
+    run_ticks(ros, rig, [0, MS, 2 * MS])
+    assert all(np.all(np.asarray(c.mode) == IMPEDANCE) for c in rig.commands)
+    n = len(rig.commands)
+    assert node.trigger_deactivate() == TransitionCallbackReturn.SUCCESS
+    ros.spin_until(lambda: len(rig.commands) > n, what="the safe command on deactivate")
+    last = rig.commands[-1]
+    assert np.all(np.asarray(last.mode) == VOLTAGE) and np.all(np.asarray(last.voltage) == 0.0)
+    rig.tick(3 * MS)
+    ros.spin_for(0.2)
+    assert len(rig.commands) == n + 1, "inactive: no commands"
+    assert node.trigger_cleanup() == TransitionCallbackReturn.SUCCESS
+
+
+def test_one_command_per_state_stamped_like_it_whatever_the_topic_order(ros, config):
+    rig = Rig(ros, config)
+    node = make_controller(ros)
+    activated(ros, rig, node, config)
+    run_ticks(ros, rig, [k * MS for k in range(50)])
+    assert rig.stamps() == [k * MS for k in range(50)]
+    pose = Plant(config).standing["q_flex"]
+    np.testing.assert_allclose(rig.commands[-1].position, pose.theta)
+    np.testing.assert_allclose(rig.commands[-1].feedforward_voltage, pose.voltage, rtol=1e-9)
+
+
+def test_timer_trigger_commands_at_the_configured_rate_in_sim_time(ros, config):
+    rig = Rig(ros, config)
+    node = make_controller(ros, **{"controller.trigger": "timer", "controller.rate": 500.0})
+    activated(ros, rig, node, config)
+    for k in range(200):             # 200 ms of sim time, a state every ms, the controller at 500 Hz
+        rig.tick(k * MS)
+        ros.spin_for(0.003)
+    ros.spin_for(0.2)
+    assert 90 <= len(rig.commands) <= 101, f"{len(rig.commands)} commands in 200 ms of sim time at 500 Hz"
+
+
+def test_stale_state_nan_and_joint_limits_give_the_safe_command_within_a_period_and_recover(ros, config):
+    rig = Rig(ros, config)
+    stale_periods = 5
+    node = make_controller(ros, **{"controller.stale_periods": stale_periods})
+    activated(ros, rig, node, config)
+
+    def is_safe(c):
+        return np.all(np.asarray(c.mode) == VOLTAGE) and np.all(np.asarray(c.voltage) == 0.0)
+
+    run_ticks(ros, rig, [k * MS for k in range(10)])
+    assert not any(is_safe(c) for c in rig.commands)
+    # Stale: the clock runs on, the states stop.
+    n = len(rig.commands)
+    for k in range(10, 10 + stale_periods + 2):
+        rig.tick(k * MS, state=False)
+        ros.spin_for(0.02)
+    assert any(is_safe(c) for c in rig.commands[n:]), "no safe command after the state went stale"
+    first_safe_clock = node.get_clock().now().nanoseconds
+    assert first_safe_clock <= (9 + stale_periods + 2) * MS
+    run_ticks(ros, rig, [20 * MS])
+    assert not is_safe(rig.commands[-1]) and stamp_ns(rig.commands[-1].header.stamp) == 20 * MS
+    # NaN in the state: the safe command for that very state, then back.
+    bad = rig.q.copy()
+    bad[2] = math.nan
+    run_ticks(ros, rig, [21 * MS], q=bad)
+    assert is_safe(rig.commands[-1]) and stamp_ns(rig.commands[-1].header.stamp) == 21 * MS
+    run_ticks(ros, rig, [22 * MS])
+    assert not is_safe(rig.commands[-1])
+    # A joint outside its limits.
+    bad = rig.q.copy()
+    bad[1] = math.radians(20.0)       # knee hyperextended past +5 deg
+    run_ticks(ros, rig, [23 * MS], q=bad)
+    assert is_safe(rig.commands[-1])
+    run_ticks(ros, rig, [24 * MS])
+    assert not is_safe(rig.commands[-1])
+
+
+def test_voltage_output_with_the_paper_hip_gains_at_1khz_is_refused(ros, config):
+    node = make_controller(ros, **{"controller.output": "voltage"})
+    assert node.trigger_configure() == TransitionCallbackReturn.FAILURE
+    with pytest.raises(ValueError, match="left_hip_motor: kp = 200 V/rad, kd = 50 V s/rad sampled at 1000 Hz"):
+        Controller(dataclasses.replace(ControllerConfig(), output="voltage"), config, hold_trajectory(config))
+    Controller(ControllerConfig(), config, hold_trajectory(config))      # IMPEDANCE accepts them
+
+
+def test_a_malformed_trajectory_is_ignored(ros, config):
+    rig = Rig(ros, config)
+    node = make_controller(ros)
+    assert node.trigger_configure() == TransitionCallbackReturn.SUCCESS
+    msg = to_msg(hold_trajectory(config))
+    msg.position = msg.position[:-3]
+    rig.trajectory.publish(msg)
+    ros.spin_for(0.5)
+    assert node.trajectory is None
+    assert node.trigger_activate() == TransitionCallbackReturn.FAILURE
+
+
+# ------------------------------------------------------------------ closed loop with sim_node
+def standing_to_q_ex_plan(config) -> MotorTrajectory:
+    """Planned (Steps 1-2) motion: q_flex to q_ex with a cosine ramp over 1 s, then hold 0.5 s."""
+    t = np.arange(1501) * 1e-3
+    s = np.clip(t / 1.0, 0, 1)
+    blend = (1 - np.cos(np.pi * s)) / 2
+    flex, ex = np.tile(config.postures.q_flex.radians, 2), np.tile(config.postures.q_ex.radians, 2)
+    reference = JointReference(t, flex + blend[:, None] * (ex - flex), None, "standing to q_ex")
+    return plan(reference, config, PlanningConfig())
+
+
+def closed_loop_over_ros(ros, trajectory, periods):
+    from biobiped_sim.sim_node import SimNode
+
+    sim = ros.add(SimNode(context=ros.context, parameter_overrides=[Parameter("sim.lockstep_republish", value=0.05)]))
+    node = make_controller(ros)
+    watcher = ros.node("watcher")
+    commands, joints = [], []
+    watcher.create_subscription(MotorCommands, "/biobiped/motor_commands", commands.append, COMMAND_QOS)
+    watcher.create_subscription(JointState, "/joint_states", joints.append, STATE_QOS)
+    traj_pub = watcher.create_publisher(MotorTrajectoryMsg, "/biobiped/trajectory", TRAJECTORY_QOS)
+    traj_pub.publish(to_msg(trajectory))
+    assert node.trigger_configure() == TransitionCallbackReturn.SUCCESS
+    ros.spin_until(lambda: node.trajectory is not None, what="the plan")
+    assert node.trigger_activate() == TransitionCallbackReturn.SUCCESS
+    last = (periods - 1) * MS
+    ros.spin_until(lambda: sim.period_index >= periods and commands and stamp_ns(commands[-1].header.stamp) >= last
+                   and joints and stamp_ns(joints[-1].header.stamp) >= last, timeout=120,
+                   what=f"{periods} lockstep periods")
+    node.trigger_deactivate()
+    for n in (node, sim, watcher):
+        ros.executor.remove_node(n)
+        ros.nodes.remove(n)
+        n.destroy_node()
+    unique = {}
+    for c in commands:
+        unique.setdefault(stamp_ns(c.header.stamp), c)     # the deactivation's safe command repeats a stamp
+    cmds = [unique[k * MS] for k in range(periods)]
+    states = {stamp_ns(j.header.stamp): np.asarray(j.position) for j in joints}
+    return cmds, states
+
+
+def command_array(c):
+    return np.concatenate([np.asarray(getattr(c, f), float) for f in
+                           ("mode", "voltage", "position", "velocity", "kp", "kd", "feedforward_voltage")])
+
+
+def test_closed_loop_with_sim_node_tracks_a_planned_motion_deterministically(ros):
+    config = load_plant_config()
+    trajectory = standing_to_q_ex_plan(config)
+    periods = 1500
+    cmds_a, states_a = closed_loop_over_ros(ros, trajectory, periods)
+    cmds_b, _ = closed_loop_over_ros(ros, trajectory, periods)
+    a = np.array([command_array(c) for c in cmds_a])
+    b = np.array([command_array(c) for c in cmds_b])
+    assert np.array_equal(a, b), "two closed-loop runs gave different commands"
+    # Tracking of the plan's joint motion q_hat (what Step 1 made of the reference): the elastic legs
+    # ring at their ~3 Hz tendon mode, which the motor PD damps only through the SEAs (measured
+    # RMS 1-2 deg, peaks below 6 deg at the knee), and settle at the plan's end posture.
+    q = np.array([states_a[k * MS] for k in range(periods)])
+    error = np.degrees(q - trajectory.joint_position[:periods])
+    rms = np.sqrt(np.mean(error**2, axis=0))
+    assert np.all(rms < 3.0) and np.all(np.abs(error).max(axis=0) < 8.0), f"RMS {rms.round(2)} deg"
+    np.testing.assert_allclose(np.degrees(q[-1]), np.degrees(trajectory.joint_position[periods - 1]), atol=1.5)
+    assert np.degrees(q[-1][1]) > -35.0, "the knee extended from -63 deg towards q_ex's -26 deg"
+    # The same experiment in-process (plant + controller core, no ROS) gives the same commands.
+    plant = Plant(config)
+    plant.reset("q_flex")
+    controller = Controller(ControllerConfig(), config, trajectory)
+    direct = []
+    for k in range(periods):
+        command, fault = controller.command(k * MS, plant.joint_positions(), plant.joint_velocities(),
+                                            plant.motor_positions(), plant.motor_velocities())
+        assert not fault
+        direct.append(command_array(msg_from_command(command, k * MS)))
+        plant.set_command(command)
+        plant.advance()
+    direct = np.array(direct)
+    differ = np.flatnonzero(np.any(a != direct, axis=1))
+    assert differ.size == 0, (f"ROS and in-process commands differ from period {differ[0]} on "
+                              f"(max {np.max(np.abs(a - direct)):.3g}); columns {np.flatnonzero(a[differ[0]] != direct[differ[0]])}")
+
+
+def test_the_executable_stops_on_sigterm_with_a_last_safe_command(ros, config, tmp_path):
+    import os
+    import signal
+    import subprocess
+
+    from test_packages import ros2_run_path
+
+    plan_file = hold_trajectory(config).save(tmp_path / "hold.npz")
+    params = tmp_path / "params.yaml"
+    params.write_text(f"controller_node:\n  ros__parameters:\n    controller:\n      trajectory_file: {plan_file}\n"
+                      "      stale_periods: 1000\n")   # wall clock here, states every ~10 ms
+    rig = Rig(ros, config)
+    proc = subprocess.Popen([str(ros2_run_path("biobiped_control", "controller_node")), "--ros-args",
+                             "--params-file", str(params)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True, env=os.environ.copy())
+    try:
+        ros.spin_until(lambda: rig.joints.get_subscription_count() > 0 and rig.motors.get_subscription_count() > 0,
+                       timeout=60, what="the controller process")
+        k = 0
+        while len(rig.commands) < 20:
+            rig.tick(k * MS)
+            k += 1
+            ros.spin_for(0.01)
+            assert k < 3000, "no commands from the controller process"
+        assert np.all(np.asarray(rig.commands[-1].mode) == IMPEDANCE)
+        proc.send_signal(signal.SIGTERM)
+        out, _ = proc.communicate(timeout=30)
+        ros.spin_until(lambda: np.all(np.asarray(rig.commands[-1].mode) == VOLTAGE), what="the last safe command")
+        assert np.all(np.asarray(rig.commands[-1].voltage) == 0.0)
+        assert proc.returncode == 0, out
+        assert "safe command sent" in out
+    finally:
+        if proc.poll() is None:
+            proc.kill()
