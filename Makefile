@@ -19,7 +19,7 @@ test: bootstrap
 	@bash scripts/run.sh python -m pytest tests $(PYTEST_ARGS)
 
 hop: bootstrap
-	@bash scripts/run.sh biobiped hop $(HOP_ARGS)
+	@BIOBIPED_ROOT=$(CURDIR) bash scripts/run.sh biobiped hop $(HOP_ARGS)
 
 bench: bootstrap
 	@bash scripts/run.sh python bench/plant.py

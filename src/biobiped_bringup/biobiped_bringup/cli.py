@@ -1,16 +1,33 @@
-"""The ``biobiped`` command line: the study, bag tools, and model information.
+"""The ``biobiped`` command line.
 
+    biobiped hop [--cycles N] [--frequency HZ] [--config FILE] [--set KEY=VALUE ...] [--out DIR] [--in-process]
+    biobiped record [--out DIR] [--topics T ...] [--seconds S]
+    biobiped play BAG [--rate R] [--loop] [--topics T ...] [--clock]
+    biobiped bag-info BAG
     biobiped run PACKAGE EXECUTABLE [ARGS ...]   what `ros2 run` does (ros2cli has no wheels)
     biobiped model [--config FILE] [--set KEY=VALUE ...] [--mjcf OUT.xml]
-    biobiped hop ...            (the paper's study: not yet available, issue 6)
+
+Every ROS process it starts keeps DDS on loopback (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST).
 """
 
 from __future__ import annotations
 
 import argparse
+import datetime
 import os
 import pathlib
+import signal
 import sys
+import time
+
+
+def repo_root() -> pathlib.Path:
+    """The workspace the CLI runs from (where bags/ and runs/ live): $BIOBIPED_ROOT or the cwd."""
+    return pathlib.Path(os.environ.get("BIOBIPED_ROOT", os.getcwd()))
+
+
+def utc_stamp() -> str:
+    return datetime.datetime.now(datetime.timezone.utc).strftime("%Y%m%dT%H%M%SZ")
 
 
 def resolve_executable(package: str, executable: str) -> pathlib.Path:
@@ -29,27 +46,157 @@ def resolve_executable(package: str, executable: str) -> pathlib.Path:
     return path
 
 
+def _loopback() -> None:
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+def cmd_record(args) -> int:
+    import rclpy  # noqa: PLC0415
+    from rclpy.signals import SignalHandlerOptions  # noqa: PLC0415
+
+    from biobiped_bringup.bags import TOPICS  # noqa: PLC0415
+    from biobiped_bringup.recorder import Recorder  # noqa: PLC0415
+
+    _loopback()
+    topics = TOPICS
+    if args.topics:
+        unknown = [t for t in args.topics if t not in TOPICS]
+        if unknown:
+            print(f"biobiped record: unknown topic {unknown[0]!r}; known: {', '.join(TOPICS)}", file=sys.stderr)
+            return 2
+        topics = {t: TOPICS[t] for t in args.topics}
+    out = pathlib.Path(args.out) if args.out else repo_root() / "bags" / f"record-{utc_stamp()}"
+    rclpy.init(args=["--ros-args", "-p", f"use_sim_time:={'true' if args.use_sim_time else 'false'}"],
+               signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, _interrupt)
+    signal.signal(signal.SIGTERM, _interrupt)
+    node = Recorder(out, topics)
+    print(f"recording {len(topics)} topics to {out} (Ctrl-C to stop)", flush=True)
+    deadline = time.monotonic() + args.seconds if args.seconds else None
+    try:
+        while deadline is None or time.monotonic() < deadline:
+            rclpy.spin_once(node, timeout_sec=0.1)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        print(node.close(), flush=True)
+        node.destroy_node()
+        rclpy.shutdown()
+    return 0
+
+
+def cmd_bag_info(args) -> int:
+    from biobiped_bringup.bags import BagError, bag_info  # noqa: PLC0415
+
+    try:
+        print(bag_info(args.bag))
+    except BagError as err:
+        print(f"biobiped bag-info: {err}", file=sys.stderr)
+        return 2
+    return 0
+
+
+def cmd_play(args) -> int:
+    import rclpy  # noqa: PLC0415
+    from rclpy.signals import SignalHandlerOptions  # noqa: PLC0415
+
+    from biobiped_bringup.bags import BagError, bag_info, message_class, play  # noqa: PLC0415
+    from biobiped_bringup.recorder import Player, qos_for  # noqa: PLC0415
+
+    _loopback()
+    try:
+        info = bag_info(args.bag)
+    except BagError as err:
+        print(f"biobiped play: {err}", file=sys.stderr)
+        return 2
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, _interrupt)
+    signal.signal(signal.SIGTERM, _interrupt)
+    node = Player()
+    for t in info.topics:
+        if not args.topics or t.topic in args.topics:
+            # made now, not on first use, so that subscribers have matched before the first message
+            node.publishers_[t.topic] = node.create_publisher(message_class(t.type), t.topic, qos_for(t.topic))
+    time.sleep(0.5)   # discovery
+    print(f"playing {args.bag} ({info.duration:.3f} s) at {args.rate:g}x" + (" in a loop" if args.loop else ""), flush=True)
+    try:
+        sent = play(args.bag, node.publish_raw, args.rate, args.loop, args.topics,
+                    node.publish_clock if args.clock else None)
+        print(f"played {sent} messages", flush=True)
+    except KeyboardInterrupt:
+        print("stopped", flush=True)
+    except BagError as err:
+        print(f"biobiped play: {err}", file=sys.stderr)
+        return 2
+    finally:
+        node.destroy_node()
+        rclpy.shutdown()
+    return 0
+
+
+def cmd_hop(args) -> int:
+    from biobiped_bringup.study import StudyError, run_study  # noqa: PLC0415
+
+    _loopback()
+    try:
+        run_study(cycles=args.cycles, frequency=args.frequency, config=args.config, overrides=args.set,
+                  out=args.out, in_process=args.in_process, root=repo_root())
+    except StudyError as err:
+        print(f"biobiped hop: {err}", file=sys.stderr)
+        return 2
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     parser = argparse.ArgumentParser(prog="biobiped", description="BioBiped stack command line")
     sub = parser.add_subparsers(dest="command", required=True)
+    hop = sub.add_parser("hop", help="the paper's hopping study: open loop vs model based, Table 2")
+    hop.add_argument("--cycles", type=int, default=10)
+    hop.add_argument("--frequency", type=float, default=2.0, help="f0 [Hz]")
+    hop.add_argument("--config", help="ROS params file (default: config/biobiped1.yaml)")
+    hop.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                     help="override a config value by its dotted key, e.g. structures.vas.stiffness=12.0e3")
+    hop.add_argument("--out", help="output folder (default: runs/hop-<UTC>/, bags in bags/hop-<UTC>/)")
+    hop.add_argument("--in-process", action="store_true", help="run without DDS (same plant and controller code)")
+    record = sub.add_parser("record", help="record the stack's topics into a rosbag2-MCAP bag")
+    record.add_argument("--out", help="bag folder (default: bags/record-<UTC>/)")
+    record.add_argument("--topics", nargs="+", help="topics (default: all of DESIGN.md §5)")
+    record.add_argument("--seconds", type=float, help="stop after this long (default: until Ctrl-C)")
+    record.add_argument("--use-sim-time", action="store_true")
+    play = sub.add_parser("play", help="replay a bag with its recorded timing")
+    play.add_argument("bag")
+    play.add_argument("--rate", type=float, default=1.0)
+    play.add_argument("--loop", action="store_true")
+    play.add_argument("--topics", nargs="+")
+    play.add_argument("--clock", action="store_true", help="also publish /clock from the bag's time")
+    info = sub.add_parser("bag-info", help="topics, types, counts and duration of a bag")
+    info.add_argument("bag")
     sub.add_parser("run", help="run a package's executable, as ros2 run does", add_help=False)
     sub.add_parser("model", help="print the plant model and its standing equilibria", add_help=False)
-    sub.add_parser("hop", help="the paper's hopping study (not yet available)", add_help=False)
     args, rest = parser.parse_known_args(argv)
     if args.command == "run":
         if len(rest) < 2:
             parser.error("usage: biobiped run PACKAGE EXECUTABLE [ARGS ...]")
         path = resolve_executable(rest[0], rest[1])
+        _loopback()
         os.execv(str(path), [str(path), *rest[2:]])
     if args.command == "model":
         from biobiped_sim.model_info import main as model_main  # noqa: PLC0415
 
         return model_main(rest)
-    if args.command == "hop":
-        print("biobiped hop: not yet available — the hopping study lands with issue 6.")
-        return 0
-    return 2
+    if rest:
+        parser.error(f"unrecognized arguments: {' '.join(rest)}")
+    return {"hop": cmd_hop, "record": cmd_record, "play": cmd_play, "bag-info": cmd_bag_info}[args.command](args)
+
+
+def recorder_main() -> int:
+    """``ros2 run biobiped_bringup recorder [--out DIR] ...``: the recorder as a node executable."""
+    return main(["record", *[a for a in sys.argv[1:] if a != "--ros-args"]])
 
 
 if __name__ == "__main__":

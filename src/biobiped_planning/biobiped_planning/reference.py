@@ -59,7 +59,7 @@ def validate(time: np.ndarray, position: np.ndarray, torque: np.ndarray | None, 
     if np.any(step <= 0):
         i = int(np.flatnonzero(step <= 0)[0])
         raise ReferenceError(f"{where}: time is not increasing at sample {i + 1} "
-                             f"(t = {time[i + 1]!r} s after {time[i]!r} s)")
+                             f"(t = {float(time[i + 1])!r} s after {float(time[i])!r} s)")
     for name, values in (("position", position), ("torque", torque)):
         if values is None:
             continue

@@ -1,0 +1,168 @@
+"""The study's metrics, computed from a run's bag alone.
+
+Definitions (also written into report.md):
+- samples: one per control period, by header stamp (copies of a stamp, e.g. states republished
+  while the lockstep sim waited, count once);
+- evaluation window: from the end of the first excitation cycle to the end of the run (the first
+  cycle starts from standing and is a transient);
+- duty factor: the fraction of the window in which the left foot is in contact (the legs move
+  alike), i.e. the mean over its cycles of stance time / cycle period;
+- hop height: per cycle of the window, highest minus lowest hip height (the trunk's vertical
+  excursion, stance compression included), averaged over the cycles;
+- electrical energy: the net electrical energy of the whole run, sum over samples of
+  sum_motors u i times the control period;
+- Table 2: per joint of the left leg, the standard deviation over the window of the model-based
+  run minus the open-loop run, sample by sample: sigma_q, sigma_theta [deg], sigma_u [V], sigma_i [A].
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import pathlib
+
+import numpy as np
+
+from biobiped_bringup.bags import BagError, read_messages
+from biobiped_sim.config import joint_names, motor_names
+
+PAPER_TABLE2 = {
+    "sigma_q_deg": {"hip": 0.8252, "knee": 1.7741, "ankle": 3.0559},
+    "sigma_theta_deg": {"hip": 0.2789, "knee": 4.2434, "ankle": 3.2883},
+    "sigma_u_V": {"hip": 0.22277, "knee": 3.1192, "ankle": 1.7518},
+    "sigma_i_A": {"hip": 0.3485, "knee": 0.8337, "ankle": 0.5538},
+}
+PAPER_DUTY_FACTOR = 0.2557
+PAPER_HOP_HEIGHT_M = 0.26
+LEFT = {"hip": 0, "knee": 1, "ankle": 2}
+
+
+def _stamp(msg) -> int:
+    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+
+
+@dataclasses.dataclass(frozen=True)
+class Run:
+    """One run's samples, aligned on the stamps every stream has."""
+
+    stamps: np.ndarray          # (N,) [ns]
+    q: np.ndarray               # (N, 6) [rad]
+    theta: np.ndarray           # (N, 6) [rad]
+    voltage: np.ndarray         # (N, 6) [V]
+    current: np.ndarray         # (N, 6) [A]
+    in_contact: np.ndarray      # (N, 2) bool: left, right foot
+    grf: np.ndarray             # (N, 2) vertical force per foot [N]
+    height: np.ndarray          # (N,) hip height [m]
+    tendon_names: tuple[str, ...]
+    tendon_force: np.ndarray    # (N, S) [N] (b-SEA: N m)
+    slack: np.ndarray           # (N, S) bool
+    feedforward: np.ndarray     # (N, 6) commanded u_ff [V] (0 where no impedance command)
+
+    @property
+    def time(self) -> np.ndarray:
+        return (self.stamps - self.stamps[0]) * 1e-9
+
+    @property
+    def period(self) -> float:
+        return float(np.median(np.diff(self.time)))
+
+
+def load_run(bag: str | pathlib.Path) -> Run:
+    """The aligned samples of a bag (raises BagError when streams are missing)."""
+    streams = {"/joint_states": {}, "/biobiped/motor_states": {}, "/biobiped/contacts": {},
+               "/biobiped/base_odometry": {}, "/biobiped/tendon_states": {}, "/biobiped/motor_commands": {}}
+    for topic, _, msg in read_messages(bag, list(streams)):
+        streams[topic].setdefault(_stamp(msg), msg)
+    common = set(streams["/joint_states"])
+    for topic in ("/biobiped/motor_states", "/biobiped/contacts", "/biobiped/base_odometry", "/biobiped/tendon_states"):
+        common &= set(streams[topic])
+    if len(common) < 2:
+        raise BagError(f"{bag}: fewer than 2 control periods have every state stream")
+    stamps = np.array(sorted(common), dtype=np.int64)
+    joints, motors = list(joint_names()), list(motor_names())
+
+    def ordered(msg, names, field):
+        index = {n: i for i, n in enumerate(msg.name)}
+        values = np.asarray(getattr(msg, field), float)
+        return values[[index[n] for n in names]]
+
+    js = [streams["/joint_states"][s] for s in stamps]
+    ms = [streams["/biobiped/motor_states"][s] for s in stamps]
+    cs = [streams["/biobiped/contacts"][s] for s in stamps]
+    od = [streams["/biobiped/base_odometry"][s] for s in stamps]
+    ts = [streams["/biobiped/tendon_states"][s] for s in stamps]
+    cmd = streams["/biobiped/motor_commands"]
+    ff = np.zeros((stamps.size, 6))
+    for k, s in enumerate(stamps):
+        if s in cmd:
+            c = cmd[s]
+            impedance = np.asarray(c.mode) == 1
+            ff[k] = np.where(impedance, ordered(c, motors, "feedforward_voltage"), 0.0)
+    tendon_names = tuple(ts[0].name)
+    return Run(
+        stamps=stamps,
+        q=np.array([ordered(m, joints, "position") for m in js]),
+        theta=np.array([ordered(m, motors, "position") for m in ms]),
+        voltage=np.array([ordered(m, motors, "voltage") for m in ms]),
+        current=np.array([ordered(m, motors, "current") for m in ms]),
+        in_contact=np.array([list(m.in_contact) for m in cs], dtype=bool),
+        grf=np.array([[f.z for f in m.force] for m in cs]),
+        height=np.array([m.pose.pose.position.z for m in od]),
+        tendon_names=tendon_names,
+        tendon_force=np.array([np.asarray(m.force, float) for m in ts]),
+        slack=np.array([np.asarray(m.slack, bool) for m in ts]),
+        feedforward=ff,
+    )
+
+
+def cycle_slices(run: Run, frequency: float) -> list[slice]:
+    """Index ranges of the whole cycles of the evaluation window (the first cycle left out)."""
+    per_cycle = int(round(1.0 / frequency / run.period))
+    n_cycles = (run.stamps.size - 1) // per_cycle
+    return [slice(c * per_cycle, (c + 1) * per_cycle) for c in range(1, n_cycles)]
+
+
+def run_metrics(run: Run, frequency: float, cycles: int) -> dict:
+    slices = cycle_slices(run, frequency)
+    if not slices:
+        raise BagError("the run is shorter than two cycles: nothing to evaluate after the first")
+    duty = float(np.mean([run.in_contact[s, 0].mean() for s in slices]))
+    hop = float(np.mean([np.ptp(run.height[s]) for s in slices]))
+    energy = float(np.sum(run.voltage * run.current) * run.period)
+    return {"duty_factor": duty, "hop_height_m": hop, "electrical_energy_J": energy,
+            "cycles": cycles, "frequency_hz": frequency,
+            "duty_factor_per_cycle": [float(run.in_contact[s, 0].mean()) for s in slices],
+            "hop_height_per_cycle_m": [float(np.ptp(run.height[s])) for s in slices]}
+
+
+def table2(open_loop: Run, model_based: Run, frequency: float) -> dict:
+    n = min(open_loop.stamps.size, model_based.stamps.size)
+    window = slice(cycle_slices(open_loop, frequency)[0].start, n)
+    out = {"sigma_q_deg": {}, "sigma_theta_deg": {}, "sigma_u_V": {}, "sigma_i_A": {}}
+    for joint, j in LEFT.items():
+        out["sigma_q_deg"][joint] = float(np.degrees(np.std(model_based.q[window, j] - open_loop.q[window, j])))
+        out["sigma_theta_deg"][joint] = float(np.degrees(np.std(model_based.theta[window, j] - open_loop.theta[window, j])))
+        out["sigma_u_V"][joint] = float(np.std(model_based.voltage[window, j] - open_loop.voltage[window, j]))
+        out["sigma_i_A"][joint] = float(np.std(model_based.current[window, j] - open_loop.current[window, j]))
+    return out
+
+
+def drive_figures(run: Run) -> dict:
+    """Peak and RMS voltage and current per motor, share of the voltage the feedforward carries."""
+    out = {}
+    for m, name in enumerate(motor_names()):
+        u, i = run.voltage[:, m], run.current[:, m]
+        share = float(np.sum(np.abs(run.feedforward[:, m])) / max(np.sum(np.abs(u)), 1e-12))
+        out[name] = {"peak_voltage_V": float(np.max(np.abs(u))), "rms_voltage_V": float(np.sqrt(np.mean(u**2))),
+                     "peak_current_A": float(np.max(np.abs(i))), "rms_current_A": float(np.sqrt(np.mean(i**2))),
+                     "feedforward_share": share}
+    return out
+
+
+def slack_events(run: Run) -> dict:
+    """Per structure: how often it went slack (taut to slack transitions) and the time it spent slack."""
+    out = {}
+    for s, name in enumerate(run.tendon_names):
+        slack = run.slack[:, s]
+        out[name] = {"events": int(np.count_nonzero(slack[1:] & ~slack[:-1])),
+                     "slack_fraction": float(slack.mean())}
+    return out

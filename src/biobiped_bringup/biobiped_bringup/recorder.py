@@ -1,0 +1,102 @@
+"""The recorder and player nodes behind ``biobiped record`` and ``biobiped play``.
+
+The recorder subscribes raw (serialized CDR, nothing deserialized) and writes each message with
+its log time: the stamp it carries (every §5 message starts with one: header.stamp, or the clock
+value), else the receive time on the node's clock. Each topic's connection is added when its first
+message arrives, with the QoS its publisher offers; topics that never publish are still listed, with
+count 0. It counts messages per topic and the gaps in their stamps.
+"""
+
+from __future__ import annotations
+
+import pathlib
+import struct
+
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+from biobiped_bringup.bags import TOPICS, TRANSIENT_LOCAL, BagWriter, GapCounter, message_class, rosbags_qos
+
+
+def qos_for(topic: str) -> QoSProfile:
+    """The subscription/publication QoS of a §5 topic: reliable and deep; transient local for the plan."""
+    if topic in TRANSIENT_LOCAL:
+        return QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    return QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def leading_stamp(data: bytes) -> int | None:
+    """The builtin_interfaces/Time a message starts with (after the 4-byte CDR header), in ns."""
+    if len(data) < 12:
+        return None
+    little = data[1] == 1
+    sec, nsec = struct.unpack("<iI" if little else ">iI", data[4:12])
+    return sec * 1_000_000_000 + nsec
+
+
+class Recorder(Node):
+    def __init__(self, path: str | pathlib.Path, topics: dict[str, str] | None = None, **kwargs):
+        super().__init__("biobiped_recorder", **kwargs)
+        self.topics = dict(topics or TOPICS)
+        self.path = pathlib.Path(path)
+        self.writer = BagWriter(self.path, {})
+        self.gaps = GapCounter()
+        self.received = {t: 0 for t in self.topics}
+        for topic, type_name in self.topics.items():
+            self.create_subscription(message_class(type_name), topic,
+                                     lambda data, t=topic: self.on_message(t, data), qos_for(topic), raw=True)
+
+    def _connect(self, topic: str) -> None:
+        publishers = self.get_publishers_info_by_topic(topic)
+        offered = [rosbags_qos(p.qos_profile) for p in publishers[:1]]
+        if not offered:
+            offered = [rosbags_qos(qos_for(topic))]
+        self.writer.connections[topic] = self.writer.writer.add_connection(
+            topic, self.topics[topic], typestore=self.writer.store, offered_qos_profiles=offered)
+        self.writer.counts[topic] = 0
+
+    def on_message(self, topic: str, data: bytes) -> None:
+        if self.writer.closed:
+            return
+        if topic not in self.writer.connections:
+            self._connect(topic)
+        stamp = leading_stamp(data)
+        log_time = stamp if stamp is not None else self.get_clock().now().nanoseconds
+        self.writer.write(topic, log_time, data)
+        self.received[topic] += 1
+        self.gaps.see(topic, stamp)
+
+    def close(self) -> str:
+        """Finishes the bag (topics never heard are listed with count 0); returns a summary."""
+        if not self.writer.closed:
+            for topic in self.topics:
+                if topic not in self.writer.connections:
+                    self._connect(topic)
+            self.writer.close()
+        lines = [f"bag {self.path}:"]
+        for topic in self.topics:
+            gaps = self.gaps.gaps.get(topic, 0)
+            lines.append(f"  {topic}: {self.received[topic]} messages" + (f", {gaps} gap(s) in the stamps" if gaps else ""))
+        return "\n".join(lines)
+
+
+class Player(Node):
+    """Publishes raw messages on topics of known types."""
+
+    def __init__(self, **kwargs):
+        super().__init__("biobiped_player", **kwargs)
+        self.publishers_ = {}
+        from rosgraph_msgs.msg import Clock  # noqa: PLC0415
+
+        self.clock_pub = self.create_publisher(Clock, "/clock", 10)
+        self._clock_cls = Clock
+
+    def publish_raw(self, topic: str, type_name: str, data: bytes) -> None:
+        if topic not in self.publishers_:
+            self.publishers_[topic] = self.create_publisher(message_class(type_name), topic, qos_for(topic))
+        self.publishers_[topic].publish(bytes(data))
+
+    def publish_clock(self, ns: int) -> None:
+        from builtin_interfaces.msg import Time  # noqa: PLC0415
+
+        self.clock_pub.publish(self._clock_cls(clock=Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)))

@@ -1,0 +1,129 @@
+"""report.md and the PNG plots of a study."""
+
+from __future__ import annotations
+
+import pathlib
+
+import numpy as np
+
+from biobiped_bringup import metrics as m
+
+JOINTS = ("hip", "knee", "ankle")
+
+
+def _plots(out: pathlib.Path, runs: dict, frequency: float) -> list[str]:
+    import matplotlib  # noqa: PLC0415
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt  # noqa: PLC0415
+
+    names = []
+    colours = {"open_loop": "tab:blue", "model_based": "tab:orange"}
+    labels = {"open_loop": "open loop", "model_based": "model based"}
+
+    def series(filename, title, extract, ylabel):
+        fig, axes = plt.subplots(3, 1, figsize=(10, 7), sharex=True)
+        for j, ax in enumerate(axes):
+            for r, run in runs.items():
+                ax.plot(run.time, extract(run)[:, j], color=colours[r], lw=0.9, label=labels[r])
+            ax.set_ylabel(f"{JOINTS[j]} {ylabel}")
+            ax.grid(alpha=0.3)
+        axes[0].legend(loc="upper right")
+        axes[0].set_title(title)
+        axes[-1].set_xlabel("time [s]")
+        fig.tight_layout()
+        fig.savefig(out / filename, dpi=110)
+        plt.close(fig)
+        names.append(filename)
+
+    series("joint_angles.png", "Joint angles, left leg", lambda r: np.degrees(r.q[:, :3]), "[deg]")
+    series("motor_angles.png", "Motor angles (output side), left leg", lambda r: np.degrees(r.theta[:, :3]), "[deg]")
+    series("motor_voltage.png", "Motor voltage, left leg", lambda r: r.voltage[:, :3], "[V]")
+    series("motor_current.png", "Motor current, left leg", lambda r: r.current[:, :3], "[A]")
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharey=True)
+    for ax, (r, run) in zip(axes, runs.items()):
+        for s in m.cycle_slices(run, frequency):
+            t = run.time[s] - run.time[s.start]
+            ax.plot(t, run.grf[s, 0], color="tab:green", lw=0.8, alpha=0.7)
+            ax.plot(t, run.grf[s, 1], color="tab:red", lw=0.8, alpha=0.5, ls="--")
+        ax.set_title(f"GRF per cycle, {labels[r]} (left solid, right dashed)")
+        ax.set_xlabel("time in cycle [s]")
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel("vertical GRF [N]")
+    fig.tight_layout()
+    fig.savefig(out / "grf_per_cycle.png", dpi=110)
+    plt.close(fig)
+    names.append("grf_per_cycle.png")
+
+    fig, axes = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
+    for ax, (r, run) in zip(axes, runs.items()):
+        for s, name in enumerate(run.tendon_names):
+            if name.startswith("left_") and name != "left_gl_ilio":
+                ax.plot(run.time, run.tendon_force[:, s], lw=0.8, label=name[5:].upper())
+        ax.set_ylabel("cable force [N]")
+        ax.set_title(f"Tendon forces, left leg, {labels[r]}")
+        ax.grid(alpha=0.3)
+        ax.legend(loc="upper right", ncol=4)
+    axes[-1].set_xlabel("time [s]")
+    fig.tight_layout()
+    fig.savefig(out / "tendon_forces.png", dpi=110)
+    plt.close(fig)
+    names.append("tendon_forces.png")
+
+    fig, ax = plt.subplots(figsize=(10, 3.5))
+    for r, run in runs.items():
+        ax.plot(run.time, run.height, color=colours[r], lw=0.9, label=labels[r])
+    ax.set_ylabel("hip height [m]")
+    ax.set_xlabel("time [s]")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out / "hip_height.png", dpi=110)
+    plt.close(fig)
+    names.append("hip_height.png")
+    return names
+
+
+def write_report(out: pathlib.Path, result: dict, runs: dict, frequency: float) -> pathlib.Path:
+    plots = _plots(out, runs, frequency)
+    r = result["runs"]
+    lines = ["# BioBiped1 hopping in place: open-loop excitation vs model-based control", "",
+             f"{r['open_loop']['cycles']} cycles at {frequency:g} Hz, executed {result['execution'].replace('_', ' ')}; "
+             f"bags: `{r['open_loop']['bag']}`, `{r['model_based']['bag']}`.", "",
+             "## Hopping", "", "| | open loop | model based | paper |", "|---|---|---|---|",
+             f"| duty factor | {r['open_loop']['duty_factor']:.3f} | {r['model_based']['duty_factor']:.3f} | "
+             f"{result['paper']['duty_factor']:.4f} |",
+             f"| hop height [m] | {r['open_loop']['hop_height_m']:.3f} | {r['model_based']['hop_height_m']:.3f} | "
+             f"{result['paper']['hop_height_m']:.2f} |",
+             f"| electrical energy [J] | {r['open_loop']['electrical_energy_J']:.2f} | "
+             f"{r['model_based']['electrical_energy_J']:.2f} | — |", "",
+             "## Table 2: standard deviations of the model-based from the open-loop trajectories (left leg)", "",
+             "| | hip | knee | ankle | paper hip | paper knee | paper ankle |", "|---|---|---|---|---|---|---|"]
+    labels = {"sigma_q_deg": "σ_q [°]", "sigma_theta_deg": "σ_θ [°]", "sigma_u_V": "σ_u [V]", "sigma_i_A": "σ_i [A]"}
+    for key, label in labels.items():
+        ours, paper = result["table2"][key], result["paper_table2"][key]
+        lines.append(f"| {label} | " + " | ".join(f"{ours[j]:.4f}" for j in JOINTS) + " | "
+                     + " | ".join(f"{paper[j]:.4f}" for j in JOINTS) + " |")
+    lines += ["", "## Drives", "", "| run | motor | peak |u| [V] | RMS u [V] | peak |i| [A] | RMS i [A] | feedforward share |",
+              "|---|---|---|---|---|---|---|"]
+    for run_name, drives in result["drives"].items():
+        for motor, d in drives.items():
+            if motor.startswith("left_"):
+                lines.append(f"| {run_name} | {motor} | {d['peak_voltage_V']:.2f} | {d['rms_voltage_V']:.2f} | "
+                             f"{d['peak_current_A']:.2f} | {d['rms_current_A']:.2f} | {d['feedforward_share']:.2f} |")
+    lines += ["", f"Limits: supply {result['limits']['supply_voltage_V']:g} V, controller current limit "
+                  f"{result['limits']['current_limit_A']:g} A. The feedforward share is Σ|u_ff| / Σ|u| of the "
+                  "commanded feedforward against the applied voltage (0 for the open loop, which has none).", "",
+              "## Tendon slack", "", "| run | structure | slack events | time slack |", "|---|---|---|---|"]
+    for run_name, slack in result["slack"].items():
+        for name, s in slack.items():
+            if name.startswith("left_") and s["events"]:
+                lines.append(f"| {run_name} | {name} | {s['events']} | {100 * s['slack_fraction']:.1f} % |")
+    if result["plan_violations"]:
+        lines += ["", "## Where the plan was clamped", ""] + [f"- {v}" for v in result["plan_violations"][:30]]
+    lines += ["", "## Definitions", "", m.__doc__.split("Definitions (also written into report.md):")[1].strip(), "",
+              "## Plots", ""] + [f"![{p}]({p})" for p in plots]
+    path = out / "report.md"
+    path.write_text("\n".join(lines) + "\n")
+    return path

@@ -1,0 +1,317 @@
+"""The paper's study (§4, Table 2): hopping in place, open-loop excitation vs model-based control.
+
+1. Run 1, open loop: the excitation pattern (sinusoidal motor positions between the
+   gravity-compensating ones of q_flex and q_ex, at f0) tracked by the controller in PD-only mode.
+2. Step 2 on run 1's bag (its /joint_states positions and efforts), as the paper does.
+3. Run 2, model based: the controller in feedforward + PD mode on that plan.
+4. Metrics from the two bags, report.md, plots.
+
+Over ROS (default) sim_node (lockstep), planning_node, controller_node and the recorder run as
+separate processes, resolved through the ament index as ``ros2 run`` would; ``in_process`` runs the
+same plant, planner and controller code in this process without DDS and writes the same bags.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import pathlib
+import random
+import signal
+import subprocess
+import sys
+import time
+
+import yaml
+
+from biobiped_sim import params
+from biobiped_sim.config import PlantConfig, load_plant_config
+
+from biobiped_bringup.bags import TOPICS, BagError
+
+RUNS = ("open_loop", "model_based")
+
+
+class StudyError(RuntimeError):
+    """The study could not run; the message says where it stopped."""
+
+
+def say(text: str) -> None:
+    print(f"[hop] {text}", flush=True)
+
+
+# ----------------------------------------------------------------------------- configuration
+def split_overrides(overrides) -> tuple[list[str], list[str]]:
+    plant = [o for o in overrides if not o.startswith(("planning.", "controller."))]
+    rest = [o for o in overrides if o.startswith(("planning.", "controller."))]
+    return plant, rest
+
+
+def planning_config(overrides, frequency: float, cycles: int):
+    from biobiped_planning.config import PlanningConfig  # noqa: PLC0415
+
+    own = [o[len("planning."):] for o in overrides if o.startswith("planning.")]
+    cfg = params.override(PlanningConfig(), own, "--set planning:")
+    return dataclasses.replace(cfg, excitation=dataclasses.replace(cfg.excitation, frequency=frequency, cycles=cycles))
+
+
+def controller_config(mode: str, overrides):
+    from biobiped_control.config import ControllerConfig  # noqa: PLC0415
+
+    own = [o[len("controller."):] for o in overrides if o.startswith("controller.")]
+    cfg = params.override(ControllerConfig(), own, "--set controller:")
+    return dataclasses.replace(cfg, mode=mode)
+
+
+# ----------------------------------------------------------------------------- in-process runs
+def run_in_process(plant_config: PlantConfig, trajectory, controller_cfg, periods: int, bag: pathlib.Path,
+                   label: str) -> None:
+    """Closes the loop plant <-> controller here, writing the bag the ROS path's recorder writes."""
+    from rclpy.serialization import serialize_message  # noqa: PLC0415
+
+    from biobiped_bringup.recorder import qos_for  # noqa: PLC0415
+    from biobiped_bringup.bags import BagWriter, rosbags_qos  # noqa: PLC0415
+    from biobiped_control.controller import Controller  # noqa: PLC0415
+    from biobiped_planning.messages import to_msg  # noqa: PLC0415
+    from biobiped_sim.messages import StateMessages, msg_from_command  # noqa: PLC0415
+    from biobiped_sim.plant import Plant  # noqa: PLC0415
+
+    plant = Plant(plant_config)
+    plant.reset("q_flex")
+    messages = StateMessages(plant)
+    controller = Controller(controller_cfg, plant_config, trajectory)
+    topics = {t: ty for t, ty in TOPICS.items() if t != "/diagnostics"}
+    writer = BagWriter(bag, topics, {t: rosbags_qos(qos_for(t)) for t in topics})
+    period_ns = int(round(plant_config.simulation.control_period * 1e9))
+    try:
+        writer.write("/biobiped/trajectory", 0, serialize_message(to_msg(trajectory)))
+        progress = max(1, periods // 10)
+        for k in range(periods + 1):
+            ns = k * period_ns
+            for topic, build in (("/clock", messages.clock), ("/biobiped/motor_states", messages.motor_states),
+                                 ("/joint_states", messages.joint_states),
+                                 ("/biobiped/tendon_states", messages.tendon_states),
+                                 ("/biobiped/contacts", messages.contacts),
+                                 ("/biobiped/base_odometry", messages.base_odometry)):
+                writer.write(topic, ns, serialize_message(build(ns)))
+            if k == periods:
+                break
+            command, _ = controller.command(ns, plant.joint_positions(), plant.joint_velocities(),
+                                            plant.motor_positions(), plant.motor_velocities())
+            writer.write("/biobiped/motor_commands", ns, serialize_message(msg_from_command(command, ns)))
+            plant.set_command(command)
+            plant.advance()
+            if k % progress == 0:
+                say(f"{label}: {k * period_ns * 1e-9:6.2f} s of {periods * period_ns * 1e-9:.2f} s simulated")
+    finally:
+        writer.close()
+
+
+# ----------------------------------------------------------------------------- runs over ROS
+class Processes:
+    """Child processes of one run, with logs; stopped in reverse order."""
+
+    def __init__(self, logs: pathlib.Path, env: dict):
+        self.logs = logs
+        self.env = env
+        self.children: list[tuple[str, subprocess.Popen]] = []
+
+    def start(self, name: str, argv: list[str]) -> subprocess.Popen:
+        log = open(self.logs / f"{name}.log", "w")  # noqa: SIM115  (closed with the process)
+        proc = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT, env=self.env)
+        self.children.append((name, proc))
+        return proc
+
+    def check(self) -> None:
+        for name, proc in self.children:
+            if proc.poll() is not None:
+                tail = (self.logs / f"{name}.log").read_text()[-2000:]
+                raise StudyError(f"{name} exited with code {proc.returncode}; its log ends:\n{tail}")
+
+    def stop(self, name: str, sig=signal.SIGINT, timeout: float = 30.0) -> None:
+        for n, proc in self.children:
+            if n == name and proc.poll() is None:
+                proc.send_signal(sig)
+                try:
+                    proc.wait(timeout=timeout)
+                except subprocess.TimeoutExpired:
+                    proc.kill()
+                    proc.wait()
+
+    def stop_all(self) -> None:
+        for name, _ in reversed(self.children):
+            self.stop(name, signal.SIGINT, timeout=15.0)
+
+
+def params_file(path: pathlib.Path, plant_config: PlantConfig, sections: dict) -> pathlib.Path:
+    """A ROS params file with the plant section (every key, resolved) and node sections."""
+    doc = {"/**": {"ros__parameters": params.unflatten(params.flatten(plant_config))}}
+    for node, values in sections.items():
+        doc[node] = {"ros__parameters": values}
+    path.write_text(yaml.safe_dump(doc, sort_keys=False))
+    return path
+
+
+def run_over_ros(plant_config: PlantConfig, planning_cfg, controller_cfg, periods: int, bag: pathlib.Path,
+                 label: str, work: pathlib.Path, source: str, source_path: str = "", plan_out: str = "") -> None:
+    import rclpy  # noqa: PLC0415
+    from rosgraph_msgs.msg import Clock  # noqa: PLC0415
+
+    from biobiped_bringup.cli import resolve_executable  # noqa: PLC0415
+
+    env = dict(os.environ)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    logs = work / f"logs-{label}"
+    logs.mkdir(parents=True, exist_ok=True)
+    flat_controller = params.unflatten(params.flatten(controller_cfg))
+    file = params_file(work / f"params-{label}.yaml", plant_config, {
+        "sim_node": {"sim": {"mode": "lockstep", "initial_keyframe": "q_flex"}},
+        "planning_node": {"reference": {"source": source, "path": source_path, "output": plan_out},
+                          "planning": params.unflatten(params.flatten(planning_cfg))},
+        "controller_node": {"use_sim_time": True, "controller": flat_controller},
+    })
+    ros_args = ["--ros-args", "--params-file", str(file)]
+    procs = Processes(logs, env)
+    period = plant_config.simulation.control_period
+    target_ns = int(round(periods * period * 1e9))
+    rclpy.init(args=["--ros-args", "-p", "use_sim_time:=false"])
+    monitor = rclpy.create_node("biobiped_hop_monitor")
+    latest = {"ns": -1}
+    monitor.create_subscription(Clock, "/clock", lambda m: latest.__setitem__(
+        "ns", max(latest["ns"], m.clock.sec * 1_000_000_000 + m.clock.nanosec)), 10)
+    try:
+        procs.start("recorder", [str(resolve_executable("biobiped_bringup", "recorder")), "--out", str(bag)])
+        procs.start("sim_node", [str(resolve_executable("biobiped_sim", "sim_node")), *ros_args])
+        procs.start("planning_node", [str(resolve_executable("biobiped_planning", "planning_node")), *ros_args])
+        time.sleep(1.0)       # let the recorder subscribe before anything moves
+        procs.start("controller_node", [str(resolve_executable("biobiped_control", "controller_node")), *ros_args])
+        start = time.monotonic()
+        last_report = -1.0
+        while latest["ns"] < target_ns:
+            rclpy.spin_once(monitor, timeout_sec=0.1)
+            procs.check()
+            t = max(latest["ns"], 0) * 1e-9
+            if t - last_report >= periods * period / 10 or last_report < 0:
+                say(f"{label}: {t:6.2f} s of {periods * period:.2f} s simulated "
+                    f"({time.monotonic() - start:.0f} s)")
+                last_report = t
+            if time.monotonic() - start > 60 + periods * period * 20:
+                raise StudyError(f"{label}: the lockstep loop stalled at {t:.3f} s of sim time; logs in {logs}")
+        procs.stop("controller_node", signal.SIGTERM)      # its last safe command
+        time.sleep(0.3)
+        procs.stop("recorder", signal.SIGINT)              # finishes the bag
+    finally:
+        procs.stop_all()
+        monitor.destroy_node()
+        rclpy.shutdown()
+
+
+# ----------------------------------------------------------------------------- the study
+def run_study(cycles: int = 10, frequency: float = 2.0, config: str | None = None, overrides=(),
+              out: str | None = None, in_process: bool = False, root: pathlib.Path | None = None) -> dict:
+    from biobiped_planning.excitation import excitation  # noqa: PLC0415
+    from biobiped_planning.reference import from_bag  # noqa: PLC0415
+    from biobiped_planning.steps import step2  # noqa: PLC0415
+    from biobiped_sim.plant import Plant  # noqa: PLC0415
+
+    from biobiped_bringup import metrics as m  # noqa: PLC0415
+    from biobiped_bringup.report import write_report  # noqa: PLC0415
+
+    root = pathlib.Path(root or os.getcwd())
+    if cycles < 2:
+        raise StudyError("--cycles must be at least 2 (the first cycle is a transient and is not evaluated)")
+    if not frequency > 0:
+        raise StudyError("--frequency must be positive")
+    os.environ.setdefault("ROS_DOMAIN_ID", str(random.randint(120, 199)))
+    plant_overrides, node_overrides = split_overrides(overrides)
+    try:
+        plant_config = load_plant_config(config, plant_overrides)
+        planning_cfg = planning_config(node_overrides, frequency, cycles)
+        open_cfg = controller_config("pd", node_overrides)
+        model_cfg = controller_config("feedforward_pd", node_overrides)
+    except ValueError as err:
+        raise StudyError(str(err)) from None
+    stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
+    if out:
+        out_dir = pathlib.Path(out)
+        bags_dir = out_dir / "bags"
+    else:
+        out_dir = root / "runs" / f"hop-{stamp}"
+        bags_dir = root / "bags" / f"hop-{stamp}"
+    out_dir.mkdir(parents=True, exist_ok=True)
+    bags_dir.mkdir(parents=True, exist_ok=True)
+    bags = {r: bags_dir / r for r in RUNS}
+    for path in bags.values():
+        if path.exists():
+            raise StudyError(f"{path} exists already; choose another --out")
+    period = plant_config.simulation.control_period
+    periods = int(round(cycles / frequency / period))
+    say(f"{cycles} cycles at {frequency:g} Hz ({periods} control periods), "
+        f"{'in process' if in_process else 'over ROS 2 (lockstep, separate processes)'}; output {out_dir}")
+
+    t0 = time.monotonic()
+    pattern = excitation(Plant(plant_config), frequency, cycles)
+    say("run 1/2: open-loop excitation (PD tracking of sinusoidal motor positions)")
+    if in_process:
+        run_in_process(plant_config, pattern, open_cfg, periods, bags["open_loop"], "open loop")
+    else:
+        run_over_ros(plant_config, planning_cfg, open_cfg, periods, bags["open_loop"], "open_loop", out_dir,
+                     "excitation")
+    say("Step 2 on run 1's bag (its joint positions and elastic torques)")
+    plan_path = out_dir / "model_based_plan.npz"
+    try:
+        plan = step2(from_bag(bags["open_loop"]), plant_config, planning_cfg)
+    except (ValueError, BagError) as err:
+        raise StudyError(f"Step 2 on {bags['open_loop']}: {err}") from None
+    plan.save(plan_path)
+    for violation in plan.violations[:10]:
+        say(f"  plan clamped: {violation}")
+    say("run 2/2: model-based feedforward + PD")
+    if in_process:
+        run_in_process(plant_config, plan, model_cfg, periods, bags["model_based"], "model based")
+    else:
+        run_over_ros(plant_config, planning_cfg, model_cfg, periods, bags["model_based"], "model_based", out_dir,
+                     "file", str(plan_path))
+
+    say("metrics from the bags")
+    runs = {r: m.load_run(bags[r]) for r in RUNS}
+    result = {
+        "runs": {r: {"bag": str(bags[r]), **m.run_metrics(runs[r], frequency, cycles)} for r in RUNS},
+        "table2": m.table2(runs["open_loop"], runs["model_based"], frequency),
+        "paper_table2": m.PAPER_TABLE2,
+        "paper": {"duty_factor": m.PAPER_DUTY_FACTOR, "hop_height_m": m.PAPER_HOP_HEIGHT_M},
+        "drives": {r: m.drive_figures(runs[r]) for r in RUNS},
+        "slack": {r: m.slack_events(runs[r]) for r in RUNS},
+        "limits": {"supply_voltage_V": plant_config.motor.supply_voltage,
+                   "current_limit_A": model_cfg.limits.current},
+        "plan_violations": [str(v) for v in plan.violations],
+        "execution": "in_process" if in_process else "ros",
+        "wall_time_s": round(time.monotonic() - t0, 1),
+    }
+    (out_dir / "metrics.json").write_text(json.dumps(result, indent=2) + "\n")
+    write_report(out_dir, result, runs, frequency)
+    print_summary(result, out_dir)
+    return result
+
+
+def print_summary(result: dict, out_dir: pathlib.Path) -> None:
+    r = result["runs"]
+    lines = ["", "BioBiped1 hopping in place — open loop vs model based", "",
+             f"{'':22s}{'open loop':>12s}{'model based':>14s}{'paper':>10s}",
+             f"{'duty factor':22s}{r['open_loop']['duty_factor']:12.3f}{r['model_based']['duty_factor']:14.3f}"
+             f"{result['paper']['duty_factor']:10.3f}",
+             f"{'hop height [m]':22s}{r['open_loop']['hop_height_m']:12.3f}{r['model_based']['hop_height_m']:14.3f}"
+             f"{result['paper']['hop_height_m']:10.3f}",
+             f"{'electrical energy [J]':22s}{r['open_loop']['electrical_energy_J']:12.1f}"
+             f"{r['model_based']['electrical_energy_J']:14.1f}{'':>10s}", "",
+             "Table 2 (model based minus open loop, left leg)   this model | paper",
+             f"{'':14s}{'hip':>16s}{'knee':>16s}{'ankle':>16s}"]
+    units = {"sigma_q_deg": "sigma_q [deg]", "sigma_theta_deg": "sigma_th [deg]", "sigma_u_V": "sigma_u [V]",
+             "sigma_i_A": "sigma_i [A]"}
+    for key, label in units.items():
+        ours, paper = result["table2"][key], result["paper_table2"][key]
+        lines.append(f"{label:14s}" + "".join(f"{ours[j]:8.3f} |{paper[j]:6.3f}" for j in ("hip", "knee", "ankle")))
+    lines += ["", f"report: {out_dir / 'report.md'}", f"metrics: {out_dir / 'metrics.json'}",
+              f"bags: {result['runs']['open_loop']['bag']}, {result['runs']['model_based']['bag']}"]
+    print("\n".join(lines), flush=True)
