@@ -1,0 +1,161 @@
+"""Recording, inspecting and replaying rosbag2-MCAP bags."""
+
+from __future__ import annotations
+
+import os
+import pathlib
+import signal
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import yaml
+from rclpy.parameter import Parameter
+from rosbags.highlevel import AnyReader
+from sensor_msgs.msg import JointState
+
+from biobiped_bringup.bags import TOPICS, BagError, bag_info, play
+from biobiped_bringup.recorder import Recorder, leading_stamp, qos_for
+from biobiped_sim.messages import msg_from_command, stamp_ns
+from biobiped_sim.sim_node import SimNode
+from rosutil import RosHarness
+from test_packages import ros2_run_path
+
+
+@pytest.fixture
+def ros():
+    harness = RosHarness()
+    yield harness
+    harness.close()
+
+
+def record_some_lockstep(ros, path: pathlib.Path, periods: int = 20) -> Recorder:
+    """sim_node stepped by hand for a few periods, recorded by the Recorder node in-process."""
+    sim = ros.add(SimNode(context=ros.context, parameter_overrides=[Parameter("sim.lockstep_republish", value=0.05)]))
+    recorder = ros.add(Recorder(path, context=ros.context))
+    driver = ros.node("driver")
+    from biobiped_msgs.msg import MotorCommands
+
+    pub = driver.create_publisher(MotorCommands, "/biobiped/motor_commands", qos_for("/biobiped/motor_commands"))
+    streams = ("/clock", "/joint_states", "/biobiped/motor_states", "/biobiped/tendon_states",
+               "/biobiped/contacts", "/biobiped/base_odometry")
+    ros.spin_until(lambda: pub.get_subscription_count() >= 2 and all(recorder.received[t] > 0 for t in streams),
+                   what="sim, recorder and driver to connect")
+    command = sim.plant.hold_command("q_flex")
+    for k in range(periods):
+        pub.publish(msg_from_command(command, k * 1_000_000))
+        ros.spin_until(lambda k=k: sim.period_index == k + 1, what=f"period {k + 1}")
+    ros.spin_until(lambda: recorder.gaps.last.get("/biobiped/base_odometry") == periods * 1_000_000,
+                   what="the last state (odometry goes out last)")
+    return recorder
+
+
+def test_recorded_bag_opens_without_a_type_store_and_lists_every_topic(ros, tmp_path):
+    bag = tmp_path / "bag"
+    recorder = record_some_lockstep(ros, bag)
+    summary = recorder.close()
+    assert "/joint_states:" in summary
+    metadata = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert metadata["version"] == 9 and metadata["storage_identifier"] == "mcap"
+    listed = {t["topic_metadata"]["name"]: t for t in metadata["topics_with_message_count"]}
+    assert set(listed) == set(TOPICS), "every topic, those that never published too (count 0)"
+    assert listed["/biobiped/trajectory"]["message_count"] == 0
+    assert listed["/joint_states"]["message_count"] == recorder.received["/joint_states"] >= 21
+    qos = listed["/joint_states"]["topic_metadata"]["offered_qos_profiles"]
+    # What the sim's publisher offers, as discovery reports it (history and depth do not travel in
+    # DDS discovery, so rosbag2 records them as unknown / 0 too).
+    assert qos and qos[0]["reliability"] == "reliable" and qos[0]["durability"] == "volatile"
+    # rosbags reads it with no type store given: the schemas (custom ones too) come from the file.
+    with AnyReader([bag]) as reader:
+        kinds = {c.topic: c.msgtype for c in reader.connections}
+        assert kinds["/biobiped/motor_states"] == "biobiped_msgs/msg/MotorStates"
+        motor = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages()
+                 if c.topic == "/biobiped/motor_states"]
+    assert list(motor[-1].name)[0] == "left_hip_motor" and len(motor[-1].current) == 6
+    with open(next(bag.glob("*.mcap")), "rb") as f:
+        head = f.read(64)
+    assert head.startswith(b"\x89MCAP0\r\n")
+    assert b"ros2" in head
+
+
+def test_bag_info_and_play_replay_the_recorded_bytes(ros, tmp_path):
+    bag = tmp_path / "bag"
+    record_some_lockstep(ros, bag, periods=10).close()
+    info = bag_info(bag)
+    counts = {t.topic: t.count for t in info.topics}
+    assert counts["/biobiped/contacts"] >= 11 and info.duration == pytest.approx(0.010, abs=1e-9)
+    sent = []
+    n = play(bag, lambda topic, kind, data: sent.append((topic, kind, data)), rate=50.0, topics=["/joint_states"])
+    assert n == counts["/joint_states"] == len(sent)
+    stamps = [leading_stamp(d) for _, _, d in sent]
+    assert stamps == sorted(stamps) and stamps[-1] == 10_000_000
+    # The bytes are the recorded CDR: a subscriber gets the same JointState.
+    from rclpy.serialization import deserialize_message
+
+    msg = deserialize_message(sent[-1][2], JointState)
+    assert stamp_ns(msg.header.stamp) == 10_000_000 and len(msg.position) == 6
+
+
+def test_a_recorder_stopped_with_sigint_mid_run_leaves_a_readable_bag(ros, tmp_path):
+    bag = tmp_path / "killed"
+    proc = subprocess.Popen([str(ros2_run_path("biobiped_bringup", "recorder")), "--out", str(bag)],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=os.environ.copy())
+    try:
+        node = ros.node("talker")
+        pub = node.create_publisher(JointState, "/joint_states", qos_for("/joint_states"))
+        ros.spin_until(lambda: pub.get_subscription_count() > 0, timeout=60, what="the recorder process")
+        for k in range(200):
+            msg = JointState(name=["a"], position=[float(k)])
+            msg.header.stamp.nanosec = k * 1000
+            pub.publish(msg)
+            ros.spin_for(0.001)
+        ros.spin_for(0.3)
+        proc.send_signal(signal.SIGINT)        # mid-run: the publisher is still there
+        out, _ = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, out
+    info = bag_info(bag)
+    assert {t.topic: t.count for t in info.topics}["/joint_states"] == 200
+    assert "/joint_states: 200 messages" in out
+
+
+def test_corrupt_truncated_and_missing_bags_get_a_clear_error(ros, tmp_path):
+    bag = tmp_path / "bag"
+    record_some_lockstep(ros, bag, periods=5).close()
+    mcap = next(bag.glob("*.mcap"))
+    data = mcap.read_bytes()
+    truncated = tmp_path / "truncated"
+    truncated.mkdir()
+    (truncated / "metadata.yaml").write_text((bag / "metadata.yaml").read_text())
+    (truncated / mcap.name).write_bytes(data[: len(data) // 2])
+    with pytest.raises(BagError, match=r"truncated: the bag is corrupt or truncated|cannot open"):
+        bag_info(truncated)
+    garbage = tmp_path / "garbage"
+    garbage.mkdir()
+    (garbage / "metadata.yaml").write_text((bag / "metadata.yaml").read_text())
+    (garbage / mcap.name).write_bytes(b"\x00" * 4096)
+    with pytest.raises(BagError, match="garbage"):
+        bag_info(garbage)
+    nometa = tmp_path / "nometa"
+    nometa.mkdir()
+    with pytest.raises(BagError, match="no metadata.yaml"):
+        bag_info(nometa)
+    with pytest.raises(BagError, match="no such bag"):
+        bag_info(tmp_path / "nothing")
+    for command in (["bag-info", str(truncated)], ["play", str(garbage)]):
+        out = subprocess.run([sys.executable, "-m", "biobiped_bringup.cli", *command], capture_output=True,
+                             text=True, timeout=60)
+        assert out.returncode == 2 and "biobiped" in out.stderr and "corrupt or truncated" in out.stderr
+
+
+def test_leading_stamp_reads_the_header_of_cdr_bytes():
+    from rclpy.serialization import serialize_message
+
+    msg = JointState()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = 3, 250
+    assert leading_stamp(serialize_message(msg)) == 3_000_000_250
+    assert leading_stamp(b"\x00\x01") is None
+    assert np.isfinite(float(leading_stamp(serialize_message(JointState()))))

@@ -1,0 +1,102 @@
+"""The hopping study end to end: through real processes, in-process, and recomputed from its bags."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from rosbags.highlevel import AnyReader
+
+FREQUENCY = 2.0
+
+
+@pytest.fixture(scope="module")
+def studies(tmp_path_factory):
+    """A 2-cycle study over ROS (separate processes) and the same in-process."""
+    out = {}
+    for mode in ("ros", "in_process"):
+        folder = tmp_path_factory.mktemp(mode)
+        argv = [sys.executable, "-m", "biobiped_bringup.cli", "hop", "--cycles", "2", "--out", str(folder)]
+        if mode == "in_process":
+            argv.append("--in-process")
+        done = subprocess.run(argv, capture_output=True, text=True, timeout=600)
+        assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+        out[mode] = (folder, done.stdout)
+    return out
+
+
+def test_the_study_leaves_its_files_and_prints_the_summary(studies):
+    folder, stdout = studies["ros"]
+    for name in ("metrics.json", "report.md", "joint_angles.png", "motor_angles.png", "motor_voltage.png",
+                 "motor_current.png", "grf_per_cycle.png", "tendon_forces.png", "model_based_plan.npz"):
+        assert (folder / name).is_file(), name
+    assert "Table 2 (model based minus open loop, left leg)" in stdout and "duty factor" in stdout
+    metrics = json.loads((folder / "metrics.json").read_text())
+    for run in ("open_loop", "model_based"):
+        keys = {"bag", "duty_factor", "hop_height_m", "electrical_energy_J", "cycles", "frequency_hz"}
+        assert keys <= set(metrics["runs"][run])
+        assert (folder / "bags" / run / "metadata.yaml").is_file()
+    assert set(metrics["table2"]) == set(metrics["paper_table2"]) == {"sigma_q_deg", "sigma_theta_deg",
+                                                                      "sigma_u_V", "sigma_i_A"}
+    report = (folder / "report.md").read_text()
+    assert "duty factor" in report and "0.26" in report and "![joint_angles.png](joint_angles.png)" in report
+    assert "evaluation window" in report, "the definitions are written down"
+
+
+def test_in_process_gives_the_same_metrics_as_the_ros_path(studies):
+    ros = json.loads((studies["ros"][0] / "metrics.json").read_text())
+    local = json.loads((studies["in_process"][0] / "metrics.json").read_text())
+    for key in ("table2", "drives", "slack"):
+        assert ros[key] == local[key], key
+    for run in ("open_loop", "model_based"):
+        for key in ("duty_factor", "hop_height_m", "electrical_energy_J", "hop_height_per_cycle_m"):
+            assert ros["runs"][run][key] == local["runs"][run][key], (run, key)
+
+
+def _joint_samples(bag):
+    """Left hip/knee/ankle positions and the left foot's contact flag per stamp, read with rosbags
+    alone (no project code), the first copy of each stamp."""
+    q, contact = {}, {}
+    with AnyReader([bag]) as reader:
+        for connection, _, raw in reader.messages():
+            if connection.topic not in ("/joint_states", "/biobiped/contacts"):
+                continue
+            msg = reader.deserialize(raw, connection.msgtype)
+            ns = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+            if connection.topic == "/joint_states":
+                names = list(msg.name)
+                q.setdefault(ns, [msg.position[names.index(j)] for j in ("left_hip", "left_knee", "left_ankle")])
+            else:
+                contact.setdefault(ns, bool(msg.in_contact[list(msg.name).index("left_foot")]))
+    stamps = sorted(set(q) & set(contact))
+    return np.array(stamps), np.array([q[s] for s in stamps]), np.array([contact[s] for s in stamps])
+
+
+def test_metrics_are_recomputable_from_the_bags_alone(studies):
+    folder, _ = studies["ros"]
+    metrics = json.loads((folder / "metrics.json").read_text())
+    samples = {run: _joint_samples(folder / "bags" / run) for run in ("open_loop", "model_based")}
+    # window: from the end of the first cycle to the end of the run (report.md's definition)
+    stamps, q_open, contact_open = samples["open_loop"]
+    period = np.median(np.diff(stamps)) * 1e-9
+    start = int(round(1.0 / FREQUENCY / period))
+    end = ((len(stamps) - 1) // start) * start
+    duty = contact_open[start:end].mean()
+    assert duty == pytest.approx(metrics["runs"]["open_loop"]["duty_factor"], abs=1e-12)
+    _, q_model, _ = samples["model_based"]
+    n = min(len(q_open), len(q_model))
+    sigma_q = np.degrees(np.std(q_model[start:n] - q_open[start:n], axis=0))
+    for j, joint in enumerate(("hip", "knee", "ankle")):
+        assert sigma_q[j] == pytest.approx(metrics["table2"]["sigma_q_deg"][joint], rel=1e-9, abs=1e-12)
+
+
+def test_bad_study_arguments_are_refused_clearly(tmp_path):
+    for argv, pattern in ((["--cycles", "1"], "--cycles must be at least 2"),
+                          (["--set", "structures.vas.stiffness=-5"], "structures.vas.stiffness: -5.0 is out of range"),
+                          (["--set", "controller.mode=magic"], "controller: mode: 'magic' is not valid")):
+        done = subprocess.run([sys.executable, "-m", "biobiped_bringup.cli", "hop", "--in-process", "--out",
+                               str(tmp_path / "x"), *argv], capture_output=True, text=True, timeout=120)
+        assert done.returncode == 2 and pattern in done.stderr, done.stderr
