@@ -28,3 +28,13 @@ def plant_factory():
         return Plant(config)
 
     return make
+
+
+@pytest.fixture
+def ros():
+    """A private rclpy context and executor for in-process node tests (see rosutil.py)."""
+    from rosutil import RosHarness
+
+    harness = RosHarness()
+    yield harness
+    harness.close()

@@ -19,15 +19,8 @@ from biobiped_bringup.bags import TOPICS, BagError, bag_info, play
 from biobiped_bringup.recorder import Recorder, leading_stamp, qos_for
 from biobiped_sim.messages import msg_from_command, stamp_ns
 from biobiped_sim.sim_node import SimNode
-from rosutil import RosHarness
 from test_packages import ros2_run_path
 
-
-@pytest.fixture
-def ros():
-    harness = RosHarness()
-    yield harness
-    harness.close()
 
 
 def record_some_lockstep(ros, path: pathlib.Path, periods: int = 20) -> Recorder:

@@ -27,16 +27,9 @@ from biobiped_sim.config import joint_names, load_plant_config, motor_names
 from biobiped_sim.messages import f64, msg_from_command, stamp, stamp_ns
 from biobiped_sim.motor import IMPEDANCE, VOLTAGE
 from biobiped_sim.plant import Plant
-from rosutil import RosHarness
 
 MS = 1_000_000
 
-
-@pytest.fixture
-def ros():
-    harness = RosHarness()
-    yield harness
-    harness.close()
 
 
 def hold_trajectory(config) -> MotorTrajectory:

@@ -13,14 +13,7 @@ from biobiped_planning.messages import from_msg
 from biobiped_planning.planning_node import TRAJECTORY_QOS, PlanningNode
 from biobiped_sim.params import ConfigError
 from biobiped_sim.plant import Plant
-from rosutil import RosHarness
 
-
-@pytest.fixture
-def ros():
-    harness = RosHarness()
-    yield harness
-    harness.close()
 
 
 def test_publishes_the_plan_for_late_subscribers_and_replans(ros, config, tmp_path):

@@ -22,16 +22,9 @@ from biobiped_sim.messages import msg_from_command, stamp_ns
 from biobiped_sim.params import ConfigError
 from biobiped_sim.plant import MotorCommand, Plant
 from biobiped_sim.sim_node import COMMAND_QOS, STATE_QOS, SimNode
-from rosutil import RosHarness
 
 PERIOD_NS = 1_000_000
 
-
-@pytest.fixture
-def ros():
-    harness = RosHarness()
-    yield harness
-    harness.close()
 
 
 def make_sim(ros, **params):

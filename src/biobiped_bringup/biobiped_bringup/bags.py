@@ -162,9 +162,7 @@ def bag_info(path: str | pathlib.Path) -> BagInfo:
     return BagInfo(path, topics, start or 0, end or 0)
 
 
-def read_messages(path: str | pathlib.Path, topics: Iterable[str] | None = None):
-    """Yields (topic, log time [ns], deserialized message) in log-time order (rosbags' types)."""
-    path = pathlib.Path(path)
+def _iterate(path: pathlib.Path, topics: Iterable[str] | None, deserialize: bool):
     reader = _reader(path)
     try:
         with reader:
@@ -176,27 +174,23 @@ def read_messages(path: str | pathlib.Path, topics: Iterable[str] | None = None)
                     raise BagError(f"{path}: no topic {sorted(missing)[0]!r}; it has "
                                    f"{', '.join(sorted({c.topic for c in reader.connections}))}")
             for connection, timestamp, raw in reader.messages(connections=connections):
-                yield connection.topic, timestamp, reader.deserialize(raw, connection.msgtype)
+                message = reader.deserialize(raw, connection.msgtype) if deserialize else raw
+                yield connection.topic, connection.msgtype, timestamp, message
     except BagError:
         raise
-    except Exception as err:  # noqa: BLE001
+    except Exception as err:  # noqa: BLE001  (rosbags raises many kinds for damaged files)
         raise BagError(f"{path}: the bag is corrupt or truncated: {err}") from None
+
+
+def read_messages(path: str | pathlib.Path, topics: Iterable[str] | None = None):
+    """Yields (topic, log time [ns], deserialized message) in log-time order (rosbags' types)."""
+    for topic, _, timestamp, message in _iterate(pathlib.Path(path), topics, True):
+        yield topic, timestamp, message
 
 
 def read_raw(path: str | pathlib.Path, topics: Iterable[str] | None = None):
     """Yields (topic, type, log time [ns], CDR bytes) in log-time order."""
-    path = pathlib.Path(path)
-    reader = _reader(path)
-    try:
-        with reader:
-            wanted = set(topics) if topics is not None else None
-            connections = [c for c in reader.connections if wanted is None or c.topic in wanted]
-            for connection, timestamp, raw in reader.messages(connections=connections):
-                yield connection.topic, connection.msgtype, timestamp, raw
-    except BagError:
-        raise
-    except Exception as err:  # noqa: BLE001
-        raise BagError(f"{path}: the bag is corrupt or truncated: {err}") from None
+    yield from _iterate(pathlib.Path(path), topics, False)
 
 
 class GapCounter:

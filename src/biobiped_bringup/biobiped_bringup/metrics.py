@@ -147,11 +147,14 @@ def table2(open_loop: Run, model_based: Run, frequency: float) -> dict:
 
 
 def drive_figures(run: Run) -> dict:
-    """Peak and RMS voltage and current per motor, share of the voltage the feedforward carries."""
+    """Peak and RMS voltage and current per motor, share of the voltage the feedforward carries,
+    over the commanded periods (the run's last state ends it: whether a command for it went out
+    before the controller stopped is up to timing, so it is left out)."""
     out = {}
+    commanded = slice(0, run.stamps.size - 1)
     for m, name in enumerate(motor_names()):
-        u, i = run.voltage[:, m], run.current[:, m]
-        share = float(np.sum(np.abs(run.feedforward[:, m])) / max(np.sum(np.abs(u)), 1e-12))
+        u, i = run.voltage[commanded, m], run.current[commanded, m]
+        share = float(np.sum(np.abs(run.feedforward[commanded, m])) / max(np.sum(np.abs(u)), 1e-12))
         out[name] = {"peak_voltage_V": float(np.max(np.abs(u))), "rms_voltage_V": float(np.sqrt(np.mean(u**2))),
                      "peak_current_A": float(np.max(np.abs(i))), "rms_current_A": float(np.sqrt(np.mean(i**2))),
                      "feedforward_share": share}

@@ -22,10 +22,8 @@ import dataclasses
 import sys
 import time
 
-import rclpy
 from biobiped_msgs.msg import MotorTrajectory as MotorTrajectoryMsg
 from biobiped_msgs.srv import Replan
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
@@ -33,7 +31,7 @@ from biobiped_sim import params
 from biobiped_sim.config import PlantConfig
 from biobiped_sim.params import ConfigError, param
 from biobiped_sim.plant import Plant
-from biobiped_sim.ros_params import declare_config
+from biobiped_sim.ros_params import declare_config, run_node
 
 from biobiped_planning.config import PlanningConfig
 from biobiped_planning.excitation import excitation
@@ -121,22 +119,7 @@ class PlanningNode(Node):
 
 
 def main(args=None) -> int:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = PlanningNode()
-        rclpy.spin(node)
-    except ValueError as err:
-        print(f"planning_node: {err}", file=sys.stderr)
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return 0
+    return run_node(PlanningNode, "planning_node", args)
 
 
 if __name__ == "__main__":

@@ -14,7 +14,12 @@ import dataclasses
 import typing
 from typing import Any
 
+import sys
+from collections.abc import Callable
+
+import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from biobiped_sim import params
@@ -59,3 +64,24 @@ def declare_config(node: Node, cls: type, defaults: Any | None = None, prefix: s
         values[key] = list(value) if isinstance(value, (list, tuple)) or hasattr(value, "tolist") else value
     where = f"node {node.get_name()!r} parameter " + prefix.rstrip(".")
     return params.build(cls, params.unflatten(values), where.rstrip() + (":" if not prefix else ""))
+
+
+def run_node(make: Callable[[], Node], program: str, args=None) -> int:
+    """``main()`` of a node executable: spin until Ctrl-C or shutdown; a bad parameter (any
+    ValueError while the node is made) is printed and exits with code 2."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = make()
+        rclpy.spin(node)
+    except ValueError as err:
+        print(f"{program}: {err}", file=sys.stderr)
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0

@@ -29,12 +29,10 @@ import sys
 import time
 
 import numpy as np
-import rclpy
 from biobiped_msgs.msg import FootContacts, MotorCommands, MotorStates, TendonStates
 from biobiped_msgs.srv import ResetToKeyframe
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nav_msgs.msg import Odometry
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -45,7 +43,7 @@ from biobiped_sim.config import PlantConfig
 from biobiped_sim.messages import StateMessages, command_from_msg, stamp_ns
 from biobiped_sim.params import ConfigError, param
 from biobiped_sim.plant import CommandError, MotorCommand, Plant, PlantDiverged
-from biobiped_sim.ros_params import declare_config
+from biobiped_sim.ros_params import declare_config, run_node
 
 STATE_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 COMMAND_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
@@ -277,22 +275,7 @@ class SimNode(Node):
 
 
 def main(args=None) -> int:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = SimNode()
-        rclpy.spin(node)
-    except ConfigError as err:
-        print(f"sim_node: bad parameter: {err}", file=sys.stderr)
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return 0
+    return run_node(SimNode, "sim_node", args)
 
 
 if __name__ == "__main__":
