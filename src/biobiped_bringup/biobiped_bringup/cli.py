@@ -50,8 +50,14 @@ def _loopback() -> None:
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 
 
-def _interrupt(signum, frame):
-    raise KeyboardInterrupt
+def _stop_on_signals():
+    """SIGINT and SIGTERM set the returned event (checked between spins, never raised inside rclpy)."""
+    import threading  # noqa: PLC0415
+
+    stop = threading.Event()
+    signal.signal(signal.SIGINT, lambda *_: stop.set())
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    return stop
 
 
 def cmd_record(args) -> int:
@@ -72,16 +78,13 @@ def cmd_record(args) -> int:
     out = pathlib.Path(args.out) if args.out else repo_root() / "bags" / f"record-{utc_stamp()}"
     rclpy.init(args=["--ros-args", "-p", f"use_sim_time:={'true' if args.use_sim_time else 'false'}"],
                signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGINT, _interrupt)
-    signal.signal(signal.SIGTERM, _interrupt)
+    stop = _stop_on_signals()
     node = Recorder(out, topics)
     print(f"recording {len(topics)} topics to {out} (Ctrl-C to stop)", flush=True)
     deadline = time.monotonic() + args.seconds if args.seconds else None
     try:
-        while deadline is None or time.monotonic() < deadline:
-            rclpy.spin_once(node, timeout_sec=0.1)
-    except KeyboardInterrupt:
-        pass
+        while not stop.is_set() and (deadline is None or time.monotonic() < deadline):
+            rclpy.spin_once(node, timeout_sec=0.05)
     finally:
         print(node.close(), flush=True)
         node.destroy_node()
@@ -114,8 +117,7 @@ def cmd_play(args) -> int:
         print(f"biobiped play: {err}", file=sys.stderr)
         return 2
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGINT, _interrupt)
-    signal.signal(signal.SIGTERM, _interrupt)
+    stop = _stop_on_signals()
     node = Player()
     for t in info.topics:
         if not args.topics or t.topic in args.topics:
@@ -125,10 +127,8 @@ def cmd_play(args) -> int:
     print(f"playing {args.bag} ({info.duration:.3f} s) at {args.rate:g}x" + (" in a loop" if args.loop else ""), flush=True)
     try:
         sent = play(args.bag, node.publish_raw, args.rate, args.loop, args.topics,
-                    node.publish_clock if args.clock else None)
-        print(f"played {sent} messages", flush=True)
-    except KeyboardInterrupt:
-        print("stopped", flush=True)
+                    node.publish_clock if args.clock else None, should_stop=stop.is_set)
+        print(f"{'stopped after' if stop.is_set() else 'played'} {sent} messages", flush=True)
     except BagError as err:
         print(f"biobiped play: {err}", file=sys.stderr)
         return 2

@@ -66,8 +66,10 @@ class Run:
         return float(np.median(np.diff(self.time)))
 
 
-def load_run(bag: str | pathlib.Path) -> Run:
-    """The aligned samples of a bag (raises BagError when streams are missing)."""
+def load_run(bag: str | pathlib.Path, duration: float | None = None) -> Run:
+    """The aligned samples of a bag, up to ``duration`` [s] after the first (the run's planned
+    length: a controller stopped a period late must not change the metrics). Raises BagError when
+    streams are missing."""
     streams = {"/joint_states": {}, "/biobiped/motor_states": {}, "/biobiped/contacts": {},
                "/biobiped/base_odometry": {}, "/biobiped/tendon_states": {}, "/biobiped/motor_commands": {}}
     for topic, _, msg in read_messages(bag, list(streams)):
@@ -78,6 +80,8 @@ def load_run(bag: str | pathlib.Path) -> Run:
     if len(common) < 2:
         raise BagError(f"{bag}: fewer than 2 control periods have every state stream")
     stamps = np.array(sorted(common), dtype=np.int64)
+    if duration is not None:
+        stamps = stamps[stamps - stamps[0] <= int(round(duration * 1e9))]
     joints, motors = list(joint_names()), list(motor_names())
 
     def ordered(msg, names, field):

@@ -22,7 +22,7 @@ def qos_for(topic: str) -> QoSProfile:
     """The subscription/publication QoS of a §5 topic: reliable and deep; transient local for the plan."""
     if topic in TRANSIENT_LOCAL:
         return QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-    return QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+    return QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE)
 
 
 def leading_stamp(data: bytes) -> int | None:

@@ -156,7 +156,8 @@ def params_file(path: pathlib.Path, plant_config: PlantConfig, sections: dict) -
 def run_over_ros(plant_config: PlantConfig, planning_cfg, controller_cfg, periods: int, bag: pathlib.Path,
                  label: str, work: pathlib.Path, source: str, source_path: str = "", plan_out: str = "") -> None:
     import rclpy  # noqa: PLC0415
-    from rosgraph_msgs.msg import Clock  # noqa: PLC0415
+    from nav_msgs.msg import Odometry  # noqa: PLC0415
+    from std_srvs.srv import SetBool  # noqa: PLC0415
 
     from biobiped_bringup.cli import resolve_executable  # noqa: PLC0415
 
@@ -166,7 +167,7 @@ def run_over_ros(plant_config: PlantConfig, planning_cfg, controller_cfg, period
     logs.mkdir(parents=True, exist_ok=True)
     flat_controller = params.unflatten(params.flatten(controller_cfg))
     file = params_file(work / f"params-{label}.yaml", plant_config, {
-        "sim_node": {"sim": {"mode": "lockstep", "initial_keyframe": "q_flex"}},
+        "sim_node": {"sim": {"mode": "lockstep", "initial_keyframe": "q_flex", "start_paused": True}},
         "planning_node": {"reference": {"source": source, "path": source_path, "output": plan_out},
                           "planning": params.unflatten(params.flatten(planning_cfg))},
         "controller_node": {"use_sim_time": True, "controller": flat_controller},
@@ -178,14 +179,35 @@ def run_over_ros(plant_config: PlantConfig, planning_cfg, controller_cfg, period
     rclpy.init(args=["--ros-args", "-p", "use_sim_time:=false"])
     monitor = rclpy.create_node("biobiped_hop_monitor")
     latest = {"ns": -1}
-    monitor.create_subscription(Clock, "/clock", lambda m: latest.__setitem__(
-        "ns", max(latest["ns"], m.clock.sec * 1_000_000_000 + m.clock.nanosec)), 10)
+    # Odometry goes out last of a period's states: when it is here for the last period, so is the rest.
+    monitor.create_subscription(Odometry, "/biobiped/base_odometry", lambda m: latest.__setitem__(
+        "ns", max(latest["ns"], m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec)), 100)
     try:
+        # Everything that listens comes up first; the sim starts paused and runs once the recorder
+        # hears the sim and the controller, so that the bag has every message from t = 0.
         procs.start("recorder", [str(resolve_executable("biobiped_bringup", "recorder")), "--out", str(bag)])
-        procs.start("sim_node", [str(resolve_executable("biobiped_sim", "sim_node")), *ros_args])
         procs.start("planning_node", [str(resolve_executable("biobiped_planning", "planning_node")), *ros_args])
-        time.sleep(1.0)       # let the recorder subscribe before anything moves
         procs.start("controller_node", [str(resolve_executable("biobiped_control", "controller_node")), *ros_args])
+        procs.start("sim_node", [str(resolve_executable("biobiped_sim", "sim_node")), *ros_args])
+
+        def linked() -> bool:
+            return (monitor.count_subscribers("/joint_states") >= 2 and monitor.count_publishers("/joint_states") >= 1
+                    and monitor.count_publishers("/biobiped/motor_commands") >= 1
+                    and monitor.count_subscribers("/biobiped/motor_commands") >= 2
+                    and monitor.count_publishers("/biobiped/trajectory") >= 1)
+
+        deadline = time.monotonic() + 90
+        while not linked():
+            rclpy.spin_once(monitor, timeout_sec=0.05)
+            procs.check()
+            if time.monotonic() > deadline:
+                raise StudyError(f"{label}: the nodes did not find each other within 90 s; logs in {logs}")
+        resume = monitor.create_client(SetBool, "/sim_node/set_paused")
+        while not resume.wait_for_service(timeout_sec=0.1):
+            procs.check()
+        time.sleep(0.5)     # discovery is graph-wide first; let the endpoints finish matching
+        future = resume.call_async(SetBool.Request(data=False))
+        rclpy.spin_until_future_complete(monitor, future, timeout_sec=30)
         start = time.monotonic()
         last_report = -1.0
         while latest["ns"] < target_ns:
@@ -198,8 +220,8 @@ def run_over_ros(plant_config: PlantConfig, planning_cfg, controller_cfg, period
                 last_report = t
             if time.monotonic() - start > 60 + periods * period * 20:
                 raise StudyError(f"{label}: the lockstep loop stalled at {t:.3f} s of sim time; logs in {logs}")
-        procs.stop("controller_node", signal.SIGTERM)      # its last safe command
-        time.sleep(0.3)
+        procs.stop("controller_node", signal.SIGTERM)      # its last safe command (acknowledged)
+        time.sleep(0.5)                                    # for the recorder to write it
         procs.stop("recorder", signal.SIGINT)              # finishes the bag
     finally:
         procs.stop_all()
@@ -261,7 +283,9 @@ def run_study(cycles: int = 10, frequency: float = 2.0, config: str | None = Non
     say("Step 2 on run 1's bag (its joint positions and elastic torques)")
     plan_path = out_dir / "model_based_plan.npz"
     try:
-        plan = step2(from_bag(bags["open_loop"]), plant_config, planning_cfg)
+        # Exactly the planned run: a controller stopped a period late leaves one more state in the
+        # bag, and the zero-phase filters would carry it into every sample of the plan.
+        plan = step2(from_bag(bags["open_loop"]).until(periods * period), plant_config, planning_cfg)
     except (ValueError, BagError) as err:
         raise StudyError(f"Step 2 on {bags['open_loop']}: {err}") from None
     plan.save(plan_path)
@@ -275,7 +299,13 @@ def run_study(cycles: int = 10, frequency: float = 2.0, config: str | None = Non
                      "file", str(plan_path))
 
     say("metrics from the bags")
-    runs = {r: m.load_run(bags[r]) for r in RUNS}
+    try:
+        runs = {r: m.load_run(bags[r], periods * period) for r in RUNS}
+        for r, run in runs.items():
+            if run.stamps.size != periods + 1:
+                raise BagError(f"{bags[r]}: {run.stamps.size} complete control periods, expected {periods + 1}")
+    except BagError as err:
+        raise StudyError(str(err)) from None
     result = {
         "runs": {r: {"bag": str(bags[r]), **m.run_metrics(runs[r], frequency, cycles)} for r in RUNS},
         "table2": m.table2(runs["open_loop"], runs["model_based"], frequency),

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import signal
 import sys
+import threading
 import time
 
 import numpy as np
@@ -32,7 +33,7 @@ import rclpy
 from biobiped_msgs.msg import MotorCommands, MotorStates
 from biobiped_msgs.msg import MotorTrajectory as MotorTrajectoryMsg
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rclpy.executors import ExternalShutdownException
+from rclpy.duration import Duration
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
@@ -152,7 +153,10 @@ class ControllerNode(LifecycleNode):
         if self.command_pub is not None and was_active:
             stamp_of = self.joint_msg[0] if self.joint_msg else 0
             self.command_pub.publish(msg_from_command(safe_command(self.names), stamp_of))
-            self.get_logger().info(f"{why}: safe command sent (all drives at 0 V)")
+            # Before a process exits, make sure the drives got it (reliable QoS: wait for the acks).
+            acked = self.command_pub.wait_for_all_acked(Duration(seconds=1.0))
+            self.get_logger().info(f"{why}: safe command sent (all drives at 0 V)"
+                                   + ("" if acked else "; not acknowledged by every subscriber within 1 s"))
 
     # ----------------------------------------------------------------- inputs
     def on_trajectory(self, msg: MotorTrajectoryMsg) -> None:
@@ -183,21 +187,19 @@ class ControllerNode(LifecycleNode):
                      else np.full(len(names), np.nan) for f in fields)
 
     def on_joints(self, msg: JointState) -> None:
-        try:
-            q, q_dot = self._arrays(msg, self.joints, ("position", "velocity"))
-        except ValueError as err:
-            self.get_logger().error(f"/joint_states: {err}", throttle_duration_sec=1.0)
-            return
-        self.joint_msg = (stamp_ns(msg.header.stamp), q, q_dot)
-        self.maybe_step()
+        self._on_state(msg, "/joint_states", self.joints, "joint_msg")
 
     def on_motors(self, msg: MotorStates) -> None:
+        self._on_state(msg, "/biobiped/motor_states", self.names, "motor_msg")
+
+    def _on_state(self, msg, topic: str, names, slot: str) -> None:
+        """Keeps (stamp, position, velocity) of a state message in ``slot``, then maybe steps."""
         try:
-            theta, theta_dot = self._arrays(msg, self.names, ("position", "velocity"))
+            position, velocity = self._arrays(msg, names, ("position", "velocity"))
         except ValueError as err:
-            self.get_logger().error(f"/biobiped/motor_states: {err}", throttle_duration_sec=1.0)
+            self.get_logger().error(f"{topic}: {err}", throttle_duration_sec=1.0)
             return
-        self.motor_msg = (stamp_ns(msg.header.stamp), theta, theta_dot)
+        setattr(self, slot, (stamp_ns(msg.header.stamp), position, velocity))
         self.maybe_step()
 
     def maybe_step(self) -> None:
@@ -279,40 +281,33 @@ class ControllerNode(LifecycleNode):
         self.diagnostics_pub.publish(array)
 
 
-def _interrupt(signum, frame):
-    raise KeyboardInterrupt
-
-
 def main(args=None) -> int:
     """Runs the node and drives it to active (configure, activate), as a launch file would.
 
-    SIGINT and SIGTERM stop it with a last safe command: rclpy's own handlers are off, so the
-    context is still valid when that command is published."""
+    SIGINT and SIGTERM stop it with a last safe command. rclpy's own handlers are off (so the
+    context is still valid when that command goes out), and ours only set a flag that the spin
+    loop checks: an exception raised from a signal inside rclpy's C++ would come out garbled."""
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGTERM, _interrupt)
-    signal.signal(signal.SIGINT, _interrupt)
+    stop = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    signal.signal(signal.SIGINT, lambda *_: stop.set())
     node = ControllerNode()
-    code = 0
     try:
         if node.trigger_configure() != TransitionCallbackReturn.SUCCESS:
             return 2
-        # Wait for a trajectory (transient local) before activating.
-        while rclpy.ok() and node.trajectory is None:
-            rclpy.spin_once(node, timeout_sec=0.1)
+        while not stop.is_set() and node.trajectory is None:      # the plan is transient local
+            rclpy.spin_once(node, timeout_sec=0.05)
+        if stop.is_set():
+            return 0
         if node.trigger_activate() != TransitionCallbackReturn.SUCCESS:
             return 2
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        while not stop.is_set():
+            rclpy.spin_once(node, timeout_sec=0.05)
     finally:
-        try:
-            node.stop("shutting down")
-        except Exception:  # noqa: BLE001  (the context may already be gone)
-            pass
+        node.stop("shutting down")
         node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return code
+        rclpy.shutdown()
+    return 0
 
 
 if __name__ == "__main__":

@@ -42,6 +42,12 @@ class JointReference:
     def sample_period(self) -> float:
         return float(np.median(np.diff(self.time)))
 
+    def until(self, duration: float) -> JointReference:
+        """The samples up to ``duration`` [s] after the first."""
+        keep = self.time - self.time[0] <= duration + 1e-9
+        return JointReference(self.time[keep], self.position[keep],
+                              None if self.torque is None else self.torque[keep], self.source)
+
 
 def validate(time: np.ndarray, position: np.ndarray, torque: np.ndarray | None, where: str) -> None:
     """Checks shape, finiteness and monotonic time; raises :class:`ReferenceError` naming the spot."""

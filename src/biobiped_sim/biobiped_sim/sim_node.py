@@ -1,9 +1,9 @@
 """``ros2 run biobiped_sim sim_node``: the BioBiped1 plant on ROS 2, shaped like the robot on its rig.
 
 Publishes (sim time stamps; all reliable, volatile):
-- ``/clock`` (depth 1), ``/joint_states`` (encoders: q, q_dot, effort = tau_e,J),
+- ``/clock`` (depth 100), ``/joint_states`` (encoders: q, q_dot, effort = tau_e,J),
   ``/biobiped/motor_states`` (drives), ``/biobiped/tendon_states``, ``/biobiped/contacts``
-  (force sensing), ``/biobiped/base_odometry`` (the rig's vertical guide): depth 100, so a
+  (force sensing), ``/biobiped/base_odometry`` (the rig's vertical guide): depth 2000, so a
   recorder that falls behind for a moment loses nothing;
 - ``/diagnostics`` (depth 10): drives (watchdog), commands (rejections), tendons (slack), loop.
 Subscribes ``/biobiped/motor_commands`` (reliable, depth 100).
@@ -45,9 +45,11 @@ from biobiped_sim.params import ConfigError, param
 from biobiped_sim.plant import CommandError, MotorCommand, Plant, PlantDiverged
 from biobiped_sim.ros_params import declare_config, run_node
 
-STATE_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+# Deep: reliable KEEP_LAST drops what a slow reader has not acknowledged once the depth is used up,
+# and a recorder writing a bag can fall a few hundred periods behind for a moment.
+STATE_QOS = QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE)
 COMMAND_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
+CLOCK_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)   # deep for recorders
 DIAGNOSTICS_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 
 
@@ -233,6 +235,8 @@ class SimNode(Node):
     def on_set_paused(self, request: SetBool.Request, response: SetBool.Response):
         self.paused = bool(request.data)
         if not self.paused:
+            if self.settings.mode == "lockstep" and self.pending is None:
+                self.publish_state()      # the waiting state, for whoever joined while paused
             self.last_command_wall = time.monotonic() if self.last_command_wall is not None else None
             if self.pending is not None:
                 msg, self.pending = self.pending, None
