@@ -56,9 +56,10 @@ def test_in_process_gives_the_same_metrics_as_the_ros_path(studies):
             assert ros["runs"][run][key] == local["runs"][run][key], (run, key)
 
 
-def _joint_samples(bag):
+def _joint_samples(bag, duration):
     """Left hip/knee/ankle positions and the left foot's contact flag per stamp, read with rosbags
-    alone (no project code), the first copy of each stamp."""
+    alone (no project code), the first copy of each stamp, up to the run's planned ``duration`` [s]
+    after the first stamp (the controller may stop a period late; that period is not the run's)."""
     q, contact = {}, {}
     with AnyReader([bag]) as reader:
         for connection, _, raw in reader.messages():
@@ -72,13 +73,15 @@ def _joint_samples(bag):
             else:
                 contact.setdefault(ns, bool(msg.in_contact[list(msg.name).index("left_foot")]))
     stamps = sorted(set(q) & set(contact))
+    stamps = [s for s in stamps if s - stamps[0] <= round(duration * 1e9)]
     return np.array(stamps), np.array([q[s] for s in stamps]), np.array([contact[s] for s in stamps])
 
 
 def test_metrics_are_recomputable_from_the_bags_alone(studies):
     folder, _ = studies["ros"]
     metrics = json.loads((folder / "metrics.json").read_text())
-    samples = {run: _joint_samples(folder / "bags" / run) for run in ("open_loop", "model_based")}
+    duration = metrics["runs"]["open_loop"]["cycles"] / metrics["runs"]["open_loop"]["frequency_hz"]
+    samples = {run: _joint_samples(folder / "bags" / run, duration) for run in ("open_loop", "model_based")}
     # window: from the end of the first cycle to the end of the run (report.md's definition)
     stamps, q_open, contact_open = samples["open_loop"]
     period = np.median(np.diff(stamps)) * 1e-9
