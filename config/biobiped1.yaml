@@ -3,29 +3,40 @@
 # Units are SI (angles in rad) unless a key ends in _deg. Values marked "# fact" are the paper's
 # Table 1; "# estimate" values are not published anywhere we could read: each says its basis.
 # Override any key from the CLI with --set KEY=VALUE (dotted, e.g. structures.vas.stiffness=12.0e3).
+#
+# Calibration (issue 6): the estimates marked "calibrated" were fitted, within the ranges written
+# beside them, so that the paper's open-loop excitation at 2 Hz hops as the paper's robot does
+# (duty factor 25.57 %, hopping height 0.26 m) and the model-based run reproduces it (Table 2).
+# With the first estimates (flat-footed stance, 150 N m/rad hip, 10 (i+1) mm levers, 4.4 kg trunk)
+# the robot only bobbed (duty factor 1.0, 0.094 m): a flat foot slaps down at every landing and
+# loses ~40 % of the hop's energy. Standing on the forefoot (sole pitch 17.3 deg), a shorter foot,
+# stiffer levers and the knee/ankle motors' mass on the thigh make a stable period-1 hop, and the
+# excitation's phase (planning_node: phase_deg) launches it from standing. The search
+# (scripts/calibrate.py, in-process: open loop, Step 2, model based) ranged over the "calibrated"
+# keys within the ranges given; `make hop` and tests/test_calibration.py measure the result.
 /**:
   ros__parameters:
     robot:
       trunk:
-        mass: 4.4            # kg        estimate: 10 kg robot minus the legs (motors sit on the legs)
+        mass: 4.88           # kg        estimate, calibrated (4.0-6.0): 10 kg robot minus the legs; hip motors ride here
         com_height: 0.15     # m         estimate: trunk CoM above the hip axis
         hip_width: 0.18      # m         estimate: lateral hip distance (no effect in the planar model)
       thigh:
-        mass: 1.5            # kg        estimate: hip/knee motors and gearboxes ride on it
+        mass: 2.01           # kg        estimate, calibrated: knee and ankle motors with gearboxes (~0.9 kg each) ride on it
         length: 0.32         # m         estimate: 1.1 m tall; q_ex puts the ankle under the hip only with equal segments
         com_fraction: 0.45   # -         estimate: CoM 45 % down from the hip
       shank:
-        mass: 1.0            # kg        estimate
+        mass: 0.275          # kg        estimate, calibrated (shank 12-45 % of thigh + shank): tube, bearings, cable guides only
         length: 0.32         # m         estimate: equal to the thigh (see above)
         com_fraction: 0.45   # -         estimate
       foot:
-        mass: 0.3            # kg        estimate
-        length: 0.18         # m         estimate: heel to toe
+        mass: 0.275          # kg        estimate, calibrated: 0.3 kg scaled with the legs' share of the mass
+        length: 0.143        # m         estimate, calibrated (0.13-0.17): heel to toe
         ankle_height: 0.06   # m         estimate: ankle axis above the sole
-        heel_distance: 0.05  # m         estimate: heel behind the ankle, along the sole
-        sole_pitch_at_zero_deg: 24.0  # deg  estimate: the paper's postures have q_H+q_K+q_A = -24 deg (q_flex)
-                                      # and -26 deg (q_ex); 24 puts the sole flat in q_flex (stance) and
-                                      # 2 deg toe-down in q_ex (push-off)
+        heel_distance: 0.042 # m         estimate, calibrated (0.03-0.06): heel behind the ankle, along the sole
+        sole_pitch_at_zero_deg: 17.3  # deg  estimate, calibrated (12-20): the paper's postures have q_H+q_K+q_A =
+                                      # -24 deg (q_flex) and -26 deg (q_ex); 17.3 stands the robot on its
+                                      # forefoot, heel 6.7 deg up in q_flex, 8.7 deg in q_ex (24 would be flat)
     motor:                   # geared DC motor, the same in hip, knee and ankle
       torque_constant: 2.6e-2      # N m/A     fact (k_t)
       speed_constant: 2.6e-2       # V s/rad   fact (k_v, rotor side)
@@ -38,13 +49,13 @@
       spool_radius: 0.015          # m         estimate: r_M; ~350 N continuous cable force
     structures:
       gl_ilio:                     # hip b-SEA: tau = k_e (theta_H - q_H)
-        stiffness: 150.0           # N m/rad   estimate (50-500): leg natural frequency above 2 Hz
+        stiffness: 224.0           # N m/rad   estimate, calibrated (80-300; DESIGN 50-500)
       vas:                         # knee u-SEA, extensor
         stiffness: 15.5e+3          # N/m       fact (15.5 N/mm)
         attachment: 4              # -         fact
         rest_angle_deg: -70.0      # deg       fact
-        guide_point: [0.04, 0.15]  # m         estimate: cable guide on the thigh, anterior, above the knee
-        lever_angle_deg: 45.0      # deg       estimate: lever perpendicular to the cable at mid-range knee flexion
+        guide_point: [0.03, 0.15]  # m         estimate, calibrated (x 0.03-0.07): cable guide on the thigh, anterior, above the knee
+        lever_angle_deg: 20.0      # deg       estimate, calibrated (20-75): lever direction on the shank
         enabled: true
       pl:                          # knee passive flexor
         stiffness: 6.7e+3           # N/m       fact
@@ -88,7 +99,7 @@
         guide_point: [-0.03, 0.05] # m         estimate: posterior thigh above the knee
         lever_angle_deg: 180.0     # deg       estimate: heel lever, as SOL
         enabled: false
-      attachment_levers: [0.02, 0.03, 0.04, 0.05]  # m  estimate: attachment i -> lever 10 (i + 1) mm
+      attachment_levers: [0.025, 0.0375, 0.05, 0.0625]  # m  estimate, calibrated (x 0.8-1.25 of 10 (i + 1) mm): attachment i -> 12.5 (i + 1) mm
     contact:                       # per contact point (heel, toe of each foot); paper Table 1, Ref. 14
       model: paper                 # 'paper' (the law below) or 'mujoco' (MuJoCo's own soft contact)
       stiffness: 8.0e+3             # N/m       fact (k_c)
@@ -103,8 +114,9 @@
       knee: {kp: 30.0, kd: 8.0}    # fact
       ankle: {kp: 30.0, kd: 4.0}   # fact
     simulation:
-      physics_step: 1.25e-4        # s   8 physics steps per 1 kHz control period: the drop test
-                                   #     (halving it changes a 1 s drop by < 1 mrad) fails at 2.5e-4
+      physics_step: 1.25e-4        # s   8 physics steps per 1 kHz control period. Halving it changes a 1 s drop
+                                   #     onto the forefeet by 1.7 mrad at the impact (4.2 mrad from 2.5e-4), and
+                                   #     the study's duty factor and hop height not in the 3rd digit
       control_period: 1.0e-3       # s   must be an integer multiple of physics_step
       integrator: implicitfast     # the drive's -kd*theta_dot and back-EMF are integrated implicitly
       gravity: 9.81                # m/s^2
@@ -133,19 +145,26 @@ planning_node:
       path: ""                     # the csv, bag or .npz for those sources
       output: ""                   # save the plan here (.npz); empty: do not
     planning:
+      slack_tension: 20.0          # N   a u-SEA asked for less counts as slack: Step 2 bridges its motor angle
+                                   #     smoothly (in flight the cable snaps between 0 and ~200 N; see steps.py)
       on_violation: clamp          # clamp (and report) | fail
       step1:                       # the rigid model's low-gain joint PD (paper Step 1); estimates
-        hip: {kp: 150.0, kd: 3.0}       # N m/rad, N m s/rad
-        knee: {kp: 150.0, kd: 3.0}
-        ankle: {kp: 80.0, kd: 1.5}
+        hip: {kp: 200.0, kd: 4.0}       # N m/rad, N m s/rad (tracking within 6 deg of a 2 Hz flex-ex sinusoid)
+        knee: {kp: 200.0, kd: 4.0}
+        ankle: {kp: 100.0, kd: 2.0}
         keyframe: q_flex
       filtering:                   # zero-phase Butterworth (forward-backward), per pass
         order: 2
-        input_cutoff: 25.0         # Hz  on q_hat and tau_hat; 0 = none
-        output_cutoff: 20.0        # Hz  on theta_d before differentiating; 0 = none
+        input_cutoff: 300.0        # Hz  on q_hat and tau_hat; 0 = none. Simulated data are noise-free: the filters
+                                   #     only round the impacts (25 Hz smeared each landing over ~20 ms and the
+                                   #     model-based run lost the hop); lower them for encoder data
+        output_cutoff: 150.0       # Hz  on theta_d before differentiating; 0 = none
       excitation:
         frequency: 2.0             # Hz  f0 (paper §4)
         cycles: 10
+        phase_deg: 156.5           # deg phi of y = A sin(w t + phi) + B; -90 would start at rest in q_flex's
+                                   #     motor angles, where the robot only bobs; 156.5 opens with a step towards
+                                   #     q_ex that launches the first hop (calibrated with the plant)
 
 # The controller (ros2 run biobiped_control controller_node --ros-args --params-file config/biobiped1.yaml).
 # It also reads the /** section: the motor model and the PD gains (gains.*) come from there.

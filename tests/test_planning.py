@@ -12,7 +12,7 @@ from biobiped_planning.config import PlanningConfig
 from biobiped_planning.excitation import excitation
 from biobiped_planning.filtering import FilterError, lowpass
 from biobiped_planning.reference import JointReference, ReferenceError, from_bag, from_csv, from_spec, sinusoid
-from biobiped_planning.steps import PlanningError, plan, step1, step2
+from biobiped_planning.steps import PlanningError, bridge_slack, plan, step1, step2
 from biobiped_planning.trajectory import MotorTrajectory, TrajectoryError
 from biobiped_sim.config import joint_names
 from biobiped_sim.plant import MotorCommand, Plant
@@ -47,28 +47,36 @@ def excitation_run(config):
 
 def test_inverse_round_trip_recovers_the_applied_motor_angles_and_torques(config, excitation_run):
     run = excitation_run
-    assert run["grf"].min() > 1.0 and np.ptp(run["grf"]) > 50.0, "a motion with real ground contact"
+    stance = run["grf"] > 1.0
+    assert stance.mean() > 0.5 and np.ptp(run["grf"]) > 50.0, "a motion with real ground contact"
     reference = JointReference(run["time"], run["q"], run["tau"], "excitation run")
     # Unfiltered, Step 2 inverts the simulator's own forces: theta comes back to rounding error
-    # wherever the u-SEA cable is taut (a slack cable leaves theta undetermined).
-    exact = step2(reference, config, with_filter(PlanningConfig(), 0.0))
+    # wherever the u-SEA cable is taut (a slack cable leaves theta undetermined; with a slack
+    # threshold of 0 N only those samples are bridged).
+    exact_cfg = dataclasses.replace(with_filter(PlanningConfig(), 0.0), slack_tension=0.0)
+    exact = step2(reference, config, exact_cfg)
     loads = run["plant"].actuation.motor_load_torques(run["q"], run["theta"])
     taut = loads > 1e-3
     taut[:, [0, 3]] = True
-    assert taut.mean() > 0.95
+    assert taut.mean() > 0.8
     np.testing.assert_allclose(exact.position[taut], run["theta"][taut], rtol=0, atol=1e-9)
-    # With the default zero-phase filters (25 Hz in, 20 Hz out) the impacts are smoothed: a few mrad
-    # at touch-down, a fraction of a mrad on average.
-    filtered = step2(reference, config, PlanningConfig())
-    err = np.abs(filtered.position - run["theta"])[taut]
-    assert err.max() < 0.01 and np.sqrt(np.mean(err**2)) < 5e-4
+    # With the default zero-phase filters (100 Hz in, 60 Hz out) the impacts are smoothed: a few
+    # mrad at touch-down, a fraction of a mrad on average, where the cable carries more than the
+    # slack threshold (below it the plan bridges the motor angle on purpose).
+    planning = PlanningConfig()
+    filtered = step2(reference, config, planning)
+    loaded = loads > planning.slack_tension * config.motor.spool_radius
+    loaded[:, [0, 3]] = True
+    err = np.abs(filtered.position - run["theta"])[loaded]
+    assert err.max() < 0.01 and np.sqrt(np.mean(err**2)) < 5e-4, (err.max(), np.sqrt(np.mean(err**2)))
     # tau_m,d (eq. 4 from theta samples) against what the drives delivered over each period, which
-    # is the torque at the period's middle. Tolerance 10 % RMS: the 1 kHz samples do not resolve the
-    # drive's 0.1 ms response to each new command (measured 5-8 %).
+    # is the torque at the period's middle, in stance. Tolerance 10 % RMS: the 1 kHz samples do
+    # not resolve the drive's 0.1 ms response to each new command (measured 5-8 %).
     mid = (filtered.torque[:-1] + filtered.torque[1:]) / 2
     delivered = run["torque"][:-1]
-    rms_err = np.sqrt(np.mean((mid - delivered) ** 2, axis=0))
-    rms = np.sqrt(np.mean(delivered**2, axis=0))
+    rows = stance[:-1]
+    rms_err = np.sqrt(np.mean((mid - delivered)[rows] ** 2, axis=0))
+    rms = np.sqrt(np.mean(delivered[rows] ** 2, axis=0))
     assert np.all(rms_err < 0.1 * rms), f"relative RMS error {np.round(rms_err / rms, 3)}"
 
 
@@ -96,6 +104,44 @@ def test_excitation_runs_between_the_two_postures_motor_positions(config):
     np.testing.assert_allclose(pattern.position[250], ex, atol=1e-9)       # half a period at 2 Hz
     np.testing.assert_allclose(pattern.position[500], flex, atol=1e-9)
     assert pattern.duration == pytest.approx(1.5)
+
+
+def test_excitation_phase_shifts_the_start_on_the_same_sinusoid(config):
+    plant = Plant(config)
+    base = excitation(plant, 2.0, 3)
+    shifted = excitation(plant, 2.0, 3, np.radians(-90.0 + 90.0))      # a quarter cycle later
+    # the same sinusoid, 125 periods (a quarter of 500) ahead; the joint reference moves with it
+    np.testing.assert_allclose(shifted.position[:-125], base.position[125:], atol=1e-9)
+    np.testing.assert_allclose(shifted.velocity[:-125], base.velocity[125:], atol=1e-7)
+    np.testing.assert_allclose(shifted.joint_position[:-125], base.joint_position[125:], atol=1e-9)
+    flex, ex = plant.standing["q_flex"].theta, plant.standing["q_ex"].theta
+    np.testing.assert_allclose(shifted.position[0], (flex + ex) / 2, atol=1e-12)   # sin(0): the offset B
+
+
+def test_slack_spans_are_bridged_smoothly_and_stay_slack():
+    """Inside a slack span any angle below the just-taut one gives zero tension; the bridge is the
+    cubic through the taut neighbours (angle and rate), capped at the just-taut angle."""
+    period = 1e-3
+    t = np.arange(400) * period
+    smooth = 0.5 * np.sin(2 * np.pi * 2.0 * t)                 # what a motor would do
+    # just-taut angles chasing a swinging leg; at the span's ends the cable is just taut (= smooth)
+    taut = smooth + 0.2 * np.sin(5 * np.pi * (t - 0.1495) / 0.1)
+    slack = np.zeros((400, 1), dtype=bool)
+    slack[150:250] = True
+    theta = np.where(slack[:, 0], taut, smooth)[:, None]
+    out = bridge_slack(theta, slack, period)
+    np.testing.assert_array_equal(out[~slack[:, 0]], theta[~slack[:, 0]])       # taut samples untouched
+    assert np.all(out[150:250, 0] <= taut[150:250] + 1e-15)                      # the cable stays slack
+    # continuous: no step larger than the inputs' own per-sample change (none for the drive to chase)
+    steps = np.abs(np.diff(out[:, 0]))
+    assert steps.max() <= 1.05 * max(np.abs(np.diff(smooth)).max(), np.abs(np.diff(taut)).max())
+    # where the cap does not bind, it is the cubic, close to the smooth motion across the span
+    free = out[150:250, 0] < taut[150:250]
+    assert free.mean() > 0.3 and np.abs(out[150:250, 0] - smooth[150:250])[free].max() < 0.05
+    # a span touching the record's end has nothing to bridge to: left as it is
+    edge = np.zeros((400, 1), dtype=bool)
+    edge[350:] = True
+    np.testing.assert_array_equal(bridge_slack(theta, edge, period), theta)
 
 
 def test_filter_has_no_phase_lag_where_a_causal_one_does():
@@ -138,7 +184,7 @@ def test_violations_are_reported_with_joint_and_time_span_or_fail(config):
     tau = np.zeros_like(q)
     tau[:, 1] = -60.0 * (t > 0.5)       # knee flexion asked of VAS for the second half: a push
     reference = JointReference(t, q, tau, "pushing knee")
-    with pytest.raises(PlanningError, match=r"left_knee: u-SEA would have to push from 0\.4\d+ s to 0\.999 s"):
+    with pytest.raises(PlanningError, match=r"left_knee: u-SEA would have to push from 0\.[45]\d+ s to 0\.999 s"):
         step2(reference, config, planning)
     clamped = step2(reference, config, dataclasses.replace(planning, on_violation="clamp"))
     assert any(v.kind == "push" and v.name == "left_knee" for v in clamped.violations)
@@ -206,11 +252,16 @@ def test_bad_csv_references(tmp_path):
 
 
 def test_a_reference_too_short_for_the_filters_is_refused(config):
-    t = np.arange(0, 0.03, 1e-3)
-    reference = JointReference(t, np.zeros((t.size, 6)), np.zeros((t.size, 6)), "short.csv")
-    with pytest.raises(ReferenceError, match=r"short\.csv: joint positions: 30 samples \(0\.030 s\) are too short "
-                                             r"for the 25 Hz filter; it needs at least 80"):
-        step2(reference, config, PlanningConfig())
+    """Too short for the input filter (300 Hz: 10 samples) or for the output filter (150 Hz: 14):
+    either way the error names the reference, the signal and what is needed."""
+    for n, pattern in ((8, r"short\.csv: joint positions: 8 samples \(0\.008 s\) are too short for the 300 Hz "
+                           r"filter; it needs at least 10"),
+                       (12, r"short\.csv: motor angles: 12 samples \(0\.012 s\) are too short for the 150 Hz "
+                            r"filter; it needs at least 14")):
+        t = np.arange(n) * 1e-3
+        reference = JointReference(t, np.zeros((n, 6)), np.zeros((n, 6)), "short.csv")
+        with pytest.raises(ReferenceError, match=pattern):
+            step2(reference, config, PlanningConfig())
     with pytest.raises(FilterError):
         lowpass(np.zeros(10), 25.0, 1e-3)
 

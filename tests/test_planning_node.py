@@ -8,6 +8,7 @@ from biobiped_msgs.msg import MotorTrajectory as MotorTrajectoryMsg
 from biobiped_msgs.srv import Replan
 from rclpy.parameter import Parameter
 
+from biobiped_planning.config import PlanningConfig
 from biobiped_planning.excitation import excitation
 from biobiped_planning.messages import from_msg
 from biobiped_planning.planning_node import TRAJECTORY_QOS, PlanningNode
@@ -25,7 +26,8 @@ def test_publishes_the_plan_for_late_subscribers_and_replans(ros, config, tmp_pa
     listener.create_subscription(MotorTrajectoryMsg, "/biobiped/trajectory", got.append, TRAJECTORY_QOS)
     ros.spin_until(lambda: got, what="the transient-local trajectory")
     received = from_msg(got[0])
-    expected = excitation(Plant(config), 2.0, 1)
+    # the node's default phase (PlanningConfig, the file's planning_node section says the same)
+    expected = excitation(Plant(config), 2.0, 1, np.radians(PlanningConfig().excitation.phase_deg))
     assert received.kind == "excitation"
     np.testing.assert_array_equal(received.position, expected.position)
     np.testing.assert_allclose(received.time, expected.time, atol=1e-9)

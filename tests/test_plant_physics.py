@@ -31,11 +31,13 @@ def test_standing_in_q_flex_grf_equals_weight_and_penetration_follows_the_law(co
     weight = plant.total_mass() * config.simulation.gravity
     _, foot = plant.foot_forces()
     assert foot[:, 2].sum() == pytest.approx(weight, rel=0.005)
-    # At rest the contact law is k_c * depth at each point (the damping term vanishes).
+    # It stands on its forefeet (config: sole pitch): toes in the ground, heels above it. At rest
+    # the contact law is k_c * depth at each loaded point (the damping term vanishes).
     depth = -plant.data.site_xpos[plant.index.contact_site][:, 2]
     normal = plant.contact_forces()[:, 2]
-    assert np.all(depth > 0)
-    np.testing.assert_allclose(normal, config.contact.stiffness * depth, rtol=0.005)
+    heels, toes = [0, 2], [1, 3]
+    assert np.all(depth[toes] > 0) and np.all(depth[heels] < 0) and np.all(normal[heels] == 0.0)
+    np.testing.assert_allclose(normal[toes], config.contact.stiffness * depth[toes], rtol=0.005)
     np.testing.assert_allclose(np.degrees(plant.joint_positions()), [26, -63, 13, 26, -63, 13], atol=0.5)
     assert abs(plant.base_velocity()) < 1e-4
 
@@ -97,6 +99,15 @@ def test_motor_reaches_no_load_speed_and_stall_torque(config, plant_factory):
     # Closed form, by hand: G U / (G k_v n_g + n_g^2 d_vg), G = n_g k_t / R_a.
     g = 66 * 2.6e-2 / 0.611
     assert motor.no_load_speed(-12.0) == pytest.approx(g * -12.0 / (g * 2.6e-2 * 66 + 66**2 * 1.5e-4), rel=1e-12)
+    # The drives' energy counters: at the no-load speed the knee draws U (U - k_v n_g w) / R_a, the
+    # motors at 0 V draw nothing.
+    before = plant.motor_energy.copy()
+    settle(plant, 0.5)
+    drawn = plant.motor_energy - before
+    current = (-12.0 - 2.6e-2 * 66 * motor.no_load_speed(-12.0)) / 0.611
+    assert drawn[1] == pytest.approx(-12.0 * current * 0.5, rel=1e-6)
+    assert abs(current) > 0.01 and np.all(drawn[[0, 2, 3, 4, 5]] == 0.0)
+    assert plant.electrical_energy == pytest.approx(np.sum(plant.motor_energy), rel=1e-15)
 
 
 def test_reported_drive_voltage_and_current_are_what_mujoco_applies(config, plant_factory):
@@ -159,16 +170,19 @@ def passive_swing_energy_drift(config, plant_factory, step):
 def test_passive_swing_conserves_energy_without_damping_and_contact(config, plant_factory):
     """Hung in the air, undamped motors in open circuit, b-SEA and cables crossing slack: kinetic +
     gravitational + elastic energy stays within 0.1 % of the energy the swing exchanges. The
-    integrator (semi-implicit Euler) has a first-order energy error, so the step is 10 us, and the
+    integrator (semi-implicit Euler) has a first-order energy error, so the step is 5 us, and the
     error halves with the step: it is integration error, not a force that is not conservative."""
-    drift, swing = passive_swing_energy_drift(config, plant_factory, 1e-5)
-    drift_coarse, _ = passive_swing_energy_drift(config, plant_factory, 2e-5)
+    drift, swing = passive_swing_energy_drift(config, plant_factory, 5e-6)
+    drift_coarse, _ = passive_swing_energy_drift(config, plant_factory, 1e-5)
     assert swing > 0.5, "the swing must exchange real energy"
     assert drift <= 1e-3 * swing, f"energy drift {drift:.3e} J of a {swing:.3f} J swing"
     assert drift_coarse / drift == pytest.approx(2.0, rel=0.1)
 
 
-def test_halving_the_physics_step_changes_a_drop_by_less_than_1_mrad(config, plant_factory):
+def test_halving_the_physics_step_changes_a_drop_by_little_and_converges(config, plant_factory):
+    """A 5 cm drop onto the forefeet, 1 s: halving the physics step changes the joint and motor
+    angles by < 2 mrad at the landing impact and < 0.5 mrad RMS over the second, and halving it
+    again changes them by less (first-order convergence: discretization, not a modelling error)."""
     def drop(step):
         cfg = config.replace(**{"simulation.physics_step": step})
         plant = plant_factory(cfg)
@@ -182,9 +196,10 @@ def test_halving_the_physics_step_changes_a_drop_by_less_than_1_mrad(config, pla
         return np.array(out)
 
     step = config.simulation.physics_step
-    coarse = drop(step)
-    fine = drop(step / 2)
-    assert np.max(np.abs(coarse - fine)) < 1e-3
+    coarse, fine, finer = drop(step), drop(step / 2), drop(step / 4)
+    change = np.abs(coarse - fine)
+    assert change.max() < 2e-3 and np.sqrt(np.mean(change**2)) < 5e-4
+    assert np.abs(fine - finer).max() < change.max() / 1.5
 
 
 def test_two_identical_runs_are_bit_identical(config, plant_factory):

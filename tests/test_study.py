@@ -103,3 +103,31 @@ def test_bad_study_arguments_are_refused_clearly(tmp_path):
         done = subprocess.run([sys.executable, "-m", "biobiped_bringup.cli", "hop", "--in-process", "--out",
                                str(tmp_path / "x"), *argv], capture_output=True, text=True, timeout=120)
         assert done.returncode == 2 and pattern in done.stderr, done.stderr
+
+
+def test_the_study_reads_the_node_sections_of_its_config_file(tmp_path):
+    """`biobiped hop --config FILE` plans and controls with FILE's planning_node and
+    controller_node sections (what the nodes themselves read); the repository's file states the
+    defaults; a bad value names the file and the key."""
+    import yaml
+
+    from biobiped_bringup.study import controller_config, planning_config
+    from biobiped_control.config import ControllerConfig
+    from biobiped_planning.config import PlanningConfig
+    from biobiped_sim.config import default_config_path
+    from biobiped_sim.params import ConfigError
+
+    assert planning_config(None, [], 2.0, 10) == PlanningConfig()
+    assert controller_config(None, "feedforward_pd", []) == ControllerConfig()
+    doc = yaml.safe_load(default_config_path().read_text())
+    doc["planning_node"]["ros__parameters"]["planning"]["excitation"]["phase_deg"] = 12.5
+    doc["controller_node"]["ros__parameters"]["controller"]["limits"]["current"] = 7.0
+    custom = tmp_path / "custom.yaml"
+    custom.write_text(yaml.safe_dump(doc))
+    assert planning_config(str(custom), [], 2.0, 3).excitation.phase_deg == 12.5
+    assert planning_config(str(custom), ["planning.excitation.phase_deg=1.0"], 2.0, 3).excitation.phase_deg == 1.0
+    assert controller_config(str(custom), "pd", []).limits.current == 7.0
+    doc["planning_node"]["ros__parameters"]["planning"]["slack_tension"] = -1.0
+    custom.write_text(yaml.safe_dump(doc))
+    with pytest.raises(ConfigError, match=r"custom\.yaml \(planning_node\).*slack_tension: -1\.0 is out of range"):
+        planning_config(str(custom), [], 2.0, 3)

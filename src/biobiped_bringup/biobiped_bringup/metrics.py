@@ -9,8 +9,9 @@ Definitions (also written into report.md):
   alike), i.e. the mean over its cycles of stance time / cycle period;
 - hop height: per cycle of the window, highest minus lowest hip height (the trunk's vertical
   excursion, stance compression included), averaged over the cycles;
-- electrical energy: the net electrical energy of the whole run, sum over samples of
-  sum_motors u i times the control period;
+- electrical energy: the net electrical energy of the whole run, sum over the motors of the
+  drives' energy counters (MotorStates.energy, u i integrated at the physics rate) at the run's
+  last sample minus its first;
 - Table 2: per joint of the left leg, the standard deviation over the window of the model-based
   run minus the open-loop run, sample by sample: sigma_q, sigma_theta [deg], sigma_u [V], sigma_i [A].
 """
@@ -49,6 +50,7 @@ class Run:
     theta: np.ndarray           # (N, 6) [rad]
     voltage: np.ndarray         # (N, 6) [V]
     current: np.ndarray         # (N, 6) [A]
+    energy: np.ndarray          # (N, 6) electrical energy counters [J]
     in_contact: np.ndarray      # (N, 2) bool: left, right foot
     grf: np.ndarray             # (N, 2) vertical force per foot [N]
     height: np.ndarray          # (N,) hip height [m]
@@ -108,6 +110,7 @@ def load_run(bag: str | pathlib.Path, duration: float | None = None) -> Run:
         theta=np.array([ordered(m, motors, "position") for m in ms]),
         voltage=np.array([ordered(m, motors, "voltage") for m in ms]),
         current=np.array([ordered(m, motors, "current") for m in ms]),
+        energy=np.array([ordered(m, motors, "energy") for m in ms]),
         in_contact=np.array([list(m.in_contact) for m in cs], dtype=bool),
         grf=np.array([[f.z for f in m.force] for m in cs]),
         height=np.array([m.pose.pose.position.z for m in od]),
@@ -131,7 +134,7 @@ def run_metrics(run: Run, frequency: float, cycles: int) -> dict:
         raise BagError("the run is shorter than two cycles: nothing to evaluate after the first")
     duty = float(np.mean([run.in_contact[s, 0].mean() for s in slices]))
     hop = float(np.mean([np.ptp(run.height[s]) for s in slices]))
-    energy = float(np.sum(run.voltage * run.current) * run.period)
+    energy = float(np.sum(run.energy[-1] - run.energy[0]))
     return {"duty_factor": duty, "hop_height_m": hop, "electrical_energy_J": energy,
             "cycles": cycles, "frequency_hz": frequency,
             "duty_factor_per_cycle": [float(run.in_contact[s, 0].mean()) for s in slices],

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import os
 import pathlib
 import random
@@ -26,7 +27,7 @@ import time
 import yaml
 
 from biobiped_sim import params
-from biobiped_sim.config import PlantConfig, load_plant_config
+from biobiped_sim.config import PlantConfig, default_config_path, load_plant_config
 
 from biobiped_bringup.bags import TOPICS, BagError
 
@@ -48,19 +49,31 @@ def split_overrides(overrides) -> tuple[list[str], list[str]]:
     return plant, rest
 
 
-def planning_config(overrides, frequency: float, cycles: int):
+def node_config(cls, config: str | None, node: str, key: str, overrides):
+    """``cls`` from the ``node`` section's ``key`` subtree of the params file (the values the node
+    itself would read), with the ``--set key.x=...`` overrides on top."""
+    path = default_config_path() if config is None else config
+    section = params.read_params_file(path, node).get(key, {})
+    if not isinstance(section, dict):
+        raise params.ConfigError(f"{path}: {node}.ros__parameters.{key} must be a mapping")
+    own = [o[len(key) + 1:] for o in overrides if o.startswith(key + ".")]
+    try:
+        return params.load(cls, None, own, values=section)
+    except params.ConfigError as err:
+        raise params.ConfigError(f"{path} ({node}) / --set {key}: {str(err).removeprefix('config: ')}") from None
+
+
+def planning_config(config: str | None, overrides, frequency: float, cycles: int):
     from biobiped_planning.config import PlanningConfig  # noqa: PLC0415
 
-    own = [o[len("planning."):] for o in overrides if o.startswith("planning.")]
-    cfg = params.override(PlanningConfig(), own, "--set planning:")
+    cfg = node_config(PlanningConfig, config, "planning_node", "planning", overrides)
     return dataclasses.replace(cfg, excitation=dataclasses.replace(cfg.excitation, frequency=frequency, cycles=cycles))
 
 
-def controller_config(mode: str, overrides):
+def controller_config(config: str | None, mode: str, overrides):
     from biobiped_control.config import ControllerConfig  # noqa: PLC0415
 
-    own = [o[len("controller."):] for o in overrides if o.startswith("controller.")]
-    cfg = params.override(ControllerConfig(), own, "--set controller:")
+    cfg = node_config(ControllerConfig, config, "controller_node", "controller", overrides)
     return dataclasses.replace(cfg, mode=mode)
 
 
@@ -249,9 +262,9 @@ def run_study(cycles: int = 10, frequency: float = 2.0, config: str | None = Non
     plant_overrides, node_overrides = split_overrides(overrides)
     try:
         plant_config = load_plant_config(config, plant_overrides)
-        planning_cfg = planning_config(node_overrides, frequency, cycles)
-        open_cfg = controller_config("pd", node_overrides)
-        model_cfg = controller_config("feedforward_pd", node_overrides)
+        planning_cfg = planning_config(config, node_overrides, frequency, cycles)
+        open_cfg = controller_config(config, "pd", node_overrides)
+        model_cfg = controller_config(config, "feedforward_pd", node_overrides)
     except ValueError as err:
         raise StudyError(str(err)) from None
     stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
@@ -273,7 +286,7 @@ def run_study(cycles: int = 10, frequency: float = 2.0, config: str | None = Non
         f"{'in process' if in_process else 'over ROS 2 (lockstep, separate processes)'}; output {out_dir}")
 
     t0 = time.monotonic()
-    pattern = excitation(Plant(plant_config), frequency, cycles)
+    pattern = excitation(Plant(plant_config), frequency, cycles, math.radians(planning_cfg.excitation.phase_deg))
     say("run 1/2: open-loop excitation (PD tracking of sinusoidal motor positions)")
     if in_process:
         run_in_process(plant_config, pattern, open_cfg, periods, bags["open_loop"], "open loop")

@@ -17,9 +17,9 @@ class JointPD:
 class Step1:
     """The rigid model's low-gain joint PD (paper Step 1)."""
 
-    hip: JointPD = param(JointPD(kp=150.0, kd=3.0))
-    knee: JointPD = param(JointPD(kp=150.0, kd=3.0))
-    ankle: JointPD = param(JointPD(kp=80.0, kd=1.5))
+    hip: JointPD = param(JointPD(kp=200.0, kd=4.0))
+    knee: JointPD = param(JointPD(kp=200.0, kd=4.0))
+    ankle: JointPD = param(JointPD(kp=100.0, kd=2.0))
     keyframe: str = param("q_flex", choices=("q_flex", "q_ex"), doc="initial state of the rollout")
 
 
@@ -28,9 +28,9 @@ class Filtering:
     """Zero-phase (forward-backward Butterworth) low-pass filters of Step 2."""
 
     order: int = param(2, low=1, high=8, doc="per pass; forward-backward doubles it")
-    input_cutoff: float = param(25.0, unit="Hz", low=0.0, high=1e4,
+    input_cutoff: float = param(300.0, unit="Hz", low=0.0, high=1e4,
                                 doc="on q_hat and tau_hat before the inverse; 0 = no filter")
-    output_cutoff: float = param(20.0, unit="Hz", low=0.0, high=1e4,
+    output_cutoff: float = param(150.0, unit="Hz", low=0.0, high=1e4,
                                  doc="on theta_d before it is differentiated; 0 = no filter")
 
 
@@ -40,6 +40,8 @@ class Excitation:
 
     frequency: float = param(2.0, unit="Hz", low=0.01, high=50.0, doc="f0")
     cycles: int = param(10, low=1, high=100000)
+    phase_deg: float = param(156.5, unit="deg", low=-360.0, high=360.0,
+                             doc="phi of y = A sin(w t + phi) + B; -90 starts at rest in q_flex's motor positions")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -47,5 +49,7 @@ class PlanningConfig:
     step1: Step1 = param(Step1())
     filtering: Filtering = param(Filtering())
     excitation: Excitation = param(Excitation())
+    slack_tension: float = param(20.0, unit="N", low=0.0, high=1e3,
+                                 doc="a u-SEA asked for less tension is slack: its motor angle is bridged smoothly")
     on_violation: str = param("clamp", choices=("clamp", "fail"),
                               doc="a u-SEA that would push, or a voltage beyond the supply: clamp and report, or fail")

@@ -5,8 +5,11 @@
    torques from MuJoCo's gravity and contact Jacobians, motor angles from the inverse actuation,
    eqs. 5-8). They are the plant's keyframes.
 2. Per motor y = A sin(w t + phi) + B with A = (theta_ex - theta_flex) / 2,
-   B = (theta_ex + theta_flex) / 2, w = 2 pi f0 and phi = -pi/2, so the motion starts at rest in
-   q_flex's motor positions and reaches q_ex's half a period later.
+   B = (theta_ex + theta_flex) / 2, w = 2 pi f0. The phase phi is a parameter
+   (``planning.excitation.phase_deg``): -90 deg starts the pattern in q_flex's motor positions, at
+   rest; any other phase starts it elsewhere on the sinusoid, so the robot, standing in q_flex at
+   t = 0, first receives a step in the commanded positions (the launch of the calibrated study,
+   config/biobiped1.yaml).
 The controller tracks it with PD only (no model feedforward): that is the baseline.
 """
 
@@ -19,20 +22,20 @@ from biobiped_sim.plant import Plant
 from biobiped_planning.trajectory import MotorTrajectory
 
 
-def excitation(plant: Plant, frequency: float, cycles: int) -> MotorTrajectory:
-    """The excitation motor trajectory for ``cycles`` periods at ``frequency`` [Hz], sampled at the
-    plant's control period."""
+def excitation(plant: Plant, frequency: float, cycles: int, phase: float = -np.pi / 2) -> MotorTrajectory:
+    """The excitation motor trajectory for ``cycles`` periods at ``frequency`` [Hz] with phase
+    ``phase`` [rad], sampled at the plant's control period."""
     flex, ex = plant.standing["q_flex"], plant.standing["q_ex"]
     period = plant.control_period
     t = np.arange(int(round(cycles / frequency / period)) + 1) * period
     amplitude = (ex.theta - flex.theta) / 2
     offset = (ex.theta + flex.theta) / 2
     w = 2 * np.pi * frequency
-    phase = w * t[:, None] - np.pi / 2
-    position = amplitude * np.sin(phase) + offset
-    velocity = amplitude * w * np.cos(phase)
-    acceleration = -amplitude * w**2 * np.sin(phase)
+    angle = w * t[:, None] + phase
+    position = amplitude * np.sin(angle) + offset
+    velocity = amplitude * w * np.cos(angle)
+    acceleration = -amplitude * w**2 * np.sin(angle)
     q_amp, q_off = (ex.q - flex.q) / 2, (ex.q + flex.q) / 2
-    joint = q_amp * np.sin(phase) + q_off
+    joint = q_amp * np.sin(angle) + q_off
     zero = np.zeros_like(position)
     return MotorTrajectory("excitation", t, position, velocity, acceleration, zero, zero, zero, joint, zero)

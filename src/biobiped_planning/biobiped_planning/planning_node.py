@@ -19,6 +19,7 @@ Sources (``reference.source``):
 from __future__ import annotations
 
 import dataclasses
+import math
 import sys
 import time
 
@@ -57,7 +58,8 @@ def make_plan(source: str, path: str, plant_config: PlantConfig, planning: Plann
     if source in ("csv", "bag", "file") and not path:
         raise ConfigError(f"reference.source {source!r} needs reference.path")
     if source == "excitation":
-        return excitation(Plant(plant_config), planning.excitation.frequency, planning.excitation.cycles)
+        return excitation(Plant(plant_config), planning.excitation.frequency, planning.excitation.cycles,
+                          math.radians(planning.excitation.phase_deg))
     if source == "file":
         return MotorTrajectory.load(path)
     if source == "sinusoid":

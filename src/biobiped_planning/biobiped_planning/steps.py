@@ -11,6 +11,14 @@ the simulator's forces come from); theta_d is filtered again and differentiated;
 torques tau_e,M (eq. 11) and eq. 4 give tau_m,d, and the motor model the feedforward voltage and
 current. Spans where a u-SEA would have to push, or the voltage would exceed the supply, are
 reported (clamped, or an error, by ``planning.on_violation``).
+
+Slack cables. Where a u-SEA is asked for less tension than ``planning.slack_tension`` (in flight,
+between the snaps of a swinging foot) its motor angle is not determined by the motion: every
+angle that leaves the cable slack gives the same (zero) torque. Of that set the plan takes a smooth
+one: per slack span, the cubic through the taut samples on either side (their angles and rates),
+capped at the just-taut angle so that the cable stays slack. Taking the just-taut angle itself
+would make the motor chase the leg's swing in flight (in the calibrated study the model-based
+run then lost the hop); the cubic is what a motor with inertia does between two states.
 """
 
 from __future__ import annotations
@@ -70,6 +78,31 @@ def _spans(mask: np.ndarray, time: np.ndarray, values: np.ndarray, kind: str, na
     return out
 
 
+def bridge_slack(theta: np.ndarray, slack: np.ndarray, period: float, edge: int = 5) -> np.ndarray:
+    """``theta`` (N, M) with each slack span of each column replaced by a cubic Hermite between
+    its taut neighbours (angle and mean rate over ``edge`` samples), capped at the span's
+    just-taut angles (the values ``theta`` has there), so that the cable stays slack. Spans that
+    touch either end of the record keep the just-taut angles (nothing to bridge to)."""
+    out = np.array(theta, float, copy=True)
+    n = out.shape[0]
+    for j in range(out.shape[1]):
+        edges = np.diff(np.concatenate([[0], slack[:, j].astype(int), [0]]))
+        for start, stop in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)):
+            if start == 0 or stop == n:
+                continue
+            a, b = start - 1, stop                     # the taut samples either side
+            ka, kb = max(0, a - edge), min(n - 1, b + edge)
+            rate_a = (out[a, j] - out[ka, j]) / ((a - ka) * period) if a > ka else 0.0
+            rate_b = (out[kb, j] - out[b, j]) / ((kb - b) * period) if kb > b else 0.0
+            span = (b - a) * period
+            s = (np.arange(start, stop) - a) / (b - a)
+            h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
+            h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
+            cubic = h00 * out[a, j] + h10 * span * rate_a + h01 * out[b, j] + h11 * span * rate_b
+            out[start:stop, j] = np.minimum(cubic, out[start:stop, j])
+    return out
+
+
 def step2(reference: JointReference, plant_config: PlantConfig, planning: PlanningConfig) -> MotorTrajectory:
     """theta_d, tau_m,d and the feedforward from q_hat and tau_hat_e,J (eqs. 4-11)."""
     if reference.torque is None:
@@ -84,7 +117,11 @@ def step2(reference: JointReference, plant_config: PlantConfig, planning: Planni
         raise ReferenceError(str(err)) from None
     actuation = Actuation(plant_config)
     inverse = actuation.inverse(q, tau)
-    theta = lowpass(inverse.theta, f.output_cutoff, period, f.order, "motor angles")
+    theta = bridge_slack(inverse.theta, np.nan_to_num(inverse.tension, nan=np.inf) < planning.slack_tension, period)
+    try:
+        theta = lowpass(theta, f.output_cutoff, period, f.order, f"{reference.source}: motor angles")
+    except ValueError as err:
+        raise ReferenceError(str(err)) from None
     theta_dot = derivative(theta, period)
     theta_ddot = derivative(theta_dot, period)
     load = actuation.motor_load_torques(q, theta)

@@ -46,12 +46,12 @@ class Segment:
 
 @dataclasses.dataclass(frozen=True)
 class Foot:
-    mass: float = param(0.3, unit="kg", low=0.01, high=10.0)
-    length: float = param(0.18, unit="m", low=0.05, high=0.5, doc="heel to toe")
+    mass: float = param(0.275, unit="kg", low=0.01, high=10.0)
+    length: float = param(0.143, unit="m", low=0.05, high=0.5, doc="heel to toe")
     ankle_height: float = param(0.06, unit="m", low=0.0, high=0.3, doc="ankle above the sole")
-    heel_distance: float = param(0.05, unit="m", low=0.0, high=0.3,
+    heel_distance: float = param(0.042, unit="m", low=0.0, high=0.3,
                                  doc="heel behind the ankle, along the sole")
-    sole_pitch_at_zero_deg: float = param(24.0, unit="deg", low=-60.0, high=60.0,
+    sole_pitch_at_zero_deg: float = param(17.3, unit="deg", low=-60.0, high=60.0,
                                           doc="toe-up pitch of the sole at q = 0")
 
     @property
@@ -61,7 +61,7 @@ class Foot:
 
 @dataclasses.dataclass(frozen=True)
 class Trunk:
-    mass: float = param(4.4, unit="kg", low=0.1, high=100.0)
+    mass: float = param(4.88, unit="kg", low=0.1, high=100.0)
     com_height: float = param(0.15, unit="m", low=-0.5, high=1.0, doc="centre of mass above the hips")
     hip_width: float = param(0.18, unit="m", low=0.05, high=0.6, doc="lateral hip-to-hip distance")
 
@@ -69,8 +69,8 @@ class Trunk:
 @dataclasses.dataclass(frozen=True)
 class Robot:
     trunk: Trunk = param(Trunk())
-    thigh: Segment = param(Segment(mass=1.5, length=0.32))
-    shank: Segment = param(Segment(mass=1.0, length=0.32))
+    thigh: Segment = param(Segment(mass=2.01, length=0.32))
+    shank: Segment = param(Segment(mass=0.275, length=0.32))
     foot: Foot = param(Foot())
 
 
@@ -110,7 +110,7 @@ class Motor:
 class TorsionalSEA:
     """Bidirectional SEA (hip GL-ILIO): tau = k_e (theta - q)."""
 
-    stiffness: float = param(150.0, unit="N m/rad", low=1.0, high=1e4, doc="k_e")
+    stiffness: float = param(224.0, unit="N m/rad", low=1.0, high=1e4, doc="k_e")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -167,7 +167,7 @@ class BiStructure:
 class Structures:
     gl_ilio: TorsionalSEA = param(TorsionalSEA())
     vas: MonoStructure = param(MonoStructure(stiffness=15.5e3, attachment=4, rest_angle_deg=-70.0,
-                                             guide_point=(0.04, 0.15), lever_angle_deg=45.0))
+                                             guide_point=(0.03, 0.15), lever_angle_deg=20.0))
     pl: MonoStructure = param(MonoStructure(stiffness=6.7e3, attachment=1, rest_angle_deg=-70.0,
                                             guide_point=(-0.04, 0.15), lever_angle_deg=225.0))
     sol: MonoStructure = param(MonoStructure(stiffness=13.3e3, attachment=4, rest_angle_deg=15.0,
@@ -181,7 +181,7 @@ class Structures:
     gas: BiStructure = param(BiStructure(stiffness=10e3, attachment=3, rest_angles_deg=(-26.0, 13.0),
                                          guide_point=(-0.03, 0.05), lever_angle_deg=180.0))
     attachment_levers: tuple[float, ...] = param(
-        (0.02, 0.03, 0.04, 0.05), unit="m", low=0.001, high=0.2, length=4,
+        (0.025, 0.0375, 0.05, 0.0625), unit="m", low=0.001, high=0.2, length=4,
         doc="lever distance of attachment numbers 1..4")
 
     def lever(self, attachment: int) -> float:

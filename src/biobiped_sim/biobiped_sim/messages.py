@@ -84,6 +84,7 @@ class StateMessages:
         msg.current = f64(current)
         msg.voltage = f64(voltage)
         msg.torque = f64(p.motor.torque_per_amp * current)
+        msg.energy = f64(p.motor_energy)
         return msg
 
     def tendon_states(self, ns: int) -> TendonStates:

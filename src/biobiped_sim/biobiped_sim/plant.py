@@ -112,7 +112,7 @@ class Plant:
         self._torque_sum = np.zeros(len(idx.motor_names))
         self._period_torque = np.zeros(len(idx.motor_names))
         self._prepared = False
-        self.electrical_energy = 0.0
+        self.motor_energy = np.zeros(len(self.index.motor_names))
         self.reset("q_flex")
 
     # ------------------------------------------------------------------ set-up
@@ -132,7 +132,7 @@ class Plant:
             pose = self.standing[keyframe]
             self.contact.anchor = pose.contact_anchor.copy()
             self.contact.in_contact = pose.contact_force[:, 2] > 0.0
-        self.electrical_energy = 0.0
+        self.motor_energy = np.zeros(len(self.index.motor_names))
         self.set_command(MotorCommand.voltages(self.index.motor_names, np.zeros(len(self.index.motor_names))))
         self._prepared = False
         self._prepare()
@@ -275,7 +275,7 @@ class Plant:
         torque = drive + d.actuator_force[idx.emf_actuator]
         self._torque_sum += torque
         current = torque / self.motor.torque_per_amp
-        self.electrical_energy += float(voltage @ current) * self.dt
+        self.motor_energy += voltage * current * self.dt
 
     def advance(self, periods: int = 1) -> None:
         """Advances ``periods`` control periods (each an integer number of physics steps).
@@ -409,6 +409,11 @@ class Plant:
     def base_velocity(self) -> float:
         """Vertical velocity of the trunk [m/s]."""
         return float(self.data.qvel[self.index.base_dof]) if self.index.base_dof is not None else 0.0
+
+    @property
+    def electrical_energy(self) -> float:
+        """Electrical energy drawn by all drives since the last reset [J] (integrated per physics step)."""
+        return float(np.sum(self.motor_energy))
 
     def total_mass(self) -> float:
         return float(np.sum(self.model.body_mass))
