@@ -23,6 +23,8 @@ hop: bootstrap
 
 bench: bootstrap
 	@bash scripts/run.sh python bench/plant.py
+	@bash scripts/run.sh python bench/lockstep.py
+	@bash scripts/run.sh python bench/planning.py
 
 clean:
 	rm -rf build install log .stamps

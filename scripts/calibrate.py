@@ -1,0 +1,164 @@
+"""Calibration of the estimated parameters against the paper's hopping (issue 6, item 5).
+
+    scripts/run.sh python scripts/calibrate.py evaluate [--set KEY=VALUE ...]
+    scripts/run.sh python scripts/calibrate.py search --iterations 150 [--seed 1] [--set ...]
+
+``evaluate`` runs the study in process without bags (open-loop excitation, Step 2 on its q and
+tau_e,J, model-based run; the same Plant, Controller and step2 as ``biobiped hop``) and prints the
+duty factor, hop height, sigma_q and the energy ratio. ``search`` is the (1+1) evolution strategy
+that produced the "calibrated" values of config/biobiped1.yaml: it perturbs the keys of SPACE
+within their ranges and keeps a candidate when the cost (distance to the paper's duty factor and
+hop height, cycle-to-cycle spread, sigma_q beyond 0.7 x the paper's, energy beyond 0.98 x the open
+loop's; the worse of the candidate and a slightly nudged copy) drops. Plant keys are given as --set overrides, planning keys as --set planning.KEY.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import multiprocessing
+
+import numpy as np
+
+from biobiped_control.config import ControllerConfig
+from biobiped_control.controller import Controller
+from biobiped_planning.config import PlanningConfig
+from biobiped_planning.excitation import excitation
+from biobiped_planning.reference import JointReference
+from biobiped_planning.steps import step2
+from biobiped_sim.config import load_plant_config
+from biobiped_sim.params import override
+from biobiped_sim.plant import Plant
+
+PAPER_DUTY, PAPER_HOP = 0.2557, 0.26
+PAPER_SIGMA_Q = np.array([0.8252, 1.7741, 3.0559])
+CYCLES, FREQUENCY = 10, 2.0
+# key, low, high: the ranges the config comments state
+SPACE = [("robot.foot.sole_pitch_at_zero_deg", 12.0, 20.0), ("robot.foot.length", 0.13, 0.17),
+         ("robot.foot.heel_distance", 0.03, 0.06), ("structures.vas.lever_angle_deg", 20.0, 75.0),
+         ("structures.vas.guide_point.x", 0.03, 0.07), ("robot.trunk.mass", 4.0, 6.0),
+         ("structures.gl_ilio.stiffness", 80.0, 300.0), ("lever_scale", 0.8, 1.25),
+         ("shank_fraction", 0.12, 0.45), ("planning.excitation.phase_deg", 90.0, 180.0)]
+
+
+def overrides_of(x) -> list[str]:
+    """--set strings of a point of SPACE (10 kg in total; the legs' mass split thigh/shank/foot)."""
+    v = dict(zip((k for k, _, _ in SPACE), x))
+    per_leg = (10.0 - v["robot.trunk.mass"]) / 2
+    foot = 0.3 * per_leg / 2.8
+    shank = (per_leg - foot) * v["shank_fraction"]
+    levers = [round(float(0.01 * (i + 1) * v["lever_scale"]), 6) for i in range(1, 5)]
+    out = [f"{k}={v[k]:.6g}" for k in ("robot.foot.sole_pitch_at_zero_deg", "robot.foot.length",
+                                         "robot.foot.heel_distance", "structures.vas.lever_angle_deg",
+                                         "robot.trunk.mass", "structures.gl_ilio.stiffness",
+                                         "planning.excitation.phase_deg")]
+    return out + [f"structures.vas.guide_point=[{v['structures.vas.guide_point.x']:.6g},0.15]",
+                  f"robot.thigh.mass={per_leg - foot - shank:.6g}", f"robot.shank.mass={shank:.6g}",
+                  f"robot.foot.mass={foot:.6g}", f"structures.attachment_levers={levers}"]
+
+
+def closed_loop(plant: Plant, controller: Controller, periods: int):
+    """q, tau_e,J, hip height and left-foot contact per period (k = 0..periods), as the bags have them."""
+    n = periods + 1
+    q, tau = np.zeros((n, 6)), np.zeros((n, 6))
+    height, contact = np.zeros(n), np.zeros(n, dtype=bool)
+    for k in range(n):
+        q[k], tau[k] = plant.joint_positions(), plant.elastic_joint_torques()
+        height[k], contact[k] = plant.base_height(), plant.foot_forces()[0][0]
+        if k < periods:
+            command, _ = controller.command(k * 1_000_000, q[k], plant.joint_velocities(), plant.motor_positions(),
+                                            plant.motor_velocities())
+            plant.set_command(command)
+            plant.advance()
+    return q, tau, height, contact
+
+
+def evaluate(sets: list[str]) -> dict:
+    plant_sets = [s for s in sets if not s.startswith("planning.")]
+    planning = override(PlanningConfig(), [s[len("planning."):] for s in sets if s.startswith("planning.")])
+    config = load_plant_config(None, plant_sets)
+    periods = int(round(CYCLES / FREQUENCY / config.simulation.control_period))
+    per_cycle = periods // CYCLES
+    runs = {}
+    for mode in ("pd", "feedforward_pd"):
+        plant = Plant(config)
+        plant.reset("q_flex")
+        if mode == "pd":
+            trajectory = excitation(plant, FREQUENCY, CYCLES, math.radians(planning.excitation.phase_deg))
+        else:
+            t = np.arange(periods + 1) * config.simulation.control_period
+            trajectory = step2(JointReference(t, runs["pd"][0], runs["pd"][1], "open loop"), config, planning)
+        controller = Controller(dataclasses.replace(ControllerConfig(), mode=mode), config, trajectory)
+        runs[mode] = (*closed_loop(plant, controller, periods), plant.electrical_energy)
+    q, _, height, contact, energy = runs["pd"]
+    cycles = [slice(c * per_cycle, (c + 1) * per_cycle) for c in range(1, CYCLES)]
+    duty = np.array([contact[s].mean() for s in cycles])
+    hop = np.array([np.ptp(height[s]) for s in cycles])
+    sigma = np.degrees(np.std(runs["feedforward_pd"][0][per_cycle:, :3] - q[per_cycle:, :3], axis=0))
+    return {"duty_factor": float(duty.mean()), "hop_height_m": float(hop.mean()),
+            "spread": float(duty.std() + hop.std()), "sigma_q_deg": sigma.round(4).tolist(),
+            "energy_ratio": float(runs["feedforward_pd"][4] / energy)}
+
+
+def cost(r: dict) -> float:
+    c = ((r["duty_factor"] - PAPER_DUTY) / 0.03) ** 2 + ((r["hop_height_m"] - PAPER_HOP) / 0.04) ** 2
+    c += 10 * r["spread"] + 3 * float(np.sum(np.maximum(np.array(r["sigma_q_deg"]) / PAPER_SIGMA_Q - 0.7, 0) ** 2))
+    return c + 100 * max(0.0, r["energy_ratio"] - 0.98)
+
+
+# A chaotic hop replicates by luck: each candidate is also run nudged by this much (0.3 deg of
+# phase, 3 g moved from the legs to the trunk) and scored by the worse of the two.
+NUDGE = np.array([0, 0, 0, 0, 0, 0.003, 0, 0, 0, 0.3])
+
+
+def _scored(args):
+    x, sets = args
+    try:
+        nominal = evaluate(overrides_of(x) + sets)
+        nudged = evaluate(overrides_of(x + NUDGE) + sets)
+    except Exception as err:  # noqa: BLE001  (a diverging candidate is just a bad one)
+        return x, math.inf, {"error": str(err)[:200]}
+    worst = dict(nominal, sigma_q_deg=np.maximum(nominal["sigma_q_deg"], nudged["sigma_q_deg"]).tolist(),
+                 energy_ratio=max(nominal["energy_ratio"], nudged["energy_ratio"]),
+                 spread=max(nominal["spread"], nudged["spread"]))
+    return x, cost(worst), dict(nominal, nudged_sigma_q_deg=nudged["sigma_q_deg"],
+                                nudged_energy_ratio=nudged["energy_ratio"])
+
+
+def search(x0, iterations: int, seed: int, sets: list[str]) -> None:
+    low, high = np.array([s[1] for s in SPACE]), np.array([s[2] for s in SPACE])
+    rng = np.random.default_rng(seed)
+    with multiprocessing.Pool(2) as pool:
+        x, best, r = _scored((np.asarray(x0, float), sets))
+        print(json.dumps({"iteration": 0, "cost": best, **r, "set": overrides_of(x)}), flush=True)
+        sigma = 0.08
+        for it in range(1, iterations + 1):
+            trials = [(np.clip(x + rng.normal(size=x.size) * sigma * (high - low), low, high), sets) for _ in range(2)]
+            for y, c, r in pool.map(_scored, trials):
+                if c < best:
+                    x, best, sigma = y, c, min(sigma * 1.3, 0.25)
+                    print(json.dumps({"iteration": it, "cost": round(c, 3), **r, "set": overrides_of(x)}), flush=True)
+                else:
+                    sigma = max(sigma * 0.95, 0.02)
+        print(f"done: best cost {best:.3f}", flush=True)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("command", choices=("evaluate", "search"))
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    parser.add_argument("--iterations", type=int, default=150)
+    parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--start", default="[17.3, 0.143, 0.042, 20.0, 0.03, 4.88, 224.0, 1.25, 0.12, 156.5]",
+                        help="starting point in SPACE order (JSON list); default: the calibrated values")
+    args = parser.parse_args()
+    if args.command == "evaluate":
+        print(json.dumps(evaluate(args.set), indent=1))
+    else:
+        search(json.loads(args.start), args.iterations, args.seed, args.set)
+
+
+if __name__ == "__main__":
+    main()
