@@ -89,7 +89,8 @@ def write_report(out: pathlib.Path, result: dict, runs: dict, frequency: float) 
     plots = _plots(out, runs, frequency)
     r = result["runs"]
     lines = ["# BioBiped1 hopping in place: open-loop excitation vs model-based control", "",
-             f"{r['open_loop']['cycles']} cycles at {frequency:g} Hz, executed {result['execution'].replace('_', ' ')}; "
+             f"{r['open_loop']['cycles']} cycles at {frequency:g} Hz, "
+             f"{'in process' if result['execution'] == 'in_process' else 'over ROS 2 (lockstep, separate processes)'}; "
              f"bags: `{r['open_loop']['bag']}`, `{r['model_based']['bag']}`.", "",
              "## Hopping", "", "| | open loop | model based | paper |", "|---|---|---|---|",
              f"| duty factor | {r['open_loop']['duty_factor']:.3f} | {r['model_based']['duty_factor']:.3f} | "
@@ -113,8 +114,10 @@ def write_report(out: pathlib.Path, result: dict, runs: dict, frequency: float) 
                 lines.append(f"| {run_name} | {motor} | {d['peak_voltage_V']:.2f} | {d['rms_voltage_V']:.2f} | "
                              f"{d['peak_current_A']:.2f} | {d['rms_current_A']:.2f} | {d['feedforward_share']:.2f} |")
     lines += ["", f"Limits: supply {result['limits']['supply_voltage_V']:g} V, controller current limit "
-                  f"{result['limits']['current_limit_A']:g} A. The feedforward share is Σ|u_ff| / Σ|u| of the "
-                  "commanded feedforward against the applied voltage (0 for the open loop, which has none).", "",
+                  f"{result['limits']['current_limit_A']:g} A, enforced on the current each command predicts "
+                  "at the measured speed; within a control period the drive's PD can exceed it. The feedforward "
+                  "share is Σ|u_ff| / Σ|u| of the commanded feedforward against the applied voltage; the open "
+                  "loop has no model feedforward, so its share is the current limit's trim of the PD voltage.", "",
               "## Tendon slack", "", "| run | structure | slack events | time slack |", "|---|---|---|---|"]
     for run_name, slack in result["slack"].items():
         for name, s in slack.items():
