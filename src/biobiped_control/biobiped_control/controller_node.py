@@ -51,7 +51,9 @@ from biobiped_control.controller import Controller
 from biobiped_control.law import safe_command
 
 STATE_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-COMMAND_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+# Deep like the state streams: a reliable writer resends only what its history still holds, and a
+# recorder that falls 100 commands behind (lockstep runs at ~800 periods/s) would lose some.
+COMMAND_QOS = QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE)
 TRAJECTORY_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
