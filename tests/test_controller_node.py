@@ -138,6 +138,21 @@ def test_one_command_per_state_stamped_like_it_whatever_the_topic_order(ros, con
     np.testing.assert_allclose(rig.commands[-1].feedforward_voltage, pose.voltage, rtol=1e-9)
 
 
+def test_a_republished_state_is_answered_once_more_with_the_same_command(ros, config):
+    """The lockstep sim republishes a state it waits on (its command was lost, or it is paused):
+    the controller answers it again, once per republication, with the same command."""
+    rig = Rig(ros, config)
+    node = make_controller(ros)
+    activated(ros, rig, node, config)
+    run_ticks(ros, rig, [0, MS])
+    run_ticks(ros, rig, [MS, MS])        # the 1 ms state twice more
+    ros.spin_for(0.1)
+    assert rig.stamps() == [0, MS, MS, MS]
+    for again in rig.commands[2:]:
+        np.testing.assert_array_equal(again.position, rig.commands[1].position)
+        np.testing.assert_array_equal(again.feedforward_voltage, rig.commands[1].feedforward_voltage)
+
+
 def test_timer_trigger_commands_at_the_configured_rate_in_sim_time(ros, config):
     rig = Rig(ros, config)
     node = make_controller(ros, **{"controller.trigger": "timer", "controller.rate": 500.0})

@@ -16,7 +16,6 @@ import argparse
 import datetime
 import os
 import pathlib
-import signal
 import sys
 import time
 
@@ -50,22 +49,13 @@ def _loopback() -> None:
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 
 
-def _stop_on_signals():
-    """SIGINT and SIGTERM set the returned event (checked between spins, never raised inside rclpy)."""
-    import threading  # noqa: PLC0415
-
-    stop = threading.Event()
-    signal.signal(signal.SIGINT, lambda *_: stop.set())
-    signal.signal(signal.SIGTERM, lambda *_: stop.set())
-    return stop
-
-
 def cmd_record(args) -> int:
     import rclpy  # noqa: PLC0415
     from rclpy.signals import SignalHandlerOptions  # noqa: PLC0415
 
     from biobiped_bringup.bags import TOPICS  # noqa: PLC0415
     from biobiped_bringup.recorder import Recorder  # noqa: PLC0415
+    from biobiped_sim.ros_params import stop_on_signals  # noqa: PLC0415
 
     _loopback()
     topics = TOPICS
@@ -78,7 +68,7 @@ def cmd_record(args) -> int:
     out = pathlib.Path(args.out) if args.out else repo_root() / "bags" / f"record-{utc_stamp()}"
     rclpy.init(args=["--ros-args", "-p", f"use_sim_time:={'true' if args.use_sim_time else 'false'}"],
                signal_handler_options=SignalHandlerOptions.NO)
-    stop = _stop_on_signals()
+    stop = stop_on_signals()
     node = Recorder(out, topics)
     print(f"recording {len(topics)} topics to {out} (Ctrl-C to stop)", flush=True)
     deadline = time.monotonic() + args.seconds if args.seconds else None
@@ -86,6 +76,7 @@ def cmd_record(args) -> int:
         while not stop.is_set() and (deadline is None or time.monotonic() < deadline):
             rclpy.spin_once(node, timeout_sec=0.05)
     finally:
+        node.drain()
         print(node.close(), flush=True)
         node.destroy_node()
         rclpy.shutdown()
@@ -109,6 +100,7 @@ def cmd_play(args) -> int:
 
     from biobiped_bringup.bags import BagError, bag_info, message_class, play  # noqa: PLC0415
     from biobiped_bringup.recorder import Player, qos_for  # noqa: PLC0415
+    from biobiped_sim.ros_params import stop_on_signals  # noqa: PLC0415
 
     _loopback()
     try:
@@ -117,7 +109,7 @@ def cmd_play(args) -> int:
         print(f"biobiped play: {err}", file=sys.stderr)
         return 2
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-    stop = _stop_on_signals()
+    stop = stop_on_signals()
     node = Player()
     for t in info.topics:
         if not args.topics or t.topic in args.topics:

@@ -11,9 +11,12 @@ from __future__ import annotations
 
 import pathlib
 import struct
+import time
 
+import rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_srvs.srv import Trigger
 
 from biobiped_bringup.bags import TOPICS, TRANSIENT_LOCAL, BagWriter, GapCounter, message_class, rosbags_qos
 
@@ -45,6 +48,16 @@ class Recorder(Node):
         for topic, type_name in self.topics.items():
             self.create_subscription(message_class(type_name), topic,
                                      lambda data, t=topic: self.on_message(t, data), qos_for(topic), raw=True)
+        self.create_service(Trigger, "~/heard", self.on_heard)
+
+    def on_heard(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        """Success once every topic but /diagnostics has delivered a message: whoever starts a run
+        (the study: the paused lockstep sim republishes its waiting state) knows the bag will have
+        it from its first period on; the message lists the topics still silent."""
+        silent = [t for t, n in self.received.items() if n == 0 and t != "/diagnostics"]
+        response.success = not silent
+        response.message = "heard every topic" if not silent else "silent: " + ", ".join(silent)
+        return response
 
     def _connect(self, topic: str) -> None:
         publishers = self.get_publishers_info_by_topic(topic)
@@ -65,6 +78,18 @@ class Recorder(Node):
         self.writer.write(topic, log_time, data)
         self.received[topic] += 1
         self.gaps.see(topic, stamp)
+
+    def drain(self, quiet: float = 0.1, limit: float = 5.0) -> None:
+        """Takes what the subscriptions still hold (delivered, not yet handled) until nothing has
+        arrived for ``quiet`` seconds, at most ``limit`` seconds: called on SIGINT/SIGTERM before
+        :meth:`close`, so that the last periods of a run stopped right after it end in the bag."""
+        start = last_change = time.monotonic()
+        seen = sum(self.received.values())
+        while time.monotonic() - last_change < quiet and time.monotonic() - start < limit:
+            rclpy.spin_once(self, timeout_sec=0.02)
+            total = sum(self.received.values())
+            if total != seen:
+                seen, last_change = total, time.monotonic()
 
     def close(self) -> str:
         """Finishes the bag (topics never heard are listed with count 0); returns a summary."""

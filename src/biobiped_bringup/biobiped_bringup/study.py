@@ -170,7 +170,7 @@ def run_over_ros(plant_config: PlantConfig, planning_cfg, controller_cfg, period
                  label: str, work: pathlib.Path, source: str, source_path: str = "", plan_out: str = "") -> None:
     import rclpy  # noqa: PLC0415
     from nav_msgs.msg import Odometry  # noqa: PLC0415
-    from std_srvs.srv import SetBool  # noqa: PLC0415
+    from std_srvs.srv import SetBool, Trigger  # noqa: PLC0415
 
     from biobiped_bringup.cli import resolve_executable  # noqa: PLC0415
 
@@ -215,10 +215,24 @@ def run_over_ros(plant_config: PlantConfig, planning_cfg, controller_cfg, period
             procs.check()
             if time.monotonic() > deadline:
                 raise StudyError(f"{label}: the nodes did not find each other within 90 s; logs in {logs}")
+        # The graph lists endpoints before their readers and writers have matched: run only once the
+        # recorder has received the paused sim's waiting state (republished) on every topic.
+        heard = monitor.create_client(Trigger, "/biobiped_recorder/heard")
+        while True:
+            while not heard.wait_for_service(timeout_sec=0.1):
+                procs.check()
+            answer = heard.call_async(Trigger.Request())
+            rclpy.spin_until_future_complete(monitor, answer, timeout_sec=10)
+            if answer.result() is not None and answer.result().success:
+                break
+            procs.check()
+            if time.monotonic() > deadline:
+                why = answer.result().message if answer.result() is not None else "no answer"
+                raise StudyError(f"{label}: the recorder did not hear every topic within 90 s ({why}); logs in {logs}")
+            time.sleep(0.05)
         resume = monitor.create_client(SetBool, "/sim_node/set_paused")
         while not resume.wait_for_service(timeout_sec=0.1):
             procs.check()
-        time.sleep(0.5)     # discovery is graph-wide first; let the endpoints finish matching
         future = resume.call_async(SetBool.Request(data=False))
         rclpy.spin_until_future_complete(monitor, future, timeout_sec=30)
         start = time.monotonic()
@@ -234,8 +248,8 @@ def run_over_ros(plant_config: PlantConfig, planning_cfg, controller_cfg, period
             if time.monotonic() - start > 60 + periods * period * 20:
                 raise StudyError(f"{label}: the lockstep loop stalled at {t:.3f} s of sim time; logs in {logs}")
         procs.stop("controller_node", signal.SIGTERM)      # its last safe command (acknowledged)
-        time.sleep(0.5)                                    # for the recorder to write it
-        procs.stop("recorder", signal.SIGINT)              # finishes the bag
+        procs.stop("sim_node", signal.SIGINT)              # exits once the recorder acknowledged all
+        procs.stop("recorder", signal.SIGINT)              # takes what it still holds, finishes the bag
     finally:
         procs.stop_all()
         monitor.destroy_node()

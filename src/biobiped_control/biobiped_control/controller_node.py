@@ -23,9 +23,7 @@ limits sends the safe command and ERROR diagnostics until the condition clears.
 
 from __future__ import annotations
 
-import signal
 import sys
-import threading
 import time
 
 import numpy as np
@@ -44,7 +42,7 @@ from biobiped_planning.trajectory import MotorTrajectory
 from biobiped_sim.config import PlantConfig, joint_names, motor_names
 from biobiped_sim.messages import msg_from_command, stamp, stamp_ns
 from biobiped_sim.motor import MotorCommand
-from biobiped_sim.ros_params import declare_config
+from biobiped_sim.ros_params import declare_config, stop_on_signals
 
 from biobiped_control.config import ControllerConfig
 from biobiped_control.controller import Controller
@@ -82,6 +80,7 @@ class ControllerNode(LifecycleNode):
         self.joint_msg = None          # (stamp_ns, q, q_dot)
         self.motor_msg = None          # (stamp_ns, theta, theta_dot)
         self.last_commanded = None     # stamp of the last state a command was computed from
+        self.answer_again = False      # that state came again (republished): command it once more
         self.last_state_ros = None     # ROS time [ns] when the last complete state arrived
         self.fault = ""                # why the last command was the safe one ("" = none)
         self.commands_sent = 0
@@ -189,6 +188,10 @@ class ControllerNode(LifecycleNode):
                      else np.full(len(names), np.nan) for f in fields)
 
     def on_joints(self, msg: JointState) -> None:
+        if stamp_ns(msg.header.stamp) == self.last_commanded:
+            # The lockstep sim republishes a state it has waited on (its command was lost, or it is
+            # paused): answer it again, the same command for the same state.
+            self.answer_again = True
         self._on_state(msg, "/joint_states", self.joints, "joint_msg")
 
     def on_motors(self, msg: MotorStates) -> None:
@@ -208,8 +211,9 @@ class ControllerNode(LifecycleNode):
         if not (self.active and self.joint_msg and self.motor_msg):
             return
         ns = self.joint_msg[0]
-        if ns != self.motor_msg[0] or ns == self.last_commanded:
+        if ns != self.motor_msg[0] or (ns == self.last_commanded and not self.answer_again):
             return
+        self.answer_again = False
         self.last_state_ros = self.get_clock().now().nanoseconds
         if self.cfg.trigger == "state":
             self.step(ns)
@@ -290,9 +294,7 @@ def main(args=None) -> int:
     context is still valid when that command goes out), and ours only set a flag that the spin
     loop checks: an exception raised from a signal inside rclpy's C++ would come out garbled."""
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = threading.Event()
-    signal.signal(signal.SIGTERM, lambda *_: stop.set())
-    signal.signal(signal.SIGINT, lambda *_: stop.set())
+    stop = stop_on_signals()
     node = ControllerNode()
     try:
         if node.trigger_configure() != TransitionCallbackReturn.SUCCESS:

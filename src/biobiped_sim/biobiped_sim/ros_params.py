@@ -14,13 +14,16 @@ import dataclasses
 import typing
 from typing import Any
 
+import signal
 import sys
+import threading
 from collections.abc import Callable
 
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
+from rclpy.duration import Duration
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 
 from biobiped_sim import params
 
@@ -66,19 +69,38 @@ def declare_config(node: Node, cls: type, defaults: Any | None = None, prefix: s
     return params.build(cls, params.unflatten(values), where.rstrip() + (":" if not prefix else ""))
 
 
+def stop_on_signals() -> threading.Event:
+    """SIGINT and SIGTERM set the returned event, checked between spins. (rclpy's own handlers are
+    to be off, ``SignalHandlerOptions.NO``: the context stays valid for a clean stop, and no
+    exception is raised from a signal inside rclpy's C++, where it would come out garbled.)"""
+    stop = threading.Event()
+    signal.signal(signal.SIGINT, lambda *_: stop.set())
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    return stop
+
+
+def flush_publishers(node: Node, timeout: float = 2.0) -> bool:
+    """Waits until every reliable subscriber acknowledged what ``node`` published (a process that
+    exits earlier takes the samples still in its writers' histories with it: a recorder that lags
+    would lose the last periods). True when all were acknowledged within ``timeout`` [s] each."""
+    return all([pub.wait_for_all_acked(Duration(seconds=timeout)) for pub in node.publishers])
+
+
 def run_node(make: Callable[[], Node], program: str, args=None) -> int:
-    """``main()`` of a node executable: spin until Ctrl-C or shutdown; a bad parameter (any
-    ValueError while the node is made) is printed and exits with code 2."""
-    rclpy.init(args=args)
+    """``main()`` of a node executable: spin until SIGINT or SIGTERM, then let the subscribers
+    acknowledge what was published and stop; a bad parameter (any ValueError while the node is
+    made) is printed and exits with code 2."""
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = stop_on_signals()
     node = None
     try:
         node = make()
-        rclpy.spin(node)
+        while not stop.is_set():
+            rclpy.spin_once(node, timeout_sec=0.05)
+        flush_publishers(node)
     except ValueError as err:
         print(f"{program}: {err}", file=sys.stderr)
         return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
     finally:
         if node is not None:
             node.destroy_node()
