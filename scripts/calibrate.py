@@ -86,7 +86,7 @@ def evaluate(sets: list[str]) -> dict:
         plant = Plant(config)
         plant.reset("q_flex")
         if mode == "pd":
-            trajectory = excitation(plant, FREQUENCY, CYCLES, math.radians(planning.excitation.phase_deg))
+            trajectory = excitation(plant, FREQUENCY, CYCLES, planning.excitation.phase)
         else:
             t = np.arange(periods + 1) * config.simulation.control_period
             trajectory = step2(JointReference(t, runs["pd"][0], runs["pd"][1], "open loop"), config, planning)

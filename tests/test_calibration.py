@@ -26,7 +26,7 @@ def open_loop(tmp_path_factory):
 
     plant_config = load_plant_config()
     planning = planning_config(None, [], FREQUENCY, CYCLES)
-    pattern = excitation(Plant(plant_config), FREQUENCY, CYCLES, np.radians(planning.excitation.phase_deg))
+    pattern = excitation(Plant(plant_config), FREQUENCY, CYCLES, planning.excitation.phase)
     periods = int(round(CYCLES / FREQUENCY / plant_config.simulation.control_period))
     bag = tmp_path_factory.mktemp("calibration") / "open_loop"
     run_in_process(plant_config, pattern, controller_config(None, "pd", []), periods, bag, "calibration")

@@ -27,7 +27,7 @@ def test_publishes_the_plan_for_late_subscribers_and_replans(ros, config, tmp_pa
     ros.spin_until(lambda: got, what="the transient-local trajectory")
     received = from_msg(got[0])
     # the node's default phase (PlanningConfig, the file's planning_node section says the same)
-    expected = excitation(Plant(config), 2.0, 1, np.radians(PlanningConfig().excitation.phase_deg))
+    expected = excitation(Plant(config), 2.0, 1, PlanningConfig().excitation.phase)
     assert received.kind == "excitation"
     np.testing.assert_array_equal(received.position, expected.position)
     np.testing.assert_allclose(received.time, expected.time, atol=1e-9)

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import math
 import os
 import pathlib
 import random
@@ -300,7 +299,7 @@ def run_study(cycles: int = 10, frequency: float = 2.0, config: str | None = Non
         f"{'in process' if in_process else 'over ROS 2 (lockstep, separate processes)'}; output {out_dir}")
 
     t0 = time.monotonic()
-    pattern = excitation(Plant(plant_config), frequency, cycles, math.radians(planning_cfg.excitation.phase_deg))
+    pattern = excitation(Plant(plant_config), frequency, cycles, planning_cfg.excitation.phase)
     say("run 1/2: open-loop excitation (PD tracking of sinusoidal motor positions)")
     if in_process:
         run_in_process(plant_config, pattern, open_cfg, periods, bags["open_loop"], "open loop")

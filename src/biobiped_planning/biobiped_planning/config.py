@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 
 from biobiped_sim.params import param
 
@@ -42,6 +43,11 @@ class Excitation:
     cycles: int = param(10, low=1, high=100000)
     phase_deg: float = param(156.5, unit="deg", low=-360.0, high=360.0,
                              doc="phi of y = A sin(w t + phi) + B; -90 starts at rest in q_flex's motor positions")
+
+    @property
+    def phase(self) -> float:
+        """phi [rad]."""
+        return math.radians(self.phase_deg)
 
 
 @dataclasses.dataclass(frozen=True)

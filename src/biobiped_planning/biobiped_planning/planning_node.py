@@ -19,7 +19,6 @@ Sources (``reference.source``):
 from __future__ import annotations
 
 import dataclasses
-import math
 import sys
 import time
 
@@ -59,7 +58,7 @@ def make_plan(source: str, path: str, plant_config: PlantConfig, planning: Plann
         raise ConfigError(f"reference.source {source!r} needs reference.path")
     if source == "excitation":
         return excitation(Plant(plant_config), planning.excitation.frequency, planning.excitation.cycles,
-                          math.radians(planning.excitation.phase_deg))
+                          planning.excitation.phase)
     if source == "file":
         return MotorTrajectory.load(path)
     if source == "sinusoid":
