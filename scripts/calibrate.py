@@ -2,6 +2,7 @@
 
     scripts/run.sh python scripts/calibrate.py evaluate [--set KEY=VALUE ...]
     scripts/run.sh python scripts/calibrate.py search --iterations 150 [--seed 1] [--set ...]
+    scripts/run.sh python scripts/calibrate.py neighbours [--set ...]
 
 ``evaluate`` runs the study in process without bags (open-loop excitation, Step 2 on its q and
 tau_e,J, model-based run; the same Plant, Controller and step2 as ``biobiped hop``) and prints the
@@ -9,7 +10,8 @@ duty factor, hop height, sigma_q and the energy ratio. ``search`` is the (1+1) e
 that produced the "calibrated" values of config/biobiped1.yaml: it perturbs the keys of SPACE
 within their ranges and keeps a candidate when the cost (distance to the paper's duty factor and
 hop height, cycle-to-cycle spread, sigma_q beyond 0.7 x the paper's, energy beyond 0.98 x the open
-loop's; the worse of the candidate and a slightly nudged copy) drops. Plant keys are given as --set overrides, planning keys as --set planning.KEY.
+loop's; the worse of the candidate and a slightly nudged copy) drops. ``neighbours`` evaluates
+the shipped point and seven close to it (phase, mass split, sole pitch, physics step). Plant keys are given as --set overrides, planning keys as --set planning.KEY.
 """
 
 from __future__ import annotations
@@ -60,19 +62,20 @@ def overrides_of(x) -> list[str]:
 
 
 def closed_loop(plant: Plant, controller: Controller, periods: int):
-    """q, tau_e,J, hip height and left-foot contact per period (k = 0..periods), as the bags have them."""
+    """q, tau_e,J, hip height, left-foot contact and theta per period (k = 0..periods), as the bags
+    have them."""
     n = periods + 1
-    q, tau = np.zeros((n, 6)), np.zeros((n, 6))
+    q, tau, theta = np.zeros((n, 6)), np.zeros((n, 6)), np.zeros((n, 6))
     height, contact = np.zeros(n), np.zeros(n, dtype=bool)
     for k in range(n):
-        q[k], tau[k] = plant.joint_positions(), plant.elastic_joint_torques()
+        q[k], tau[k], theta[k] = plant.joint_positions(), plant.elastic_joint_torques(), plant.motor_positions()
         height[k], contact[k] = plant.base_height(), plant.foot_forces()[0][0]
         if k < periods:
             command, _ = controller.command(k * 1_000_000, q[k], plant.joint_velocities(), plant.motor_positions(),
                                             plant.motor_velocities())
             plant.set_command(command)
             plant.advance()
-    return q, tau, height, contact
+    return q, tau, height, contact, theta
 
 
 def evaluate(sets: list[str]) -> dict:
@@ -92,14 +95,14 @@ def evaluate(sets: list[str]) -> dict:
             trajectory = step2(JointReference(t, runs["pd"][0], runs["pd"][1], "open loop"), config, planning)
         controller = Controller(dataclasses.replace(ControllerConfig(), mode=mode), config, trajectory)
         runs[mode] = (*closed_loop(plant, controller, periods), plant.electrical_energy)
-    q, _, height, contact, energy = runs["pd"]
+    q, _, height, contact, _, energy = runs["pd"]
     cycles = [slice(c * per_cycle, (c + 1) * per_cycle) for c in range(1, CYCLES)]
     duty = np.array([contact[s].mean() for s in cycles])
     hop = np.array([np.ptp(height[s]) for s in cycles])
     sigma = np.degrees(np.std(runs["feedforward_pd"][0][per_cycle:, :3] - q[per_cycle:, :3], axis=0))
     return {"duty_factor": float(duty.mean()), "hop_height_m": float(hop.mean()),
             "spread": float(duty.std() + hop.std()), "sigma_q_deg": sigma.round(4).tolist(),
-            "energy_ratio": float(runs["feedforward_pd"][4] / energy)}
+            "energy_ratio": float(runs["feedforward_pd"][-1] / energy)}
 
 
 def cost(r: dict) -> float:
@@ -145,17 +148,45 @@ def search(x0, iterations: int, seed: int, sets: list[str]) -> None:
         print(f"done: best cost {best:.3f}", flush=True)
 
 
+START = "[17.3, 0.143, 0.042, 20.0, 0.03, 4.88, 224.0, 1.25, 0.12, 156.5]"
+
+
+def neighbours(x0, sets: list[str]) -> None:
+    """The shipped point and seven close to it: how much of the result is the point's luck."""
+    x0 = np.asarray(x0, float)
+
+    def moved(i, dx):
+        x = x0.copy()
+        x[i] += dx
+        return overrides_of(x)
+    cases = {"as shipped": [], "phase +0.3 deg": moved(9, 0.3), "phase -0.3 deg": moved(9, -0.3),
+             "trunk +3 g (legs -3 g)": moved(5, 0.003), "trunk -3 g (legs +3 g)": moved(5, -0.003),
+             "sole pitch +0.1 deg": moved(0, 0.1),
+             "legs' mass split as the search's start": ["robot.thigh.mass=2.01143", "robot.shank.mass=0.274286",
+                                                        "robot.foot.mass=0.274286"],
+             "half the physics step": ["simulation.physics_step=6.25e-5"]}
+    with multiprocessing.Pool(2) as pool:
+        results = pool.map(evaluate, [c + sets for c in cases.values()])
+    print(f"{'point':40s} {'duty':>6s} {'hop [m]':>8s}   sigma_q hip / knee / ankle [deg]   energy vs open loop")
+    for name, r in zip(cases, results):
+        s = r["sigma_q_deg"]
+        print(f"{name:40s} {r['duty_factor']:6.3f} {r['hop_height_m']:8.3f}   {s[0]:6.3f} / {s[1]:6.3f} / {s[2]:6.3f}"
+              f"           {r['energy_ratio']:.4f}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("command", choices=("evaluate", "search"))
+    parser.add_argument("command", choices=("evaluate", "search", "neighbours"))
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     parser.add_argument("--iterations", type=int, default=150)
     parser.add_argument("--seed", type=int, default=1)
-    parser.add_argument("--start", default="[17.3, 0.143, 0.042, 20.0, 0.03, 4.88, 224.0, 1.25, 0.12, 156.5]",
+    parser.add_argument("--start", default=START,
                         help="starting point in SPACE order (JSON list); default: the calibrated values")
     args = parser.parse_args()
     if args.command == "evaluate":
         print(json.dumps(evaluate(args.set), indent=1))
+    elif args.command == "neighbours":
+        neighbours(json.loads(args.start), args.set)
     else:
         search(json.loads(args.start), args.iterations, args.seed, args.set)
 

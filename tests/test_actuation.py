@@ -85,8 +85,13 @@ def test_usea_inverse_is_exact_on_the_forward_function(config):
     assert not inv.push[taut].any()
     np.testing.assert_allclose(inv.theta[taut], theta[taut], rtol=0, atol=1e-9)
     np.testing.assert_allclose(inv.motor_load[taut], loads[taut], rtol=1e-9, atol=1e-9)
-    # Where it is slack, the inverse returns the just-taut angle, which reproduces the torque.
+    # Where it is slack, the inverse returns the just-taut angle, which reproduces the torque; the
+    # tension it asks there is rounding error (either sign), not a push.
     np.testing.assert_allclose(actuation.elastic_torques(q, inv.theta), tau, rtol=1e-9, atol=1e-9)
+    slack = loads == 0.0
+    slack[:, [0, 3]] = False
+    assert np.count_nonzero(slack) > 100
+    assert np.abs(inv.tension[slack]).max() < 1e-9 and not inv.push[slack].any()
 
 
 def test_inverse_reports_a_usea_that_would_have_to_push(config):

@@ -60,15 +60,19 @@ def test_inverse_round_trip_recovers_the_applied_motor_angles_and_torques(config
     taut[:, [0, 3]] = True
     assert taut.mean() > 0.8
     np.testing.assert_allclose(exact.position[taut], run["theta"][taut], rtol=0, atol=1e-9)
-    # With the default zero-phase filters (100 Hz in, 60 Hz out) the impacts are smoothed: a few
-    # mrad at touch-down, a fraction of a mrad on average, where the cable carries more than the
-    # slack threshold (below it the plan bridges the motor angle on purpose).
+    # With the default zero-phase filters (none on q and tau, 150 Hz on theta) the impacts are
+    # smoothed: a few mrad at touch-down, a fraction of a mrad on average, where the cable carries
+    # more than the slack threshold (below it the plan bridges the motor angle on purpose). The
+    # same bounds hold with a 300 Hz input filter (for encoder data).
     planning = PlanningConfig()
-    filtered = step2(reference, config, planning)
     loaded = loads > planning.slack_tension * config.motor.spool_radius
     loaded[:, [0, 3]] = True
-    err = np.abs(filtered.position - run["theta"])[loaded]
-    assert err.max() < 0.01 and np.sqrt(np.mean(err**2)) < 5e-4, (err.max(), np.sqrt(np.mean(err**2)))
+    with_input_filter = dataclasses.replace(planning, filtering=dataclasses.replace(planning.filtering,
+                                                                                    input_cutoff=300.0))
+    for cfg in (with_input_filter, planning):
+        filtered = step2(reference, config, cfg)
+        err = np.abs(filtered.position - run["theta"])[loaded]
+        assert err.max() < 0.01 and np.sqrt(np.mean(err**2)) < 5e-4, (err.max(), np.sqrt(np.mean(err**2)))
     # tau_m,d (eq. 4 from theta samples) against what the drives delivered over each period, which
     # is the torque at the period's middle, in stance. Tolerance 10 % RMS: the 1 kHz samples do
     # not resolve the drive's 0.1 ms response to each new command (measured 5-8 %).
@@ -252,8 +256,10 @@ def test_bad_csv_references(tmp_path):
 
 
 def test_a_reference_too_short_for_the_filters_is_refused(config):
-    """Too short for the input filter (300 Hz: 10 samples) or for the output filter (150 Hz: 14):
-    either way the error names the reference, the signal and what is needed."""
+    """Too short for an input filter (300 Hz: 10 samples; off by default) or for the output filter
+    (150 Hz: 14): either way the error names the reference, the signal and what is needed."""
+    planning = PlanningConfig()
+    planning = dataclasses.replace(planning, filtering=dataclasses.replace(planning.filtering, input_cutoff=300.0))
     for n, pattern in ((8, r"short\.csv: joint positions: 8 samples \(0\.008 s\) are too short for the 300 Hz "
                            r"filter; it needs at least 10"),
                        (12, r"short\.csv: motor angles: 12 samples \(0\.012 s\) are too short for the 150 Hz "
@@ -261,7 +267,7 @@ def test_a_reference_too_short_for_the_filters_is_refused(config):
         t = np.arange(n) * 1e-3
         reference = JointReference(t, np.zeros((n, 6)), np.zeros((n, 6)), "short.csv")
         with pytest.raises(ReferenceError, match=pattern):
-            step2(reference, config, PlanningConfig())
+            step2(reference, config, planning)
     with pytest.raises(FilterError):
         lowpass(np.zeros(10), 25.0, 1e-3)
 

@@ -29,7 +29,7 @@ class Filtering:
     """Zero-phase (forward-backward Butterworth) low-pass filters of Step 2."""
 
     order: int = param(2, low=1, high=8, doc="per pass; forward-backward doubles it")
-    input_cutoff: float = param(300.0, unit="Hz", low=0.0, high=1e4,
+    input_cutoff: float = param(0.0, unit="Hz", low=0.0, high=1e4,
                                 doc="on q_hat and tau_hat before the inverse; 0 = no filter")
     output_cutoff: float = param(150.0, unit="Hz", low=0.0, high=1e4,
                                  doc="on theta_d before it is differentiated; 0 = no filter")
@@ -55,7 +55,7 @@ class PlanningConfig:
     step1: Step1 = param(Step1())
     filtering: Filtering = param(Filtering())
     excitation: Excitation = param(Excitation())
-    slack_tension: float = param(20.0, unit="N", low=0.0, high=1e3,
+    slack_tension: float = param(10.0, unit="N", low=0.0, high=1e3,
                                  doc="a u-SEA asked for less tension is slack: its motor angle is bridged smoothly")
     on_violation: str = param("clamp", choices=("clamp", "fail"),
                               doc="a u-SEA that would push, or a voltage beyond the supply: clamp and report, or fail")

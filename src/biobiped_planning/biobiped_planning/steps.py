@@ -78,11 +78,16 @@ def _spans(mask: np.ndarray, time: np.ndarray, values: np.ndarray, kind: str, na
     return out
 
 
-def bridge_slack(theta: np.ndarray, slack: np.ndarray, period: float, edge: int = 5) -> np.ndarray:
+def bridge_slack(theta: np.ndarray, slack: np.ndarray, period: float, edge: int = 1) -> np.ndarray:
     """``theta`` (N, M) with each slack span of each column replaced by a cubic Hermite between
-    its taut neighbours (angle and mean rate over ``edge`` samples), capped at the span's
-    just-taut angles (the values ``theta`` has there), so that the cable stays slack. Spans that
-    touch either end of the record keep the just-taut angles (nothing to bridge to)."""
+    its taut neighbours (angle, and rate as the one-sided difference over ``edge`` samples),
+    capped at the span's just-taut angles (the values ``theta`` has there), so that the cable
+    stays slack. Spans that touch either end of the record keep the just-taut angles (nothing to
+    bridge to).
+
+    ``edge`` = 1, the rate at the taut sample itself: in flight a taut stretch between two slack
+    spans is often shorter than a wider window, which then reaches into the previous bridge and
+    lags the snap (in the study, a 5-sample window cost 0.1-0.3 % more energy)."""
     out = np.array(theta, float, copy=True)
     n = out.shape[0]
     for j in range(out.shape[1]):
@@ -101,6 +106,20 @@ def bridge_slack(theta: np.ndarray, slack: np.ndarray, period: float, edge: int 
             cubic = h00 * out[a, j] + h10 * span * rate_a + h01 * out[b, j] + h11 * span * rate_b
             out[start:stop, j] = np.minimum(cubic, out[start:stop, j])
     return out
+
+
+def motor_feedforward(theta: np.ndarray, q: np.ndarray, period: float, plant_config: PlantConfig,
+                      actuation: Actuation | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The feedforward of motor angles theta (N, 6) at joint angles q, sampled every ``period``:
+    theta_dot, theta_ddot (differentiated), tau_m,d (eq. 4 with the transmission torques of
+    eq. 11) and u_ff (the motor model; not yet limited to the supply)."""
+    actuation = actuation or Actuation(plant_config)
+    theta_dot = derivative(theta, period)
+    theta_ddot = derivative(theta_dot, period)
+    load = actuation.motor_load_torques(q, theta)
+    motor = MotorModel(plant_config.motor)
+    torque = motor.required_torque(theta_ddot, theta_dot, load)
+    return theta_dot, theta_ddot, torque, motor.voltage_for_torque(torque, theta_dot)
 
 
 def step2(reference: JointReference, plant_config: PlantConfig, planning: PlanningConfig) -> MotorTrajectory:
@@ -122,12 +141,8 @@ def step2(reference: JointReference, plant_config: PlantConfig, planning: Planni
         theta = lowpass(theta, f.output_cutoff, period, f.order, f"{reference.source}: motor angles")
     except ValueError as err:
         raise ReferenceError(str(err)) from None
-    theta_dot = derivative(theta, period)
-    theta_ddot = derivative(theta_dot, period)
-    load = actuation.motor_load_torques(q, theta)
+    theta_dot, theta_ddot, torque, voltage = motor_feedforward(theta, q, period, plant_config, actuation)
     motor = MotorModel(plant_config.motor)
-    torque = motor.required_torque(theta_ddot, theta_dot, load)
-    voltage = motor.voltage_for_torque(torque, theta_dot)
     supply = plant_config.motor.supply_voltage
 
     time = reference.time

@@ -30,6 +30,9 @@ import numpy as np
 from biobiped_sim.config import JOINT_TYPES, SIDES, PlantConfig
 from biobiped_sim.geometry import USEAS, CablePath, LegGeometry, cable_paths, path_vector
 
+# A u-SEA asked for less tension than minus this [N] would have to push (reported by the inverse).
+PUSH_TOLERANCE = 1e-6
+
 
 def cable_tension(length: np.ndarray, rest_length: float, stiffness: float,
                   winding: np.ndarray | float = 0.0) -> np.ndarray:
@@ -160,8 +163,9 @@ class LegActuation:
         structure of each joint. The b-SEA has the closed form of eq. 8. A u-SEA's torque is its
         tension times the unit torque of eq. 10, which depends on q only, and its elongation is
         linear in theta: theta = (F / k_e - ||l(q)|| + L0) / r_M. Where the required tension is
-        negative (the cable would have to push) it is reported in ``push`` and theta is the one
-        that leaves the cable just taut (zero tension).
+        negative (the cable would have to push) theta is the one that leaves the cable just taut
+        (zero tension); it is reported in ``push`` when it is below -:data:`PUSH_TOLERANCE` (a
+        just-taut cable in unfiltered simulator data asks for +-1e-13 N of rounding).
 
         Args:
             q_leg: Joint angles [rad], (..., 3).
@@ -181,7 +185,7 @@ class LegActuation:
             path = self.paths[name]
             arm = self.unit_torques(name, q_leg)[..., joint]
             required = active[..., joint] / arm
-            push[..., joint] = required < 0.0
+            push[..., joint] = required < -PUSH_TOLERANCE
             force = np.maximum(required, 0.0)
             theta[..., joint] = (force / path.stiffness - self.length(name, q_leg) + path.rest_length) / self.spool_radius
             tension[..., joint] = required

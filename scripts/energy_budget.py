@@ -1,0 +1,108 @@
+"""Where the drives' electrical energy goes in the hopping study, and how close a plan can get.
+
+    scripts/run.sh python scripts/energy_budget.py [--set KEY=VALUE ...]
+
+Runs the study in process (as ``scripts/calibrate.py evaluate``: open-loop excitation, Step 2 on
+its q and tau_e,J, model-based run) and a third run, "replay": the model-based controller on the
+open loop's own motor angles (theta as measured each period, tau_m,d from eq. 4 of them through
+the same ``steps.motor_feedforward``) — what a Step 2 that recovered the open loop's motor motion
+exactly, slack spans included, would command. Each drive's energy is split every physics step
+into copper loss R_a i^2 and mechanical output tau_m theta_dot (their sum is u i). Prints per motor
+of the left leg (the right is its mirror) and in total, and sigma_q of both closed-loop runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+
+import numpy as np
+
+from biobiped_control.config import ControllerConfig
+from biobiped_control.controller import Controller
+from biobiped_planning.config import PlanningConfig
+from biobiped_planning.excitation import excitation
+from biobiped_planning.reference import JointReference
+from biobiped_planning.steps import motor_feedforward, step2
+from biobiped_planning.trajectory import MotorTrajectory
+from biobiped_sim.config import load_plant_config
+from biobiped_sim.motor import MotorModel
+from biobiped_sim.params import override
+from biobiped_sim.plant import Plant
+
+from calibrate import CYCLES, FREQUENCY, closed_loop
+
+
+class MeteredPlant(Plant):
+    """The plant with each drive's copper loss and mechanical output integrated per physics step."""
+
+    def reset(self, keyframe: str = "q_flex") -> None:
+        super().reset(keyframe)
+        self.copper = np.zeros(len(self.index.motor_names))
+        self.mechanical = np.zeros(len(self.index.motor_names))
+
+    def step(self) -> None:
+        d, idx = self.data, self.index
+        self._prepare()                                   # the state the step's drive forces are taken at
+        speed = d.qvel[idx.motor_dof].copy()
+        super().step()
+        torque = d.actuator_force[idx.drive_actuator] + d.actuator_force[idx.emf_actuator]
+        current = torque / self.motor.torque_per_amp
+        self.copper += self.config.motor.armature_resistance * current**2 * self.dt
+        self.mechanical += torque * speed * self.dt
+
+
+def replay_plan(time: np.ndarray, theta: np.ndarray, q: np.ndarray, config) -> MotorTrajectory:
+    """A model-based plan whose theta_d is the measured theta itself."""
+    theta_dot, theta_ddot, torque, voltage = motor_feedforward(theta, q, config.simulation.control_period, config)
+    supply = config.motor.supply_voltage
+    voltage = np.clip(voltage, -supply, supply)
+    current = MotorModel(config.motor).current(voltage, theta_dot)
+    return MotorTrajectory("model_based", time.copy(), theta, theta_dot, theta_ddot, torque, voltage, current,
+                           q, np.zeros_like(q))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="plant keys as in the config; planning keys as planning.KEY")
+    args = parser.parse_args()
+    planning = override(PlanningConfig(), [s[len("planning."):] for s in args.set if s.startswith("planning.")])
+    config = load_plant_config(None, [s for s in args.set if not s.startswith("planning.")])
+    periods = int(round(CYCLES / FREQUENCY / config.simulation.control_period))
+    time = np.arange(periods + 1) * config.simulation.control_period
+    runs = {}
+    for name in ("open loop", "model based", "replay"):
+        plant = MeteredPlant(config)
+        plant.reset("q_flex")
+        if name == "open loop":
+            mode, trajectory = "pd", excitation(plant, FREQUENCY, CYCLES, planning.excitation.phase)
+        elif name == "model based":
+            q, tau = runs["open loop"]["q"], runs["open loop"]["tau"]
+            mode, trajectory = "feedforward_pd", step2(JointReference(time, q, tau, "open loop"), config, planning)
+        else:
+            mode = "feedforward_pd"
+            trajectory = replay_plan(time, runs["open loop"]["theta"], runs["open loop"]["q"], config)
+        controller = Controller(dataclasses.replace(ControllerConfig(), mode=mode), config, trajectory)
+        q, tau, _, _, theta = closed_loop(plant, controller, periods)
+        runs[name] = dict(q=q, tau=tau, theta=theta, total=plant.motor_energy.copy(), copper=plant.copper.copy(),
+                          mechanical=plant.mechanical.copy())
+        print(f"[energy] {name}: {plant.electrical_energy:.1f} J", flush=True)
+
+    base = runs["open loop"]
+    first = int(round(1.0 / FREQUENCY / config.simulation.control_period))    # sigma_q from cycle 2 on, as the study
+    print("\nelectrical energy per drive [J] (left leg), copper R_a i^2 + mechanical tau_m theta_dot = u i")
+    print(f"{'run':12s} {'':10s} {'hip':>9s} {'knee':>9s} {'ankle':>9s} {'all six':>9s} {'vs open loop':>13s}")
+    for name, run in runs.items():
+        for part in ("total", "copper", "mechanical"):
+            row = run[part]
+            ratio = f"{run['total'].sum() / base['total'].sum():13.4f}" if part == "total" else ""
+            print(f"{name if part == 'total' else '':12s} {part:10s} {row[0]:9.2f} {row[1]:9.2f} {row[2]:9.2f} "
+                  f"{row.sum():9.1f} {ratio}")
+    for name in ("model based", "replay"):
+        sigma = np.degrees(np.std(runs[name]["q"][first:, :3] - base["q"][first:, :3], axis=0))
+        print(f"sigma_q {name:12s} hip {sigma[0]:.3f}  knee {sigma[1]:.3f}  ankle {sigma[2]:.3f} deg")
+
+
+if __name__ == "__main__":
+    main()
