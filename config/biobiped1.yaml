@@ -147,7 +147,7 @@ planning_node:
     planning:
       slack_tension: 10.0          # N   a u-SEA asked for less counts as slack: Step 2 bridges its motor angle
                                    #     smoothly (in flight the cable snaps between 0 and ~80 N; see steps.py).
-                                   #     10 N puts the bridge ends next to each snap (20 N: +0.9 % energy)
+                                   #     10 N puts the bridge ends next to each snap (see input_cutoff)
       on_violation: clamp          # clamp (and report) | fail
       step1:                       # the rigid model's low-gain joint PD (paper Step 1); estimates
         hip: {kp: 200.0, kd: 4.0}       # N m/rad, N m s/rad (tracking within 6 deg of a 2 Hz flex-ex sinusoid)
@@ -157,9 +157,9 @@ planning_node:
       filtering:                   # zero-phase Butterworth (forward-backward), per pass
         order: 2
         input_cutoff: 0.0          # Hz  on q_hat and tau_hat; 0 = none. A bag of the simulator is noise-free: there
-                                   #     a filter only smears each cable snap (at 300 Hz the model-based run drew
-                                   #     0.9 % more energy than the open loop, at 25 Hz it lost the hop); set one
-                                   #     (e.g. 100 Hz) for encoder data
+                                   #     a filter only smears each cable snap (at 300 Hz, with a 20 N slack
+                                   #     threshold, the model-based run drew 0.9 % more energy than the open loop;
+                                   #     at 25 Hz it lost the hop); set one (e.g. 100 Hz) for encoder data
         output_cutoff: 150.0       # Hz  on theta_d before differentiating (it is differentiated twice); 0 = none
       excitation:
         frequency: 2.0             # Hz  f0 (paper §4)

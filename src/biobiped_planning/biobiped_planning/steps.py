@@ -87,7 +87,8 @@ def bridge_slack(theta: np.ndarray, slack: np.ndarray, period: float, edge: int 
 
     ``edge`` = 1, the rate at the taut sample itself: in flight a taut stretch between two slack
     spans is often shorter than a wider window, which then reaches into the previous bridge and
-    lags the snap (in the study, a 5-sample window cost 0.1-0.3 % more energy)."""
+    lags the snap (in the study a 5-sample window drew 0.06-0.13 % more energy at six parameter
+    points, `scripts/calibrate.py neighbours`)."""
     out = np.array(theta, float, copy=True)
     n = out.shape[0]
     for j in range(out.shape[1]):
