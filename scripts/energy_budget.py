@@ -46,10 +46,9 @@ class MeteredPlant(Plant):
         self._prepare()                                   # the state the step's drive forces are taken at
         speed = d.qvel[idx.motor_dof].copy()
         super().step()
-        torque = d.actuator_force[idx.drive_actuator] + d.actuator_force[idx.emf_actuator]
-        current = torque / self.motor.torque_per_amp
+        current = self.step_current
         self.copper += self.config.motor.armature_resistance * current**2 * self.dt
-        self.mechanical += torque * speed * self.dt
+        self.mechanical += self.motor.torque_per_amp * current * speed * self.dt
 
 
 def replay_plan(time: np.ndarray, theta: np.ndarray, q: np.ndarray, config) -> MotorTrajectory:

@@ -113,6 +113,7 @@ class Plant:
         self._period_torque = np.zeros(len(idx.motor_names))
         self._prepared = False
         self.motor_energy = np.zeros(len(self.index.motor_names))
+        self.step_current = np.zeros(len(self.index.motor_names))
         self.reset("q_flex")
 
     # ------------------------------------------------------------------ set-up
@@ -276,6 +277,7 @@ class Plant:
         self._torque_sum += torque
         current = torque / self.motor.torque_per_amp
         self.motor_energy += voltage * current * self.dt
+        self.step_current = current                # armature currents over the step just taken [A]
 
     def advance(self, periods: int = 1) -> None:
         """Advances ``periods`` control periods (each an integer number of physics steps).
