@@ -69,7 +69,8 @@ def lockstep_rate(node, seconds: float) -> float:
     proc = subprocess.Popen([f"{exe}/lib/biobiped_sim/sim_node", "--ros-args", "--params-file", str(params)],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
-        command = Plant(load_plant_config()).hold_command("q_flex")
+        # the hold command, made once and re-stamped (as the ping-pong's reply is made once)
+        reply = msg_from_command(Plant(load_plant_config()).hold_command("q_flex"), 0)
         pub = node.create_publisher(MotorCommands, "/biobiped/motor_commands", COMMAND_QOS)
         state = {"last": -1, "count": 0}
 
@@ -79,7 +80,8 @@ def lockstep_rate(node, seconds: float) -> float:
                 return
             state["last"] = ns
             state["count"] += 1
-            pub.publish(msg_from_command(command, ns))
+            reply.header.stamp = msg.header.stamp
+            pub.publish(reply)
 
         sub = node.create_subscription(JointState, "/joint_states", on_state, STATE_QOS)
         spin_until(node, lambda: state["count"] > 200, 60)     # warm up

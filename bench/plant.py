@@ -5,7 +5,9 @@
 Both loops start from the standing keyframe q_flex with the motors holding it and run the same
 number of physics steps; the bare loop runs MuJoCo alone (no u-SEA cables, no paper contact: the
 robot just falls through the floor, which costs MuJoCo nothing extra with contact off), so the
-ratio is what the plant's per-step Python work costs. Best of N repeats, measured in one run.
+ratio is what the plant's per-step work costs (the u-SEA cables, the paper's contact law and the
+energy counters, compiled with MuJoCo's step in biobiped_sim.kernel; the first repeat is preceded
+by one period to load or compile it). Best of N repeats, measured in one run.
 """
 
 from __future__ import annotations
@@ -26,19 +28,6 @@ def bare_loop(model, data, steps: int) -> float:
     return time.perf_counter() - start
 
 
-def contact_only_loop(plant: Plant, steps: int) -> float:
-    """mj_step1, the paper's contact law evaluated (not applied), mj_step2: the least Python any
-    plant with that law must run per step, so the best ratio it could reach."""
-    model, data, index = plant.model, plant.data, plant.index
-    rows = index.contact_velocity_adr[:, None] + range(3)
-    start = time.perf_counter()
-    for _ in range(steps):
-        mujoco.mj_step1(model, data)
-        plant.contact.evaluate(data.site_xpos[index.contact_site], data.sensordata[rows])
-        mujoco.mj_step2(model, data)
-    return time.perf_counter() - start
-
-
 def plant_loop(plant: Plant, periods: int) -> float:
     start = time.perf_counter()
     plant.advance(periods)
@@ -54,7 +43,8 @@ def main() -> None:
     plant = Plant(config)
     periods = int(round(args.seconds / plant.control_period))
     steps = periods * plant.substeps
-    best_plant, best_bare, best_floor = float("inf"), float("inf"), float("inf")
+    plant.advance()                                   # load (or compile) the compiled step first
+    best_plant, best_bare = float("inf"), float("inf")
     for _ in range(args.repeats):
         plant.reset("q_flex")
         plant.set_command(plant.hold_command("q_flex"))
@@ -65,8 +55,6 @@ def main() -> None:
         data.qpos[:] = plant.data.qpos
         data.ctrl[:] = plant.data.ctrl
         best_bare = min(best_bare, bare_loop(plant.model, data, steps))
-        plant.reset("q_flex")
-        best_floor = min(best_floor, contact_only_loop(plant, steps))
     plant_rate = steps / best_plant
     bare_rate = steps / best_bare
     print(f"model: {plant.model.nv} dof, physics step {config.simulation.physics_step} s, "
@@ -74,9 +62,6 @@ def main() -> None:
     print(f"bare mujoco.mj_step : {bare_rate:10.0f} steps/s")
     print(f"Plant.advance       : {plant_rate:10.0f} steps/s  ({plant_rate * config.simulation.physics_step:.1f}x real time)")
     print(f"ratio plant / bare  : {plant_rate / bare_rate:10.3f}")
-    floor_rate = steps / best_floor
-    print(f"ceiling: step1 + contact law + step2 only: {floor_rate:.0f} steps/s, "
-          f"ratio {floor_rate / bare_rate:.3f} (no plant with the paper's contact in Python beats it)")
 
 
 if __name__ == "__main__":

@@ -6,8 +6,9 @@ Runs the study in process (as ``scripts/calibrate.py evaluate``: open-loop excit
 its q and tau_e,J, model-based run) and a third run, "replay": the model-based controller on the
 open loop's own motor angles (theta as measured each period, tau_m,d from eq. 4 of them through
 the same ``steps.motor_feedforward``) — what a Step 2 that recovered the open loop's motor motion
-exactly, slack spans included, would command. Each drive's energy is split every physics step
-into copper loss R_a i^2 and mechanical output tau_m theta_dot (their sum is u i). Prints per motor
+exactly, slack spans included, would command. Each drive's energy u i is split into copper loss
+R_a i^2 (the plant's ``copper_loss`` counters, integrated every physics step) and the rest, the
+mechanical output k_v n_g theta_dot i. Prints per motor
 of the left leg (the right is its mirror) and in total, and sigma_q of both closed-loop runs.
 """
 
@@ -33,24 +34,6 @@ from biobiped_sim.plant import Plant
 from calibrate import CYCLES, FREQUENCY, closed_loop
 
 
-class MeteredPlant(Plant):
-    """The plant with each drive's copper loss and mechanical output integrated per physics step."""
-
-    def reset(self, keyframe: str = "q_flex") -> None:
-        super().reset(keyframe)
-        self.copper = np.zeros(len(self.index.motor_names))
-        self.mechanical = np.zeros(len(self.index.motor_names))
-
-    def step(self) -> None:
-        d, idx = self.data, self.index
-        self._prepare()                                   # the state the step's drive forces are taken at
-        speed = d.qvel[idx.motor_dof].copy()
-        super().step()
-        current = self.step_current
-        self.copper += self.config.motor.armature_resistance * current**2 * self.dt
-        self.mechanical += self.motor.torque_per_amp * current * speed * self.dt
-
-
 def replay_plan(time: np.ndarray, theta: np.ndarray, q: np.ndarray, config) -> MotorTrajectory:
     """A model-based plan whose theta_d is the measured theta itself."""
     theta_dot, theta_ddot, torque, voltage = motor_feedforward(theta, q, config.simulation.control_period, config)
@@ -72,7 +55,7 @@ def main() -> None:
     time = np.arange(periods + 1) * config.simulation.control_period
     runs = {}
     for name in ("open loop", "model based", "replay"):
-        plant = MeteredPlant(config)
+        plant = Plant(config)
         plant.reset("q_flex")
         if name == "open loop":
             mode, trajectory = "pd", excitation(plant, FREQUENCY, CYCLES, planning.excitation.phase)
@@ -84,13 +67,13 @@ def main() -> None:
             trajectory = replay_plan(time, runs["open loop"]["theta"], runs["open loop"]["q"], config)
         controller = Controller(dataclasses.replace(ControllerConfig(), mode=mode), config, trajectory)
         q, tau, _, _, theta = closed_loop(plant, controller, periods)
-        runs[name] = dict(q=q, tau=tau, theta=theta, total=plant.motor_energy.copy(), copper=plant.copper.copy(),
-                          mechanical=plant.mechanical.copy())
+        runs[name] = dict(q=q, tau=tau, theta=theta, total=plant.motor_energy.copy(), copper=plant.copper_loss.copy(),
+                          mechanical=plant.motor_energy - plant.copper_loss)
         print(f"[energy] {name}: {plant.electrical_energy:.1f} J", flush=True)
 
     base = runs["open loop"]
     first = int(round(1.0 / FREQUENCY / config.simulation.control_period))    # sigma_q from cycle 2 on, as the study
-    print("\nelectrical energy per drive [J] (left leg), copper R_a i^2 + mechanical tau_m theta_dot = u i")
+    print("\nelectrical energy per drive [J] (left leg): u i = copper R_a i^2 + mechanical k_v n_g theta_dot i")
     print(f"{'run':12s} {'':10s} {'hip':>9s} {'knee':>9s} {'ankle':>9s} {'all six':>9s} {'vs open loop':>13s}")
     for name, run in runs.items():
         for part in ("total", "copper", "mechanical"):

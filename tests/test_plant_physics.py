@@ -6,6 +6,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from biobiped_sim.contact import PaperContact
 from biobiped_sim.motor import MotorModel
 from biobiped_sim.plant import CommandError, MotorCommand, PlantDiverged
 
@@ -288,3 +289,30 @@ def test_divergence_is_reported(config, plant_factory):
     plant.data.qvel[:] = np.inf
     with pytest.raises(PlantDiverged, match="t = "):
         plant.advance()
+
+
+def test_compiled_step_agrees_with_single_steps_and_the_python_contact_law(config, plant_factory):
+    """The compiled physics step (biobiped_sim.kernel): one advance() of a control period is the
+    same as its physics steps one by one, and the contact forces it applied are the paper's law
+    (PaperContact, the same compiled law called from Python) on the state it read."""
+    a, b = plant_factory(config), plant_factory(config)
+    for plant in (a, b):
+        plant.reset("q_flex")
+        plant.set_state(base_height=plant.base_height() + 0.02)     # a drop: touch-down and stick-slip
+        plant.set_command(plant.hold_command("q_flex"))
+    for _ in range(120):
+        state = (a.contact.anchor.copy(), a.contact.sticking.copy(), a.contact.in_contact.copy(),
+                 a.contact.slip_velocity.copy())
+        position = a.data.site_xpos[a.index.contact_site].copy()
+        velocity = a.data.sensordata[a.index.contact_velocity_adr[:, None] + np.arange(3)].copy()
+        reference = PaperContact(config.contact, 4)
+        reference.anchor, reference.sticking, reference.in_contact, reference.slip_velocity = state
+        forces, _ = reference.evaluate(position, velocity)
+        np.testing.assert_array_equal(a.contact_forces(), forces)
+        a.advance()
+        for _ in range(b.substeps):
+            b.step()
+        b._prepare()
+        np.testing.assert_array_equal(a.data.qpos, b.data.qpos)
+        np.testing.assert_array_equal(a.motor_energy, b.motor_energy)
+    assert np.any(a.contact_forces()[:, 2] > 0.0) and a.copper_loss.sum() > 0.0

@@ -27,6 +27,7 @@ import dataclasses
 
 import numpy as np
 
+from biobiped_sim import laws
 from biobiped_sim.config import JOINT_TYPES, SIDES, PlantConfig
 from biobiped_sim.geometry import USEAS, CablePath, LegGeometry, cable_paths, path_vector
 
@@ -43,8 +44,11 @@ def cable_tension(length: np.ndarray, rest_length: float, stiffness: float,
         rest_length: L0, the length at which the cable becomes taut with no winding [m].
         stiffness: k_e [N/m].
         winding: Cable wound up by a motor, r_M theta [m] (0 for a passive structure).
+
+    The law itself is :func:`biobiped_sim.laws.cable_tension`, the one the compiled physics step
+    applies.
     """
-    return stiffness * np.maximum(np.asarray(length) - rest_length + winding, 0.0)
+    return laws.cable_tension(np.asarray(length, float), rest_length, stiffness, winding)
 
 
 def cable_elongation(length: np.ndarray, rest_length: float, winding: np.ndarray | float = 0.0) -> np.ndarray:

@@ -21,11 +21,10 @@ State (anchors, stick/slip, in contact, slip velocity) advances once per physics
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from biobiped_sim.config import Contact
+from biobiped_sim.laws import contact_point
 
 
 class PaperContact:
@@ -46,49 +45,25 @@ class PaperContact:
         """Ground reaction force on each point, shape (n, 3), world frame [N], and the contact
         state after this step (pass it to :meth:`commit` when the step is taken).
 
-        Plain Python over the few points: ten times faster here than numpy on arrays of four.
+        The law is :func:`biobiped_sim.laws.contact_point`, the one the plant's compiled step
+        applies.
 
         Args:
             position: Contact point positions, (n, 3) [m].
             velocity: Their linear velocities, (n, 3) [m/s].
         """
         p = self.params
-        k_c, lam, k_fs, d_fs = p.stiffness, p.damping, p.tangential_stiffness, p.tangential_damping
-        mu_s, mu_k, v_stic = p.mu_static, p.mu_kinetic, p.stiction_velocity
-        pos, vel = position.tolist(), velocity.tolist()
-        anchor, sticking = self.anchor.tolist(), self.sticking.tolist()
-        in_contact, slip_velocity = self.in_contact.tolist(), self.slip_velocity.tolist()
+        params = np.array([p.stiffness, p.damping, p.tangential_stiffness, p.tangential_damping,
+                           p.mu_static, p.mu_kinetic, p.stiction_velocity])
+        pos, vel = np.asarray(position, float), np.asarray(velocity, float)
         out = np.zeros((self.n, 3))
+        anchor, sticking = self.anchor.astype(float), self.sticking.astype(bool)
+        in_contact, slip_velocity = self.in_contact.astype(bool), self.slip_velocity.astype(float)
         for i in range(self.n):
-            x, z = pos[i][0], pos[i][2]
-            xdot, zdot = vel[i][0], vel[i][2]
-            depth = -z
-            if depth <= 0.0:
-                in_contact[i], slip_velocity[i] = False, 0.0
-                continue
-            normal = max(0.0, k_c * depth + lam * depth * -zdot)
-            if not in_contact[i]:
-                # touch-down: stick, anchored here
-                anchor[i], sticking[i] = x, True
-            elif not sticking[i] and (abs(xdot) < v_stic or xdot * slip_velocity[i] < 0.0):
-                # a slipping point that (almost) stopped or reversed sticks again, anchored here
-                anchor[i], sticking[i] = x, True
-            tangential = -k_fs * (x - anchor[i]) - d_fs * xdot
-            if sticking[i] and abs(tangential) > mu_s * normal:
-                sticking[i] = False
-            if sticking[i]:
-                slip_velocity[i] = 0.0
-            else:
-                direction = math.copysign(1.0, xdot) if xdot != 0.0 else \
-                    (-math.copysign(1.0, tangential) if tangential != 0.0 else 0.0)
-                tangential = -mu_k * normal * direction
-                slip_velocity[i] = xdot
-            in_contact[i] = True
-            out[i, 0] = tangential
-            out[i, 2] = normal
-        state = (np.array(anchor), np.array(sticking, dtype=bool), np.array(in_contact, dtype=bool),
-                 np.array(slip_velocity))
-        return out, state
+            out[i, 0], out[i, 2], anchor[i], sticking[i], in_contact[i], slip_velocity[i] = contact_point(
+                params, pos[i, 0], pos[i, 2], vel[i, 0], vel[i, 2], anchor[i], sticking[i], in_contact[i],
+                slip_velocity[i])
+        return out, (anchor, sticking, in_contact, slip_velocity)
 
     def commit(self, state: tuple) -> None:
         """Takes the state :meth:`evaluate` returned as the current one."""

@@ -4,7 +4,8 @@ A physics step is ``mj_step1`` (kinematics and velocities at the current state),
 MuJoCo cannot express natively — the u-SEA cables and the paper's contact law — evaluated on that
 state and applied as generalized forces, then ``mj_step2`` (drives, acceleration, integration).
 That is exactly how MuJoCo treats its own passive springs, so the explicit and native parts of the
-model are evaluated at the same instant.
+model are evaluated at the same instant. The step runs compiled (:mod:`biobiped_sim.kernel`, which
+holds the cable and contact laws); this class owns the model, the data and the arrays it works on.
 
 The drive of each motor executes its command at the physics rate (DESIGN.md §7): MuJoCo's
 actuator carries u_ff + kp theta_d + kd theta_dot_d as control and -kp theta - kd theta_dot as
@@ -29,7 +30,8 @@ from collections.abc import Sequence
 import mujoco
 import numpy as np
 
-from biobiped_sim.actuation import Actuation, cable_tension
+from biobiped_sim import kernel
+from biobiped_sim.actuation import Actuation
 from biobiped_sim.config import PlantConfig
 from biobiped_sim.contact import PaperContact
 from biobiped_sim.geometry import cable_paths
@@ -99,21 +101,41 @@ class Plant:
         n_motor = len(idx.motor_names)
         self._cmd = {k: np.zeros(n_motor) for k in MotorCommand.ARRAYS}
         self._cmd["mode"] = np.full(n_motor, VOLTAGE, dtype=np.uint8)
-        self._contact_velocity_rows = idx.contact_velocity_adr[:, None] + np.arange(3)
-        self._contact_bodies = [int(b) for b in idx.contact_body]
-        self._zero3 = np.zeros(3)
         self._usea_qfrc = np.zeros(self.model.nv)
         self._contact_qfrc = np.zeros(self.model.nv)
         self._contact_force = np.zeros((len(idx.contact_site), 3))
         self._usea_tension = np.zeros(len(idx.usea_names))
-        self._pending_contact_state = None
-        self._joint_pd = None
+        self._joint_pd = np.zeros((5, 6))            # rigid model: rows q_d, q_dot_d, kp, kd, ff
+        self._joint_pd_on = False
         self._joint_qfrc = np.zeros(self.model.nv)
-        self._torque_sum = np.zeros(len(idx.motor_names))
-        self._period_torque = np.zeros(len(idx.motor_names))
-        self._prepared = False
-        self.motor_energy = np.zeros(len(self.index.motor_names))
-        self.step_current = np.zeros(len(self.index.motor_names))
+        self._torque_sum = np.zeros(n_motor)
+        self._period_torque = np.zeros(n_motor)
+        self._flags = np.zeros(2, dtype=np.bool_)    # [prepared, contact state pending]
+        self.motor_energy = np.zeros(n_motor)
+        self.copper_loss = np.zeros(n_motor)
+        self.step_current = np.zeros(n_motor)
+        # What the compiled step (biobiped_sim.kernel) works on: MjData's buffers (MuJoCo does not
+        # move them), the u-SEA and contact set-up, and the plant's own arrays, all updated in place.
+        d = self.data
+        self._mj = (d.qpos, d.qvel, d.ten_length, d.ten_J.reshape(-1), d.site_xpos, d.sensordata, d.qfrc_applied)
+        self._usea = (idx.usea_tendon.astype(np.int64), self._usea_motor_qpos.astype(np.int64),
+                      self._usea_motor_dof.astype(np.int64), self._usea_rest, self._usea_stiffness,
+                      float(self._spool), bool(rigid), self._usea_jac_entries.astype(np.int64),
+                      self._usea_jac_cols.astype(np.int64), self._usea_jac_owner.astype(np.int64))
+        c = config.contact
+        n_point = len(idx.contact_site)
+        self._contact_params = np.array([c.stiffness, c.damping, c.tangential_stiffness, c.tangential_damping,
+                                         c.mu_static, c.mu_kinetic, c.stiction_velocity])
+        self._pending = (np.zeros(n_point), np.zeros(n_point, np.bool_), np.zeros(n_point, np.bool_),
+                         np.zeros(n_point))
+        self._contact_static = (self._paper_contact, self._contact_params, idx.contact_site.astype(np.int64),
+                                idx.contact_velocity_adr.astype(np.int64), idx.contact_body.astype(np.int32),
+                                np.zeros(3))
+        self._joint = (self._joint_pd, idx.joint_qpos.astype(np.int64), idx.joint_dof.astype(np.int64))
+        self._out = (self._usea_tension, self._usea_qfrc, self._contact_qfrc, self._contact_force, self._joint_qfrc)
+        self._drives = (d.actuator_force, idx.drive_actuator.astype(np.int64), idx.emf_actuator.astype(np.int64),
+                        float(self._g_per_volt), float(self.motor.torque_per_amp),
+                        float(config.motor.armature_resistance), float(self.dt))
         self.reset("q_flex")
 
     # ------------------------------------------------------------------ set-up
@@ -124,7 +146,7 @@ class Plant:
             names = [self.model.key(i).name for i in range(self.model.nkey)]
             raise KeyError(f"unknown keyframe {keyframe!r}; valid: {', '.join(names)}")
         mujoco.mj_resetDataKeyframe(self.model, self.data, key)
-        self._joint_pd = None
+        self._joint_pd_on = False
         self._joint_qfrc[:] = 0.0
         self.data.time = 0.0
         self.contact.reset()
@@ -133,9 +155,10 @@ class Plant:
             pose = self.standing[keyframe]
             self.contact.anchor = pose.contact_anchor.copy()
             self.contact.in_contact = pose.contact_force[:, 2] > 0.0
-        self.motor_energy = np.zeros(len(self.index.motor_names))
+        self.motor_energy[:] = 0.0
+        self.copper_loss[:] = 0.0
         self.set_command(MotorCommand.voltages(self.index.motor_names, np.zeros(len(self.index.motor_names))))
-        self._prepared = False
+        self._flags[:] = False
         self._prepare()
 
     def set_state(self, q: Sequence[float] | None = None, theta: Sequence[float] | None = None,
@@ -151,7 +174,7 @@ class Plant:
             d.qpos[idx.base_qpos] = base_height
         if base_velocity is not None:
             d.qvel[idx.base_dof] = base_velocity
-        self._prepared = False
+        self._flags[:] = False
         self._prepare()
 
     def set_joint_pd(self, position: np.ndarray, velocity: np.ndarray, kp: np.ndarray, kd: np.ndarray,
@@ -160,9 +183,10 @@ class Plant:
         every physics step (like a drive), held until the next call. Units N m/rad, N m s/rad."""
         if not self.rigid:
             raise RuntimeError("set_joint_pd drives the rigid model's joints; build Plant(config, rigid=True)")
-        self._joint_pd = tuple(np.broadcast_to(np.asarray(a, float), (6,)).copy()
-                               for a in (position, velocity, kp, kd, feedforward))
-        self._prepared = False
+        for row, a in enumerate((position, velocity, kp, kd, feedforward)):
+            self._joint_pd[row] = np.broadcast_to(np.asarray(a, float), (6,))
+        self._joint_pd_on = True
+        self._flags[0] = False
 
     def hold_command(self, keyframe: str = "q_flex") -> MotorCommand:
         """Impedance command holding a standing keyframe: its motor angles, the paper's PD gains,
@@ -226,58 +250,32 @@ class Plant:
         self.model.actuator_biasprm[drive, 2] = np.where(imp, -g * c["kd"], 0.0)
 
     # ------------------------------------------------------------------ stepping
+    def _contact(self) -> tuple:
+        """The contact arguments of the compiled step, with the current state's arrays (whoever
+        assigned them, e.g. :meth:`reset`, as float64 / bool arrays of one entry per point)."""
+        c = self.contact
+        c.anchor = np.ascontiguousarray(c.anchor, dtype=np.float64)
+        c.sticking = np.ascontiguousarray(c.sticking, dtype=np.bool_)
+        c.in_contact = np.ascontiguousarray(c.in_contact, dtype=np.bool_)
+        c.slip_velocity = np.ascontiguousarray(c.slip_velocity, dtype=np.float64)
+        return (*self._contact_static, (c.anchor, c.sticking, c.in_contact, c.slip_velocity), self._pending)
+
     def _prepare(self) -> None:
         """Kinematics at the current state and the explicitly computed forces on it."""
-        if self._prepared:
+        if self._flags[0]:
             return
-        m, d, idx = self.model, self.data, self.index
-        mujoco.mj_step1(m, d)
-        # u-SEA cables: MuJoCo's path length and moment arms, the shared cable law.
-        tension = cable_tension(d.ten_length[idx.usea_tendon], self._usea_rest, self._usea_stiffness,
-                                self._spool * d.qpos[self._usea_motor_qpos])
-        if self.rigid:
-            tension = tension * 0.0
-        self._usea_tension = tension
-        # generalized force of a cable: -F dL/dq
-        self._usea_qfrc = -np.bincount(self._usea_jac_cols,
-                                       weights=tension[self._usea_jac_owner] * d.ten_J[self._usea_jac_entries],
-                                       minlength=m.nv)
-        self._usea_qfrc[self._usea_motor_dof] -= self._spool * tension
-        # The paper's contact law, per contact point.
-        self._contact_qfrc[:] = 0.0
-        if self._paper_contact:
-            pos = d.site_xpos[idx.contact_site]
-            vel = d.sensordata[self._contact_velocity_rows]
-            force, self._pending_contact_state = self.contact.evaluate(pos, vel)
-            self._contact_force = force
-            for i, body in enumerate(self._contact_bodies):
-                if force[i, 2] != 0.0:
-                    mujoco.mj_applyFT(m, d, force[i], self._zero3, pos[i], body, self._contact_qfrc)
-        if self._joint_pd is not None:
-            q_d, qd_d, kp, kd, ff = self._joint_pd
-            dof = idx.joint_dof
-            self._joint_qfrc[dof] = ff + kp * (q_d - d.qpos[idx.joint_qpos]) + kd * (qd_d - d.qvel[dof])
-        d.qfrc_applied[:] = self._usea_qfrc + self._contact_qfrc + self._joint_qfrc
-        self._prepared = True
+        kernel.prepare(self.model._address, self.data._address, self._mj, self._usea, self._contact(),
+                       (self._joint_pd_on, *self._joint), self._out)
+        self._flags[0], self._flags[1] = True, self._paper_contact
+
+    def _run(self, steps: int, finish: bool) -> None:
+        kernel.advance(steps, finish, self._flags, self.model._address, self.data._address, self._mj, self._usea,
+                       self._contact(), (self._joint_pd_on, *self._joint), self._out, self._drives,
+                       (self._torque_sum, self.motor_energy, self.copper_loss, self.step_current))
 
     def step(self) -> None:
         """One physics step."""
-        self._prepare()
-        d = self.data
-        if self._pending_contact_state is not None:
-            self.contact.commit(self._pending_contact_state)
-            self._pending_contact_state = None
-        mujoco.mj_step2(self.model, d)
-        self._prepared = False
-        # Electrical energy of the step, from the drive torques MuJoCo applied over it.
-        idx = self.index
-        drive = d.actuator_force[idx.drive_actuator]
-        voltage = drive / self._g_per_volt
-        torque = drive + d.actuator_force[idx.emf_actuator]
-        self._torque_sum += torque
-        current = torque / self.motor.torque_per_amp
-        self.motor_energy += voltage * current * self.dt
-        self.step_current = current                # armature currents over the step just taken [A]
+        self._run(1, False)
 
     def advance(self, periods: int = 1) -> None:
         """Advances ``periods`` control periods (each an integer number of physics steps).
@@ -286,10 +284,8 @@ class Plant:
             PlantDiverged: the state became non-finite or MuJoCo raised a warning.
         """
         self._torque_sum[:] = 0.0
-        for _ in range(periods * self.substeps):
-            self.step()
+        self._run(periods * self.substeps, True)
         self._period_torque = self._torque_sum / (periods * self.substeps)
-        self._prepare()
         self.check()
 
     def check(self) -> None:
