@@ -118,7 +118,7 @@ def test_lockstep_advances_one_period_per_command_and_never_without(ros):
     assert sim.stale == 1
 
 
-@pytest.mark.parametrize("breakage", ["nan", "length", "name", "mode"])
+@pytest.mark.parametrize("breakage", ["nan", "length", "name", "mode", "corrupt"])
 def test_malformed_commands_are_rejected_and_the_node_lives_on(ros, breakage):
     sim = make_sim(ros)
     rec = Recorder(ros)
@@ -131,8 +131,11 @@ def test_malformed_commands_are_rejected_and_the_node_lives_on(ros, breakage):
         bad.voltage = bad.voltage[:4]
     elif breakage == "name":
         bad.name[0] = "left_elbow_motor"
-    else:
+    elif breakage == "mode":
         bad.mode = bytes([1, 1, 9, 1, 1, 1])
+    else:                                  # bytes that are not a MotorCommands (cut short)
+        from rclpy.serialization import serialize_message
+        bad = serialize_message(bad)[:30]
     rec.commands.publish(bad)
     ros.spin_until(lambda: (s := rec.status("biobiped_sim: commands")) is not None and s.level == DiagnosticStatus.WARN,
                    what="a WARN diagnostics entry for the rejected command")

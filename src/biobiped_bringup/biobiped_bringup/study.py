@@ -106,7 +106,7 @@ def run_in_process(plant_config: PlantConfig, trajectory, controller_cfg, period
                                  ("/biobiped/tendon_states", messages.tendon_states),
                                  ("/biobiped/contacts", messages.contacts),
                                  ("/biobiped/base_odometry", messages.base_odometry)):
-                writer.write(topic, ns, serialize_message(build(ns)))
+                writer.write(topic, ns, build(ns))         # serialized already
             if k == periods:
                 break
             command, _ = controller.command(ns, plant.joint_positions(), plant.joint_velocities(),

@@ -67,6 +67,11 @@ class LegGeometry:
             q_leg: Joint angles (hip, knee, ankle) [rad], shape (..., 3).
         """
         q_leg = np.asarray(q_leg, dtype=float)
+        # Step 2 asks for the frames of the same record many times (lengths, moment arms, passive
+        # torques of each structure): the last answer is kept (read-only arrays)
+        cached = self.__dict__.get("_frames")
+        if cached is not None and cached[0].shape == q_leg.shape and np.array_equal(cached[0], q_leg):
+            return cached[1]
         batch = q_leg.shape[:-1]
         origins = [np.zeros(batch + (2,))]
         rotations = [np.broadcast_to(np.eye(2), batch + (2, 2))]
@@ -76,6 +81,9 @@ class LegGeometry:
             absolute = absolute + q_leg[..., joint]
             origins.append(origin)
             rotations.append(rotation(absolute))
+        for a in origins + rotations:
+            a.flags.writeable = False
+        object.__setattr__(self, "_frames", (q_leg.copy(), (origins, rotations)))
         return origins, rotations
 
     def point(self, segment: int, local: Sequence[float], q_leg: np.ndarray) -> np.ndarray:

@@ -42,73 +42,257 @@ def stamp_ns(t: Time) -> int:
     return int(t.sec) * 1_000_000_000 + int(t.nanosec)
 
 
-class StateMessages:
-    """Builds the state messages of one control period from a plant.
+class CdrTemplate:
+    """A message of fixed layout (names, frame ids, array lengths) serialized once, whose numbers
+    are then written straight into the serialized bytes: what rclpy would serialize for the same
+    values, at a fraction of the cost of filling and converting a message object.
 
-    The message objects are made once and refilled each period (publishing serializes them at
-    once, so reuse is safe), which halves the cost of a period's messages."""
+    The byte offsets are found, not assumed: each field is set to probe values in the message and
+    located in its serialization (``rclpy.serialization``), which must then equal the template
+    patched the same way.
+
+    Args:
+        msg: The message with its fixed parts set.
+        fields: name -> (count, dtype, setter): ``setter(msg, values)`` puts ``count`` values of
+            ``dtype`` ('<f8', '<i4', '<u4' or '?' for bool) into ``msg``.
+    """
+
+    def __init__(self, msg, fields: dict):
+        from rclpy.serialization import deserialize_message, serialize_message  # noqa: PLC0415
+
+        for count, dtype, setter in fields.values():
+            setter(msg, np.zeros(count, dtype))
+        self._buffer = bytearray(serialize_message(msg))
+        self._views = {}
+        for k, (name, (count, dtype, setter)) in enumerate(fields.items()):
+            if dtype == "?":
+                probe = np.ones(count, bool)
+            elif dtype == "<f8":
+                probe = np.arange(count) + 0.123456789 * (k + 1) + 1e-3
+            else:
+                probe = np.arange(count) + 0x1234567 + 0x100 * k
+            pattern = probe.astype(dtype).tobytes()
+            setter(msg, probe.astype(dtype))
+            probed = serialize_message(msg)
+            # The field is where its probe bytes sit and patching them there into the template
+            # gives the probed message (padding bytes are not compared: they are not initialized)
+            offset = probed.find(pattern)
+            while offset >= 0:
+                patched = bytes(self._buffer[:offset]) + pattern + bytes(self._buffer[offset + len(pattern):])
+                if len(probed) == len(self._buffer) and deserialize_message(patched, type(msg)) == msg:
+                    break
+                offset = probed.find(pattern, offset + 1)
+            setter(msg, np.zeros(count, dtype))
+            if offset < 0:
+                raise ValueError(f"{type(msg).__name__}.{name}: not a fixed-layout field of its serialization")
+            self._views[name] = np.frombuffer(self._buffer, dtype=np.dtype(dtype), count=count, offset=offset)
+
+    def serialize(self, **values) -> bytes:
+        """The serialized message with these field values (the others as last set)."""
+        for name, value in values.items():
+            self._views[name][:] = value
+        return bytes(self._buffer)
+
+
+def _set(field: str, convert=f64):
+    def setter(msg, values):
+        setattr(msg, field, convert(values))
+    return setter
+
+
+def _set_sec(msg, values):
+    target = msg.clock if isinstance(msg, Clock) else msg.header.stamp
+    target.sec = int(values[0])
+
+
+def _set_nanosec(msg, values):
+    target = msg.clock if isinstance(msg, Clock) else msg.header.stamp
+    target.nanosec = int(values[0])
+
+
+STAMP_FIELDS = {"sec": (1, "<i4", _set_sec), "nanosec": (1, "<u4", _set_nanosec)}
+
+
+def _stamp_values(nanoseconds: int) -> dict:
+    return {"sec": nanoseconds // 1_000_000_000, "nanosec": nanoseconds % 1_000_000_000}
+
+
+class StateMessages:
+    """The state messages of one control period from a plant, serialized (CDR bytes, as publishers
+    with ``publish(bytes)`` and bag writers take them); :class:`CdrTemplate` per message."""
 
     def __init__(self, plant: Plant):
         idx = plant.index
         self.plant = plant
-        self._clock = Clock()
-        self._joints = JointState(name=list(idx.joint_names))
-        self._motors = MotorStates(name=list(idx.motor_names))
-        self._tendons = TendonStates(name=list(idx.structure_names))
-        self._contacts = FootContacts(name=list(FOOT_NAMES))
-        self._contacts.header.frame_id = "world"
-        self._odometry = Odometry(child_frame_id="trunk")
-        self._odometry.header.frame_id = "world"
-        self._odometry.pose.pose.orientation.w = 1.0
+        n_joint, n_motor, n_tendon = len(idx.joint_names), len(idx.motor_names), len(idx.structure_names)
+        f8 = "<f8"
+        self._clock = CdrTemplate(Clock(), dict(STAMP_FIELDS))
+        self._joints = CdrTemplate(JointState(name=list(idx.joint_names)), {
+            **STAMP_FIELDS, **{f: (n_joint, f8, _set(f)) for f in ("position", "velocity", "effort")}})
+        self._motors = CdrTemplate(MotorStates(name=list(idx.motor_names)), {
+            **STAMP_FIELDS, **{f: (n_motor, f8, _set(f)) for f in ("position", "velocity", "current", "voltage",
+                                                                   "torque", "energy")}})
+        self._tendons = CdrTemplate(TendonStates(name=list(idx.structure_names)), {
+            **STAMP_FIELDS, "elongation": (n_tendon, f8, _set("elongation")), "force": (n_tendon, f8, _set("force")),
+            "slack": (n_tendon, "?", _set("slack", lambda v: [bool(x) for x in v]))})
+        contacts = FootContacts(name=list(FOOT_NAMES))
+        contacts.header.frame_id = "world"
+        self._contacts = CdrTemplate(contacts, {
+            **STAMP_FIELDS, "in_contact": (len(FOOT_NAMES), "?", _set("in_contact", lambda v: [bool(x) for x in v])),
+            "force": (3 * len(FOOT_NAMES), f8, _set("force", lambda v: [Vector3(x=float(v[i]), y=float(v[i + 1]),
+                                                                              z=float(v[i + 2]))
+                                                                      for i in range(0, len(v), 3)]))})
+        odometry = Odometry(child_frame_id="trunk")
+        odometry.header.frame_id = "world"
+        odometry.pose.pose.orientation.w = 1.0
 
-    def clock(self, ns: int) -> Clock:
-        self._clock.clock = stamp(ns)
-        return self._clock
+        def set_z(msg, values):
+            msg.pose.pose.position.z = float(values[0])
 
-    def joint_states(self, ns: int) -> JointState:
-        p, msg = self.plant, self._joints
-        msg.header.stamp = stamp(ns)
-        msg.position = f64(p.joint_positions())
-        msg.velocity = f64(p.joint_velocities())
-        msg.effort = f64(p.elastic_joint_torques())
-        return msg
+        def set_vz(msg, values):
+            msg.twist.twist.linear.z = float(values[0])
+        self._odometry = CdrTemplate(odometry, {**STAMP_FIELDS, "z": (1, f8, set_z), "vz": (1, f8, set_vz)})
 
-    def motor_states(self, ns: int) -> MotorStates:
-        p, msg = self.plant, self._motors
-        msg.header.stamp = stamp(ns)
+    def clock(self, ns: int) -> bytes:
+        return self._clock.serialize(**_stamp_values(ns))
+
+    def joint_states(self, ns: int) -> bytes:
+        p = self.plant
+        return self._joints.serialize(**_stamp_values(ns), position=p.joint_positions(), velocity=p.joint_velocities(),
+                                      effort=p.elastic_joint_torques())
+
+    def motor_states(self, ns: int) -> bytes:
+        p = self.plant
         voltage = p.motor_voltages()
         velocity = p.motor_velocities()
         current = p.motor.current(voltage, velocity)
-        msg.position = f64(p.motor_positions())
-        msg.velocity = f64(velocity)
-        msg.current = f64(current)
-        msg.voltage = f64(voltage)
-        msg.torque = f64(p.motor.torque_per_amp * current)
-        msg.energy = f64(p.motor_energy)
-        return msg
+        return self._motors.serialize(**_stamp_values(ns), position=p.motor_positions(), velocity=velocity,
+                                      current=current, voltage=voltage, torque=p.motor.torque_per_amp * current,
+                                      energy=p.motor_energy)
 
-    def tendon_states(self, ns: int) -> TendonStates:
-        state, msg = self.plant.tendon_states(), self._tendons
-        msg.header.stamp = stamp(ns)
-        msg.elongation = f64(state.elongation)
-        msg.force = f64(state.force)
-        msg.slack = state.slack.tolist()
-        return msg
+    def tendon_states(self, ns: int) -> bytes:
+        state = self.plant.tendon_states()
+        return self._tendons.serialize(**_stamp_values(ns), elongation=state.elongation, force=state.force,
+                                       slack=state.slack)
 
-    def contacts(self, ns: int) -> FootContacts:
+    def contacts(self, ns: int) -> bytes:
         in_contact, force = self.plant.foot_forces()
-        msg = self._contacts
-        msg.header.stamp = stamp(ns)
-        msg.in_contact = in_contact.tolist()
-        msg.force = [Vector3(x=f[0], y=f[1], z=f[2]) for f in force.tolist()]
-        return msg
+        return self._contacts.serialize(**_stamp_values(ns), in_contact=in_contact, force=force.ravel())
 
-    def base_odometry(self, ns: int) -> Odometry:
-        msg = self._odometry
-        msg.header.stamp = stamp(ns)
-        msg.pose.pose.position.z = self.plant.base_height()
-        msg.twist.twist.linear.z = self.plant.base_velocity()
-        return msg
+    def base_odometry(self, ns: int) -> bytes:
+        return self._odometry.serialize(**_stamp_values(ns), z=self.plant.base_height(), vz=self.plant.base_velocity())
+
+
+class MessageError(ValueError):
+    """Serialized message bytes that cannot be decoded (truncated, corrupt, another type)."""
+
+
+class _CdrReader:
+    """Reads CDR (little endian, as ROS 2 serializes on this machine) from serialized message
+    bytes; alignment is relative to the payload after the 4-byte encapsulation header."""
+
+    def __init__(self, data: bytes, what: str):
+        self.data, self.what, self.at = data, what, 4
+        self.layout: list[tuple[int, int]] = []      # byte ranges read as counts, strings, bytes
+        self.floats: list[tuple[int, int]] = []      # (offset, count) of each float64 sequence
+        if len(data) < 4 or data[:2] != b"\x00\x01":
+            raise MessageError(f"{what}: not little-endian CDR (header {bytes(data[:4]).hex() or 'missing'})")
+
+    def _need(self, n: int) -> None:
+        if self.at + n > len(self.data):
+            raise MessageError(f"{self.what}: truncated at byte {self.at} of {len(self.data)} (needs {n} more)")
+
+    def align(self, n: int) -> None:
+        self.at += -(self.at - 4) % n
+
+    def u32(self) -> int:
+        self.align(4)
+        self._need(4)
+        value = int.from_bytes(self.data[self.at:self.at + 4], "little")
+        self.layout.append((self.at, self.at + 4))
+        self.at += 4
+        return value
+
+    def count(self, size: int) -> int:
+        n = self.u32()
+        if n * size > len(self.data) - self.at:
+            raise MessageError(f"{self.what}: a sequence of {n} at byte {self.at - 4} runs past the end "
+                               f"({len(self.data)} bytes)")
+        return n
+
+    def string(self) -> str:
+        n = self.count(1)
+        raw = self.data[self.at:self.at + n]
+        self.layout.append((self.at, self.at + n))
+        self.at += n
+        if n == 0 or raw[-1:] != b"\x00":
+            raise MessageError(f"{self.what}: a string at byte {self.at - n} is not terminated")
+        try:
+            return bytes(raw[:-1]).decode("utf-8")
+        except UnicodeDecodeError as err:
+            raise MessageError(f"{self.what}: a string at byte {self.at - n} is not UTF-8 ({err.reason})") from None
+
+    def u8s(self) -> np.ndarray:
+        n = self.count(1)
+        out = np.frombuffer(self.data, dtype=np.uint8, count=n, offset=self.at).copy()
+        self.layout.append((self.at, self.at + n))
+        self.at += n
+        return out
+
+    def f64s(self) -> np.ndarray:
+        n = self.count(8)
+        if n == 0:
+            self.floats.append((self.at, 0))
+            return np.zeros(0)
+        self.align(8)
+        self.floats.append((self.at, n))
+        self._need(8 * n)
+        out = np.frombuffer(self.data, dtype="<f8", count=n, offset=self.at).astype(float)
+        self.at += 8 * n
+        return out
+
+
+class CommandDecoder:
+    """Stamp [ns] and plant command of serialized MotorCommands (what a raw subscription takes),
+    without building the message object; the plant validates names, lengths, modes and values as
+    for :func:`command_from_msg`.
+
+    A controller sends the same names and modes every period: after a full decode the decoder
+    remembers the message's layout (sizes, names, modes and where each array sits) and, while a
+    message has the same layout bytes, reads only its stamp and numbers.
+    """
+
+    def __init__(self):
+        self._size = -1
+        self._where = self._expect = None
+        self._names: tuple[str, ...] = ()
+        self._mode = np.zeros(0, np.uint8)
+        self._floats: list[tuple[int, int]] = []
+
+    def __call__(self, data: bytes) -> tuple[int, MotorCommand]:
+        """Raises:
+            MessageError: the bytes are not a MotorCommands message."""
+        raw = np.frombuffer(data, dtype=np.uint8)
+        if len(data) == self._size and np.array_equal(raw[self._where], self._expect) and data[:2] == b"\x00\x01":
+            arrays = [np.frombuffer(data, "<f8", count=n, offset=at).astype(float) for at, n in self._floats]
+            return self._stamp(data), MotorCommand(self._names, self._mode.copy(), *arrays)
+        r = _CdrReader(data, "MotorCommands")
+        r.u32()
+        r.u32()                                              # header.stamp: sec, nanosec
+        r.string()                                           # header.frame_id
+        names = tuple(r.string() for _ in range(r.count(5)))  # each string takes at least 5 bytes
+        mode = r.u8s()
+        arrays = [r.f64s() for _ in MotorCommand.ARRAYS[1:]]
+        layout = r.layout[2:]                                # all but the stamp
+        self._where = np.concatenate([np.arange(a, b) for a, b in layout]) if layout else np.zeros(0, int)
+        self._expect = raw[self._where].copy()
+        self._size, self._names, self._mode, self._floats = len(data), names, mode, r.floats
+        return self._stamp(data), MotorCommand(names, mode.copy(), *arrays)
+
+    @staticmethod
+    def _stamp(data: bytes) -> int:
+        sec = int.from_bytes(data[4:8], "little", signed=True)
+        return sec * 1_000_000_000 + int.from_bytes(data[8:12], "little")
 
 
 def command_from_msg(msg: MotorCommands) -> MotorCommand:

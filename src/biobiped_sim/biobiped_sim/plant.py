@@ -31,7 +31,7 @@ import mujoco
 import numpy as np
 
 from biobiped_sim import kernel
-from biobiped_sim.actuation import Actuation
+from biobiped_sim.actuation import Actuation, cable_tension
 from biobiped_sim.config import PlantConfig
 from biobiped_sim.contact import PaperContact
 from biobiped_sim.geometry import cable_paths
@@ -111,6 +111,8 @@ class Plant:
         self._torque_sum = np.zeros(n_motor)
         self._period_torque = np.zeros(n_motor)
         self._flags = np.zeros(2, dtype=np.bool_)    # [prepared, contact state pending]
+        self._tendon_rows = None
+        self._command_rows: dict[tuple[str, ...], np.ndarray] = {}
         self.motor_energy = np.zeros(n_motor)
         self.copper_loss = np.zeros(n_motor)
         self.step_current = np.zeros(n_motor)
@@ -210,12 +212,16 @@ class Plant:
                 names, an unknown mode, or a non-finite value (nothing is applied then).
         """
         names = tuple(command.name)
-        if len(set(names)) != len(names):
-            raise CommandError(f"motor command names repeat a motor: {list(names)}")
-        try:
-            rows = np.array([self.index.motor_index(n) for n in names], dtype=int)
-        except KeyError as err:
-            raise CommandError(str(err.args[0])) from None
+        rows = self._command_rows.get(names)
+        if rows is None:
+            if len(set(names)) != len(names):
+                raise CommandError(f"motor command names repeat a motor: {list(names)}")
+            try:
+                rows = np.array([self.index.motor_index(n) for n in names], dtype=int)
+            except KeyError as err:
+                raise CommandError(str(err.args[0])) from None
+            if len(self._command_rows) < 64:              # the few name lists a controller sends
+                self._command_rows[names] = rows
         arrays = {}
         for field in MotorCommand.ARRAYS:
             value = np.asarray(getattr(command, field))
@@ -228,12 +234,13 @@ class Plant:
             i = int(np.flatnonzero(bad_mode)[0])
             raise CommandError(f"motor {names[i]!r}: unknown mode {int(arrays['mode'][i])}; "
                                f"valid: VOLTAGE={VOLTAGE}, IMPEDANCE={IMPEDANCE}")
-        for field in MotorCommand.ARRAYS[1:]:
-            finite = np.isfinite(arrays[field].astype(float))
-            if not np.all(finite):
-                i = int(np.flatnonzero(~finite)[0])
-                raise CommandError(f"motor {names[i]!r}: field '{field}' is {float(arrays[field][i])!r}; "
-                                   "every value must be finite")
+        if not np.isfinite(np.concatenate([arrays[f] for f in MotorCommand.ARRAYS[1:]]).astype(float)).all():
+            for field in MotorCommand.ARRAYS[1:]:                  # which one, for the message
+                finite = np.isfinite(arrays[field].astype(float))
+                if not np.all(finite):
+                    i = int(np.flatnonzero(~finite)[0])
+                    raise CommandError(f"motor {names[i]!r}: field '{field}' is {float(arrays[field][i])!r}; "
+                                       "every value must be finite")
         for field in MotorCommand.ARRAYS:
             self._cmd[field][rows] = arrays[field]
         self._load_drives()
@@ -353,29 +360,45 @@ class Plant:
 
     def tendon_states(self) -> TendonState:
         """Per enabled structure: elongation, force, slack."""
-        idx, d = self.index, self.data
-        names = idx.structure_names
+        rows = self._tendon_rows
+        if rows is None:
+            rows = self._tendon_rows = self._tendon_layout()
+        hip, hip_motor, hip_joint, cable, tendon, rest, stiffness, winding_qpos, is_usea = rows
+        d = self.data
+        names = self.index.structure_names
         elong = np.zeros(len(names))
         force = np.zeros(len(names))
         slack = np.zeros(len(names), dtype=bool)
-        paths = self._paths
+        elong[hip] = d.qpos[hip_motor] - d.qpos[hip_joint]
+        force[hip] = self.config.structures.gl_ilio.stiffness * elong[hip]
+        winding = np.where(is_usea, self._spool * d.qpos[winding_qpos], 0.0)
+        elong[cable] = d.ten_length[tendon] - rest + winding
+        force[cable] = cable_tension(d.ten_length[tendon], rest, stiffness, winding)
+        slack[cable] = elong[cable] <= 0.0
+        return TendonState(names, elong, force, slack)
+
+    def _tendon_layout(self) -> tuple:
+        """Index arrays of :meth:`tendon_states`: the b-SEAs (rows, motor and joint qpos) and the
+        cables (rows, MuJoCo tendon, rest length, stiffness, winding motor qpos, u-SEA or not)."""
+        idx, paths = self.index, self._paths
         usea_row = {n: i for i, n in enumerate(idx.usea_names)}
-        theta = self.motor_positions()
-        q = self.joint_positions()
-        for i, name in enumerate(names):
+        hip, hip_motor, hip_joint, cable, tendon, rest, stiffness, winding_qpos, is_usea = ([] for _ in range(9))
+        for i, name in enumerate(idx.structure_names):
             side, kind = name.split("_", 1)
             if kind == "gl_ilio":
-                j = idx.joint_names.index(f"{side}_hip")
-                elong[i] = theta[idx.motor_index(f"{side}_hip_motor")] - q[j]
-                force[i] = self.config.structures.gl_ilio.stiffness * elong[i]
+                hip.append(i)
+                hip_motor.append(idx.motor_qpos[idx.motor_index(f"{side}_hip_motor")])
+                hip_joint.append(idx.joint_qpos[idx.joint_names.index(f"{side}_hip")])
                 continue
-            winding = 0.0
-            if name in usea_row:
-                winding = self._spool * d.qpos[self._usea_motor_qpos[usea_row[name]]]
-            elong[i] = d.ten_length[idx.structure_tendon[i]] - paths[kind].rest_length + winding
-            force[i] = paths[kind].stiffness * max(elong[i], 0.0)
-            slack[i] = elong[i] <= 0.0
-        return TendonState(names, elong, force, slack)
+            cable.append(i)
+            tendon.append(idx.structure_tendon[i])
+            rest.append(paths[kind].rest_length)
+            stiffness.append(paths[kind].stiffness)
+            winding_qpos.append(self._usea_motor_qpos[usea_row[name]] if name in usea_row else 0)
+            is_usea.append(name in usea_row)
+        ints = [np.array(a, dtype=int) for a in (hip, hip_motor, hip_joint, cable, tendon)]
+        return (*ints, np.array(rest, float), np.array(stiffness, float), np.array(winding_qpos, dtype=int),
+                np.array(is_usea, dtype=bool))
 
     def contact_forces(self) -> np.ndarray:
         """Ground reaction force on each contact point (heel, toe per foot), (4, 3) world [N]."""

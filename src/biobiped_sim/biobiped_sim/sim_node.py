@@ -40,7 +40,7 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool
 
 from biobiped_sim.config import PlantConfig
-from biobiped_sim.messages import StateMessages, command_from_msg, stamp_ns
+from biobiped_sim.messages import CommandDecoder, MessageError, StateMessages, stamp
 from biobiped_sim.params import ConfigError, param
 from biobiped_sim.plant import CommandError, MotorCommand, Plant, PlantDiverged
 from biobiped_sim.ros_params import declare_config, run_node
@@ -86,7 +86,10 @@ class SimNode(Node):
         self.pub_contacts = self.create_publisher(FootContacts, "/biobiped/contacts", STATE_QOS)
         self.pub_odometry = self.create_publisher(Odometry, "/biobiped/base_odometry", STATE_QOS)
         self.pub_diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
-        self.create_subscription(MotorCommands, "/biobiped/motor_commands", self.on_command, COMMAND_QOS)
+        # raw: the serialized bytes, decoded straight into a plant command
+        self.decode_command = CommandDecoder()
+        self.create_subscription(MotorCommands, "/biobiped/motor_commands", self.on_command, COMMAND_QOS,
+                                 raw=True)
         self.create_service(ResetToKeyframe, "~/reset", self.on_reset)
         self.create_service(SetBool, "~/set_paused", self.on_set_paused)
 
@@ -99,7 +102,7 @@ class SimNode(Node):
         self.last_command_wall = None
         self.last_command_ns = None   # sim time of the period the last valid command was applied in
         self.trip_ns = None
-        self.pending = None           # lockstep: a command for t_k received while paused
+        self.pending = None           # lockstep: a command for t_k received while paused (bytes)
         self.diverged = ""
         self._reset(self.settings.initial_keyframe)
 
@@ -159,21 +162,29 @@ class SimNode(Node):
         return True
 
     # ----------------------------------------------------------------- commands
-    def _apply(self, msg: MotorCommands) -> bool:
+    def _reject(self, err: Exception) -> None:
+        self.rejected += 1
+        self.last_rejection = str(err)
+        self.get_logger().warning(f"rejected motor command ({self.rejected} so far): {err}; "
+                                  "the last valid command stays in force", throttle_duration_sec=1.0)
+        self.publish_diagnostics()
+
+    def _apply(self, command: MotorCommand) -> bool:
         try:
-            self.plant.set_command(command_from_msg(msg))
+            self.plant.set_command(command)
         except CommandError as err:
-            self.rejected += 1
-            self.last_rejection = str(err)
-            self.get_logger().warning(f"rejected motor command ({self.rejected} so far): {err}; "
-                                      "the last valid command stays in force", throttle_duration_sec=1.0)
-            self.publish_diagnostics()
+            self._reject(err)
             return False
         return True
 
-    def on_command(self, msg: MotorCommands) -> None:
+    def on_command(self, data: bytes) -> None:
+        """A serialized MotorCommands (the subscription is raw)."""
+        try:
+            ns, command = self.decode_command(data)
+        except MessageError as err:
+            self._reject(err)
+            return
         if self.settings.mode == "lockstep":
-            ns = stamp_ns(msg.header.stamp)
             if ns != self.now_ns:
                 self.stale += 1
                 self.get_logger().warning(
@@ -181,13 +192,13 @@ class SimNode(Node):
                     "ignored", throttle_duration_sec=1.0)
                 return
             if self.paused:
-                self.pending = msg
+                self.pending = data
                 return
-            if self._apply(msg):
+            if self._apply(command):
                 self.last_command_ns = self.now_ns
                 self.advance()
             return
-        if self._apply(msg):
+        if self._apply(command):
             self.last_command_wall = time.monotonic()
             if self.tripped:
                 self.tripped = False
@@ -248,7 +259,7 @@ class SimNode(Node):
     # ----------------------------------------------------------------- diagnostics
     def publish_diagnostics(self) -> None:
         array = DiagnosticArray()
-        array.header.stamp = self.messages.clock(self.now_ns).clock
+        array.header.stamp = stamp(self.now_ns)
         drives = DiagnosticStatus(name="biobiped_sim: drives", hardware_id="biobiped1_sim")
         if self.diverged:
             drives.level, drives.message = DiagnosticStatus.ERROR, f"plant diverged: {self.diverged}"
