@@ -1,6 +1,6 @@
 """Lockstep loop rate through sim_node, against a bare rclpy ping-pong of the same message sizes.
 
-    scripts/run.sh python bench/lockstep.py [--seconds S]
+    scripts/run.sh python bench/lockstep.py [--seconds S] [--rounds N]
 
 Both run between two processes on this machine, with DDS on loopback:
 1. lockstep: the installed ``sim_node`` (lockstep mode) and, here, a minimal echo node that
@@ -8,7 +8,11 @@ Both run between two processes on this machine, with DDS on loopback:
    one round trip = one control period of simulation (8 physics steps and six state messages);
 2. ping-pong: a bare echo process answering a JointState of 6 joints with a MotorCommands of 6
    motors, nothing else done on either side.
-It prints control periods per second, round trips per second, and their ratio.
+Both far ends stay up for the whole run and the two are measured in turns, ``--rounds`` times
+``--seconds`` each (the machine's speed drifts; turns see the same drift). Every process spins
+one executor holding its node, waiting without a timeout (rclpy.spin_once(node, timeout_sec=...)
+costs more per call than a round trip). It prints both rates per round, and the ratio of their
+medians.
 """
 
 from __future__ import annotations
@@ -16,6 +20,7 @@ from __future__ import annotations
 import argparse
 import os
 import pathlib
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -23,6 +28,7 @@ import time
 
 import rclpy
 from biobiped_msgs.msg import MotorCommands
+from rclpy.executors import SingleThreadedExecutor
 from sensor_msgs.msg import JointState
 
 from biobiped_sim.config import load_plant_config
@@ -47,106 +53,126 @@ def on_ping(msg):
 node.create_subscription(JointState, "/bench/ping", on_ping, STATE_QOS)
 print("ready", flush=True)
 try:
-    rclpy.spin(node)
+    rclpy.spin(node)      # one executor, no timeout
 except BaseException:
     pass
 '''
 
 
-def spin_until(node, condition, timeout):
-    deadline = time.monotonic() + timeout
-    while not condition():
-        if time.monotonic() > deadline:
-            raise RuntimeError("timed out")
-        rclpy.spin_once(node, timeout_sec=0.01)
+class Bench:
+    """The bench's own side of both loops: one node on one executor."""
+
+    def __init__(self):
+        self.node = rclpy.create_node("bench_lockstep")
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(self.node)
+        self.node.create_timer(0.05, lambda: None)      # bounds each wait, for the deadlines
+        self.active = None                               # "lockstep", "pingpong" or None
+        self.count = 0
+        self.last_state: JointState | None = None
+        self.last_ns = -1
+        # the lockstep reply: the hold command, made once and re-stamped (as the pong's reply is)
+        self.reply = msg_from_command(Plant(load_plant_config()).hold_command("q_flex"), 0)
+        self.command_pub = self.node.create_publisher(MotorCommands, "/biobiped/motor_commands", COMMAND_QOS)
+        self.node.create_subscription(JointState, "/joint_states", self.on_state, STATE_QOS)
+        self.ping = JointState(name=[f"j{i}" for i in range(6)], position=[0.0] * 6, velocity=[0.0] * 6,
+                               effort=[0.0] * 6)
+        self.ping_pub = self.node.create_publisher(JointState, "/bench/ping", STATE_QOS)
+        self.pong_sub = self.node.create_subscription(MotorCommands, "/bench/pong", self.on_pong, COMMAND_QOS)
+
+    def on_state(self, msg: JointState) -> None:
+        ns = stamp_ns(msg.header.stamp)
+        if ns == self.last_ns:                           # a republished copy of the waiting state
+            return
+        self.last_ns, self.last_state = ns, msg
+        if self.active == "lockstep":
+            self.answer(msg)
+
+    def answer(self, msg: JointState) -> None:
+        self.count += 1
+        self.reply.header.stamp = msg.header.stamp
+        self.command_pub.publish(self.reply)
+
+    def on_pong(self, msg: MotorCommands) -> None:
+        if self.active != "pingpong":
+            return
+        self.count += 1
+        self.ping.header.stamp.nanosec = self.count % 1_000_000_000
+        self.ping_pub.publish(self.ping)
+
+    def spin_until(self, condition, timeout: float) -> None:
+        deadline = time.monotonic() + timeout
+        while not condition():
+            if time.monotonic() > deadline:
+                raise RuntimeError("timed out")
+            self.executor.spin_once()
+
+    def rate(self, loop: str, seconds: float, warm_up: int = 200) -> float:
+        """Round trips per second of ``loop`` over ``seconds`` (after ``warm_up`` round trips)."""
+        self.active, self.count = loop, 0
+        if loop == "lockstep":
+            self.spin_until(lambda: self.last_state is not None, 60)
+            self.answer(self.last_state)                 # the sim waits at this state
+        else:
+            self.spin_until(lambda: self.ping_pub.get_subscription_count() > 0
+                            and self.pong_sub.get_publisher_count() > 0, 30)
+            self.ping_pub.publish(self.ping)
+        self.spin_until(lambda: self.count > warm_up, 60)
+        start, n0 = time.perf_counter(), self.count
+        self.spin_until(lambda: time.perf_counter() - start > seconds, seconds + 10)
+        rate = (self.count - n0) / (time.perf_counter() - start)
+        self.active = None
+        return rate
 
 
-def lockstep_rate(node, seconds: float) -> float:
+def start_sim() -> subprocess.Popen:
+    """The installed sim_node in lockstep mode, resolved as ``ros2 run`` does."""
     exe = subprocess.run([sys.executable, "-c", "from ament_index_python.packages import get_package_prefix as p;"
                           "print(p('biobiped_sim'))"], capture_output=True, text=True, check=True).stdout.strip()
     params = pathlib.Path(tempfile.mkdtemp()) / "params.yaml"
     params.write_text("sim_node:\n  ros__parameters:\n    sim:\n      mode: lockstep\n")
-    proc = subprocess.Popen([f"{exe}/lib/biobiped_sim/sim_node", "--ros-args", "--params-file", str(params)],
+    return subprocess.Popen([f"{exe}/lib/biobiped_sim/sim_node", "--ros-args", "--params-file", str(params)],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    try:
-        # the hold command, made once and re-stamped (as the ping-pong's reply is made once)
-        reply = msg_from_command(Plant(load_plant_config()).hold_command("q_flex"), 0)
-        pub = node.create_publisher(MotorCommands, "/biobiped/motor_commands", COMMAND_QOS)
-        state = {"last": -1, "count": 0}
-
-        def on_state(msg):
-            ns = stamp_ns(msg.header.stamp)
-            if ns == state["last"]:
-                return
-            state["last"] = ns
-            state["count"] += 1
-            reply.header.stamp = msg.header.stamp
-            pub.publish(reply)
-
-        sub = node.create_subscription(JointState, "/joint_states", on_state, STATE_QOS)
-        spin_until(node, lambda: state["count"] > 200, 60)     # warm up
-        start, n0 = time.perf_counter(), state["count"]
-        spin_until(node, lambda: time.perf_counter() - start > seconds, seconds + 10)
-        rate = (state["count"] - n0) / (time.perf_counter() - start)
-        node.destroy_subscription(sub)
-        node.destroy_publisher(pub)
-        return rate
-    finally:
-        proc.terminate()
-        proc.wait(timeout=20)
-
-
-def pingpong_rate(node, seconds: float) -> float:
-    proc = subprocess.Popen([sys.executable, "-c", PONG], stdout=subprocess.PIPE, text=True)
-    try:
-        assert proc.stdout.readline().strip() == "ready"
-        pub = node.create_publisher(JointState, "/bench/ping", STATE_QOS)
-        ping = JointState(name=[f"j{i}" for i in range(6)], position=[0.0] * 6, velocity=[0.0] * 6, effort=[0.0] * 6)
-        state = {"count": 0}
-
-        def on_pong(msg):
-            state["count"] += 1
-            ping.header.stamp.nanosec = state["count"] % 1_000_000_000
-            pub.publish(ping)
-
-        sub = node.create_subscription(MotorCommands, "/bench/pong", on_pong, COMMAND_QOS)
-        spin_until(node, lambda: pub.get_subscription_count() > 0 and sub.get_publisher_count() > 0, 30)
-        pub.publish(ping)
-        spin_until(node, lambda: state["count"] > 200, 30)
-        start, n0 = time.perf_counter(), state["count"]
-        spin_until(node, lambda: time.perf_counter() - start > seconds, seconds + 10)
-        return (state["count"] - n0) / (time.perf_counter() - start)
-    finally:
-        proc.terminate()
-        proc.wait(timeout=20)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seconds", type=float, default=5.0)
+    parser.add_argument("--seconds", type=float, default=3.0, help="per loop and round")
+    parser.add_argument("--rounds", type=int, default=3)
     args = parser.parse_args()
     assert os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE") == "LOCALHOST", "run through scripts/run.sh"
     rclpy.init()
-    node = rclpy.create_node("bench_lockstep")
+    pong = subprocess.Popen([sys.executable, "-c", PONG], stdout=subprocess.PIPE, text=True)
+    sim = start_sim()
+    pingpong, lockstep = [], []
     try:
-        pingpong = pingpong_rate(node, args.seconds)
-        lockstep = lockstep_rate(node, args.seconds)
+        assert pong.stdout.readline().strip() == "ready"
+        bench = Bench()
+        for k in range(args.rounds):
+            pingpong.append(bench.rate("pingpong", args.seconds))
+            lockstep.append(bench.rate("lockstep", args.seconds))
+            print(f"round {k + 1}: ping-pong {pingpong[-1]:6.0f} round trips/s, lockstep {lockstep[-1]:6.0f} "
+                  f"periods/s, ratio {lockstep[-1] / pingpong[-1]:.3f}", flush=True)
+        bench.node.destroy_node()
     finally:
-        node.destroy_node()
+        for proc in (sim, pong):
+            proc.terminate()
+            proc.wait(timeout=20)
         rclpy.shutdown()
-    print(f"bare rclpy ping-pong (JointState 6 -> MotorCommands 6): {pingpong:8.0f} round trips/s")
-    print(f"lockstep through sim_node (echo controller)          : {lockstep:8.0f} control periods/s "
-          f"({lockstep * 1e-3:.2f}x real time at 1 kHz)")
-    print(f"ratio lockstep / ping-pong                           : {lockstep / pingpong:8.3f}")
+    pp, ls = statistics.median(pingpong), statistics.median(lockstep)
+    print(f"bare rclpy ping-pong (JointState 6 -> MotorCommands 6): {pp:8.0f} round trips/s (median)")
+    print(f"lockstep through sim_node (echo controller)          : {ls:8.0f} control periods/s "
+          f"({ls * 1e-3:.2f}x real time at 1 kHz; median)")
+    print(f"ratio lockstep / ping-pong                           : {ls / pp:8.3f}")
     plant = Plant(load_plant_config())
     plant.reset("q_flex")
     plant.set_command(plant.hold_command("q_flex"))
     start = time.perf_counter()
     plant.advance(1000)
     period = (time.perf_counter() - start) / 1000
-    ceiling = 1.0 / (1.0 / pingpong + period)
+    ceiling = 1.0 / (1.0 / pp + period)
     print(f"ceiling: one round trip + one plant period ({period * 1e3:.3f} ms), no message work: "
-          f"{ceiling:.0f}/s, ratio {ceiling / pingpong:.3f}")
+          f"{ceiling:.0f}/s, ratio {ceiling / pp:.3f}")
 
 
 if __name__ == "__main__":

@@ -112,3 +112,15 @@ def test_voltage_mode_poles_match_the_continuous_pole_at_high_rates(motor):
         s_discrete = np.sort_complex(np.log(voltage_mode_poles(motor, 30.0, 8.0, rate).astype(complex)) * rate)
         errors.append(np.max(np.abs(s_discrete - np.sort_complex(s)) / np.abs(np.sort_complex(s))))
     assert errors[1] < 1e-3 and errors[1] < errors[0] / 5
+
+
+def test_drive_law_closed_form_saturation_and_nan():
+    rng = np.random.default_rng(3)
+    v, pos, vel, kp, kd, ff, th, thd = (rng.normal(scale=8, size=6) for _ in range(8))
+    for mode in (np.array([0, 1, 0, 1, 1, 0], np.uint8), np.array([0, 1, 0, 1, 1, 0], np.int64)):
+        u = drive_voltage(mode, v, pos, vel, kp, kd, ff, th, thd, 10.0)
+        by_hand = np.where(mode == IMPEDANCE, ff + kp * (pos - th) + kd * (vel - thd), v)
+        np.testing.assert_array_equal(u, np.clip(by_hand, -10.0, 10.0))
+        assert np.any(np.abs(by_hand) > 10.0), "saturation must bind in this case"
+    assert np.isnan(drive_voltage(IMPEDANCE, 0.0, np.nan, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 10.0))
+    assert drive_voltage(VOLTAGE, -30.0, 0, 0, 0, 0, 0, 0, 0, 24.0) == -24.0

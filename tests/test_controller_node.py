@@ -322,13 +322,14 @@ def test_the_executable_stops_on_sigterm_with_a_last_safe_command(ros, config, t
     try:
         ros.spin_until(lambda: rig.joints.get_subscription_count() > 0 and rig.motors.get_subscription_count() > 0,
                        timeout=60, what="the controller process")
+        # Until it follows the plan: it activates on its own, and if discovery takes longer than
+        # stale_periods it sends safe commands first (and recovers on fresh states).
         k = 0
-        while len(rig.commands) < 20:
+        while len(rig.commands) < 20 or not np.all(np.asarray(rig.commands[-1].mode) == IMPEDANCE):
             rig.tick(k * MS)
             k += 1
             ros.spin_for(0.01)
-            assert k < 3000, "no commands from the controller process"
-        assert np.all(np.asarray(rig.commands[-1].mode) == IMPEDANCE)
+            assert k < 3000, "no impedance commands from the controller process"
         proc.send_signal(signal.SIGTERM)
         out, _ = proc.communicate(timeout=30)
         ros.spin_until(lambda: np.all(np.asarray(rig.commands[-1].mode) == VOLTAGE), what="the last safe command")

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import mujoco
 import numpy as np
 import pytest
@@ -316,3 +318,72 @@ def test_compiled_step_agrees_with_single_steps_and_the_python_contact_law(confi
         np.testing.assert_array_equal(a.data.qpos, b.data.qpos)
         np.testing.assert_array_equal(a.motor_energy, b.motor_energy)
     assert np.any(a.contact_forces()[:, 2] > 0.0) and a.copper_loss.sum() > 0.0
+
+
+@pytest.mark.parametrize("contact_model", ["paper", "mujoco"])
+def test_readout_equals_the_read_out_methods(config, plant_factory, contact_model):
+    """The compiled read-out the state messages are filled from is the read-out methods, to the
+    bit, through a drop and a hop: flight, touch-down, slack and taut cables, saturated drives."""
+    plant = plant_factory(dataclasses.replace(config, contact=dataclasses.replace(config.contact,
+                                                                                    model=contact_model)))
+    plant.reset("q_flex")
+    plant.set_state(base_height=plant.base_height() + 0.03)
+    names = plant.index.motor_names
+    kp, kd = plant.gains()
+    pose = plant.standing["q_flex"]
+    layout = plant.readout_layout()
+    out = np.full(layout["base_velocity"].stop, np.nan)
+    seen = {"slack": False, "taut": False, "flight": False, "stance": False, "saturated": False}
+    for k in range(600):
+        if k % 150 == 0:     # a push, beyond the supply for two motors; then the hold command
+            plant.set_command(MotorCommand.voltages(names, 1.5 * config.motor.supply_voltage
+                                                    * np.array([0, 1, 0, 0, -1, 0]) + pose.voltage))
+        elif k % 150 == 20:
+            plant.set_command(MotorCommand.impedance(names, pose.theta, 0.0, kp, kd, pose.voltage))
+        plant.advance()
+        assert plant.readout(out) is out
+        state = plant.tendon_states()
+        in_contact, force = plant.foot_forces()
+        expected = {
+            "joint_position": plant.joint_positions(), "joint_velocity": plant.joint_velocities(),
+            "joint_effort": plant.elastic_joint_torques(), "motor_position": plant.motor_positions(),
+            "motor_velocity": plant.motor_velocities(), "motor_voltage": plant.motor_voltages(),
+            "motor_current": plant.motor_currents(), "motor_torque": plant.motor_torques(),
+            "motor_energy": plant.motor_energy, "tendon_elongation": state.elongation, "tendon_force": state.force,
+            "tendon_slack": state.slack, "foot_in_contact": in_contact, "foot_force": force.ravel(),
+            "base_height": [plant.base_height()], "base_velocity": [plant.base_velocity()]}
+        assert set(expected) == set(layout)
+        for name, value in expected.items():
+            np.testing.assert_array_equal(out[layout[name]], np.asarray(value, float), err_msg=f"{name}, period {k}")
+        seen["slack"] |= bool(state.slack.any())
+        seen["taut"] |= bool((~state.slack).any())
+        seen["flight"] |= not in_contact.any()
+        seen["stance"] |= bool(in_contact.all())
+        seen["saturated"] |= bool(np.any(np.abs(plant.motor_voltages()) == config.motor.supply_voltage))
+    assert all(seen.values()), seen
+
+
+def test_command_values_block_is_validated_like_a_command(config, plant_factory):
+    plant = plant_factory(config)
+    plant.reset("q_flex")
+    names = plant.index.motor_names
+    good = np.vstack([np.full(6, 1.5), np.zeros((5, 6))])
+    plant.set_command_values(names, np.zeros(6, np.uint8), good)
+    bad = good.copy()
+    bad[4, 3] = -np.inf
+    with pytest.raises(CommandError, match=r"motor 'right_hip_motor': field 'kd' is -inf; every value must be finite"):
+        plant.set_command_values(names, np.zeros(6, np.uint8), bad)
+    with pytest.raises(CommandError, match=r"has 5 value arrays; it needs one each of voltage, position"):
+        plant.set_command_values(names, np.zeros(6, np.uint8), good[:5])
+    with pytest.raises(CommandError, match=r"field 'mode' has 5 values for 6 motors"):
+        plant.set_command_values(names, np.zeros(5, np.uint8), good)
+    with pytest.raises(CommandError, match=r"field 'mode' holds float64 values, not integers"):
+        plant.set_command_values(names, np.zeros(6), good)
+    with pytest.raises(CommandError, match=r"field 'position' holds values that are not numbers"):
+        plant.set_command_values(names, np.zeros(6, np.uint8), [good[0], ["a"] * 6, *good[2:]])
+    with pytest.raises(CommandError, match=r"motor 'left_hip_motor': unknown mode 2"):
+        plant.set_command_values(names, np.full(6, 2, np.int64), good)
+    np.testing.assert_array_equal(plant.motor_voltages(), 1.5)          # nothing applied
+    plant.set_command_values(names[::-1], np.ones(6, np.int64), np.vstack([np.zeros(6), plant.motor_positions()[::-1],
+                                                                             np.zeros((4, 6))]))
+    np.testing.assert_array_equal(plant.motor_voltages(), 0.0)          # reversed names, int modes: applied

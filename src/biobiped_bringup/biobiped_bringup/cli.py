@@ -55,7 +55,7 @@ def cmd_record(args) -> int:
 
     from biobiped_bringup.bags import TOPICS  # noqa: PLC0415
     from biobiped_bringup.recorder import Recorder  # noqa: PLC0415
-    from biobiped_sim.ros_params import stop_on_signals  # noqa: PLC0415
+    from biobiped_sim.ros_params import spin_until, stop_on_signals  # noqa: PLC0415
 
     _loopback()
     topics = TOPICS
@@ -73,8 +73,7 @@ def cmd_record(args) -> int:
     print(f"recording {len(topics)} topics to {out} (Ctrl-C to stop)", flush=True)
     deadline = time.monotonic() + args.seconds if args.seconds else None
     try:
-        while not stop.is_set() and (deadline is None or time.monotonic() < deadline):
-            rclpy.spin_once(node, timeout_sec=0.05)
+        spin_until(node, lambda: stop.is_set() or (deadline is not None and time.monotonic() >= deadline))
     finally:
         node.drain()
         print(node.close(), flush=True)

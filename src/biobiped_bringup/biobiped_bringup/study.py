@@ -86,7 +86,7 @@ def run_in_process(plant_config: PlantConfig, trajectory, controller_cfg, period
     from biobiped_bringup.bags import BagWriter, rosbags_qos  # noqa: PLC0415
     from biobiped_control.controller import Controller  # noqa: PLC0415
     from biobiped_planning.messages import to_msg  # noqa: PLC0415
-    from biobiped_sim.messages import StateMessages, msg_from_command  # noqa: PLC0415
+    from biobiped_sim.messages import STATE_TOPICS, StateMessages, msg_from_command  # noqa: PLC0415
     from biobiped_sim.plant import Plant  # noqa: PLC0415
 
     plant = Plant(plant_config)
@@ -101,12 +101,8 @@ def run_in_process(plant_config: PlantConfig, trajectory, controller_cfg, period
         progress = max(1, periods // 10)
         for k in range(periods + 1):
             ns = k * period_ns
-            for topic, build in (("/clock", messages.clock), ("/biobiped/motor_states", messages.motor_states),
-                                 ("/joint_states", messages.joint_states),
-                                 ("/biobiped/tendon_states", messages.tendon_states),
-                                 ("/biobiped/contacts", messages.contacts),
-                                 ("/biobiped/base_odometry", messages.base_odometry)):
-                writer.write(topic, ns, build(ns))         # serialized already
+            for name, data in messages.serialize(ns).items():       # serialized, in the sim's order
+                writer.write(STATE_TOPICS[name][0], ns, data)
             if k == periods:
                 break
             command, _ = controller.command(ns, plant.joint_positions(), plant.joint_velocities(),
@@ -172,6 +168,7 @@ def run_over_ros(plant_config: PlantConfig, planning_cfg, controller_cfg, period
     from std_srvs.srv import SetBool, Trigger  # noqa: PLC0415
 
     from biobiped_bringup.cli import resolve_executable  # noqa: PLC0415
+    from biobiped_sim.ros_params import spin_until  # noqa: PLC0415
 
     env = dict(os.environ)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
@@ -235,17 +232,25 @@ def run_over_ros(plant_config: PlantConfig, planning_cfg, controller_cfg, period
         future = resume.call_async(SetBool.Request(data=False))
         rclpy.spin_until_future_complete(monitor, future, timeout_sec=30)
         start = time.monotonic()
-        last_report = -1.0
-        while latest["ns"] < target_ns:
-            rclpy.spin_once(monitor, timeout_sec=0.1)
+        watch = {"report": -1.0, "checked": 0.0}
+
+        def finished() -> bool:       # after each message, and every 50 ms; the checks every 0.1 s
+            if latest["ns"] >= target_ns:
+                return True
+            if time.monotonic() - watch["checked"] < 0.1:
+                return False
+            watch["checked"] = time.monotonic()
             procs.check()
             t = max(latest["ns"], 0) * 1e-9
-            if t - last_report >= periods * period / 10 or last_report < 0:
+            if t - watch["report"] >= periods * period / 10 or watch["report"] < 0:
                 say(f"{label}: {t:6.2f} s of {periods * period:.2f} s simulated "
                     f"({time.monotonic() - start:.0f} s)")
-                last_report = t
+                watch["report"] = t
             if time.monotonic() - start > 60 + periods * period * 20:
                 raise StudyError(f"{label}: the lockstep loop stalled at {t:.3f} s of sim time; logs in {logs}")
+            return False
+
+        spin_until(monitor, finished)     # one executor: rclpy.spin_once per message costs more than one
         procs.stop("controller_node", signal.SIGTERM)      # its last safe command (acknowledged)
         procs.stop("sim_node", signal.SIGINT)              # exits once the recorder acknowledged all
         procs.stop("recorder", signal.SIGINT)              # takes what it still holds, finishes the bag

@@ -42,7 +42,7 @@ from biobiped_planning.trajectory import MotorTrajectory
 from biobiped_sim.config import PlantConfig, joint_names, motor_names
 from biobiped_sim.messages import msg_from_command, stamp, stamp_ns
 from biobiped_sim.motor import MotorCommand
-from biobiped_sim.ros_params import declare_config, stop_on_signals
+from biobiped_sim.ros_params import declare_config, spin_until, stop_on_signals
 
 from biobiped_control.config import ControllerConfig
 from biobiped_control.controller import Controller
@@ -299,14 +299,12 @@ def main(args=None) -> int:
     try:
         if node.trigger_configure() != TransitionCallbackReturn.SUCCESS:
             return 2
-        while not stop.is_set() and node.trajectory is None:      # the plan is transient local
-            rclpy.spin_once(node, timeout_sec=0.05)
+        spin_until(node, lambda: stop.is_set() or node.trajectory is not None)   # the plan is transient local
         if stop.is_set():
             return 0
         if node.trigger_activate() != TransitionCallbackReturn.SUCCESS:
             return 2
-        while not stop.is_set():
-            rclpy.spin_once(node, timeout_sec=0.05)
+        spin_until(node, stop.is_set)
     finally:
         node.stop("shutting down")
         node.destroy_node()

@@ -15,13 +15,14 @@ process to step a plant compiles them (a few seconds), the rest load them.
 from __future__ import annotations
 
 import glob
+import math
 import os
 
 import llvmlite.binding
 import mujoco
 import numba
 
-from biobiped_sim.laws import cable_tension, contact_point
+from biobiped_sim.laws import IMPEDANCE, VOLTAGE, armature_current, cable_tension, contact_point, drive_voltage
 
 _LIBRARY = sorted(glob.glob(os.path.join(os.path.dirname(mujoco.__file__), "libmujoco.so*")))
 if not _LIBRARY:
@@ -129,3 +130,126 @@ def advance(steps, finish, flags, m, d, mj, usea, contact, joint, out, drives, c
     if finish and not flags[0]:
         prepare(m, d, mj, usea, contact, joint, out)
         flags[0], flags[1] = True, contact[0]
+
+
+
+@numba.njit(cache=True)
+def readout(qpos, qvel, qfrc_passive, ten_length, xpos, usea_qfrc, joint_qfrc, contact_force, mode, command,
+            energy, ints, floats, out):
+    """Everything the state messages carry, into ``out`` (layout: :meth:`Plant.readout_layout`):
+    q, q_dot, tau_e,J; theta, theta_dot, u, i, tau_m, energy; per structure elongation, force,
+    slack (1.0 / 0.0); per foot in contact (1.0 / 0.0) and force (x, y, z); trunk height and
+    vertical velocity. The quantities of the plant's read-out methods, by the same laws.
+
+    ``ints``: counts (joints, motors, b-SEAs, cables), trunk body, base dof (-1: none), then joint
+    qpos, joint dof; motor qpos, motor dof; b-SEA rows, motor qpos, joint qpos; cable rows, MuJoCo
+    tendons, winding motor qpos (-1: passive). ``floats``: supply, k_v n_g, R_a, n_g k_t, the
+    b-SEA stiffness, spool radius, then the cables' rest lengths and stiffnesses. ``command``:
+    rows voltage, position, velocity, kp, kd, feedforward voltage; ``contact_force``: (heel, toe)
+    per foot, (n, 3).
+    """
+    n_j, n_m, n_h, n_c, trunk, base_dof = ints[0], ints[1], ints[2], ints[3], ints[4], ints[5]
+    supply, back_emf, resistance, per_amp, k_hip, spool = (floats[0], floats[1], floats[2], floats[3],
+                                                           floats[4], floats[5])
+    at, o = 6, 0
+    for j in range(n_j):
+        q, v = ints[at + j], ints[at + n_j + j]
+        out[o + j] = qpos[q]
+        out[o + n_j + j] = qvel[v]
+        out[o + 2 * n_j + j] = qfrc_passive[v] + usea_qfrc[v] + joint_qfrc[v]
+    at, o = at + 2 * n_j, o + 3 * n_j
+    for k in range(n_m):
+        theta, theta_dot = qpos[ints[at + k]], qvel[ints[at + n_m + k]]
+        u = drive_voltage(mode[k], command[0, k], command[1, k], command[2, k], command[3, k], command[4, k],
+                          command[5, k], theta, theta_dot, supply)
+        i = armature_current(u, theta_dot, back_emf, resistance)
+        out[o + k] = theta
+        out[o + n_m + k] = theta_dot
+        out[o + 2 * n_m + k] = u
+        out[o + 3 * n_m + k] = i
+        out[o + 4 * n_m + k] = per_amp * i
+        out[o + 5 * n_m + k] = energy[k]
+    at, o = at + 2 * n_m, o + 6 * n_m
+    n_t = n_h + n_c
+    for h in range(n_h):
+        row = ints[at + h]
+        elongation = qpos[ints[at + n_h + h]] - qpos[ints[at + 2 * n_h + h]]
+        out[o + row] = elongation
+        out[o + n_t + row] = k_hip * elongation
+        out[o + 2 * n_t + row] = 0.0
+    at += 3 * n_h
+    for c in range(n_c):
+        row, tendon, winding_qpos = ints[at + c], ints[at + n_c + c], ints[at + 2 * n_c + c]
+        rest, stiffness = floats[6 + c], floats[6 + n_c + c]
+        winding = spool * qpos[winding_qpos] if winding_qpos >= 0 else 0.0
+        elongation = ten_length[tendon] - rest + winding
+        out[o + row] = elongation
+        out[o + n_t + row] = cable_tension(ten_length[tendon], rest, stiffness, winding)
+        out[o + 2 * n_t + row] = 1.0 if elongation <= 0.0 else 0.0
+    o += 3 * n_t
+    n_f = contact_force.shape[0] // 2
+    for f in range(n_f):
+        touching = False
+        for p in range(2 * f, 2 * f + 2):
+            if abs(contact_force[p, 0]) + abs(contact_force[p, 1]) + abs(contact_force[p, 2]) > 0.0:
+                touching = True
+        out[o + f] = 1.0 if touching else 0.0
+        for a in range(3):
+            out[o + n_f + 3 * f + a] = contact_force[2 * f, a] + contact_force[2 * f + 1, a]
+    o += 4 * n_f
+    out[o] = xpos[trunk, 2]
+    out[o + 1] = qvel[base_dof] if base_dof >= 0 else 0.0
+
+
+@numba.njit(cache=True)
+def load_drives(mode, command, drive_ids, torque_per_volt, ctrl, biasprm):
+    """The drives' MuJoCo actuators for the commands in force (see :mod:`biobiped_sim.plant`):
+    control u_ff + kp theta_d + kd theta_dot_d (IMPEDANCE) or the voltage (VOLTAGE), bias
+    -kp theta - kd theta_dot, all times the actuator's gain. ``command``: rows voltage, position,
+    velocity, kp, kd, feedforward voltage."""
+    for k in range(drive_ids.size):
+        a = drive_ids[k]
+        if mode[k] == IMPEDANCE:
+            ctrl[a] = command[5, k] + command[3, k] * command[1, k] + command[4, k] * command[2, k]
+            biasprm[a, 1] = -torque_per_volt * command[3, k]
+            biasprm[a, 2] = -torque_per_volt * command[4, k]
+        else:
+            ctrl[a] = command[0, k]
+            biasprm[a, 1] = 0.0
+            biasprm[a, 2] = 0.0
+
+
+@numba.njit(cache=True)
+def healthy(qpos, qvel, warnings):
+    """Finite state and no MuJoCo warning counted (``warnings``: MjData's warning counts)."""
+    for x in qpos:
+        if not math.isfinite(x):
+            return False
+    for x in qvel:
+        if not math.isfinite(x):
+            return False
+    for n in warnings:
+        if n != 0:
+            return False
+    return True
+
+
+@numba.njit(cache=True)
+def apply_command(rows, mode, values, cmd_mode, cmd_values):
+    """Validates commands for the motors ``rows`` (``values``: rows voltage, position, velocity,
+    kp, kd, feedforward voltage) and, if all are valid, puts them into the commands in force.
+
+    Returns (0, 0, 0) when applied, else nothing is applied and it returns (1, 0, motor) for an
+    unknown mode or (2, value row, motor) for a non-finite value (the first found)."""
+    for k in range(rows.size):
+        if mode[k] != VOLTAGE and mode[k] != IMPEDANCE:
+            return 1, 0, k
+    for f in range(values.shape[0]):
+        for k in range(rows.size):
+            if not math.isfinite(values[f, k]):
+                return 2, f, k
+    for k in range(rows.size):
+        cmd_mode[rows[k]] = mode[k]
+        for f in range(values.shape[0]):
+            cmd_values[f, rows[k]] = values[f, k]
+    return 0, 0, 0

@@ -3,7 +3,10 @@
 - :func:`cable_tension`, a ufunc: the tension-only linear spring cable (the planner's inverse uses
   it on arrays, the plant's compiled step on scalars);
 - :func:`contact_point`: the paper's contact law at one point (documented in
-  :mod:`biobiped_sim.contact`), with its stick-slip state in and out.
+  :mod:`biobiped_sim.contact`), with its stick-slip state in and out;
+- :func:`drive_voltage` and :func:`armature_current`, ufuncs: the drive law a motor command asks
+  for, saturated at the supply, and the armature's quasi-static electrics
+  (:mod:`biobiped_sim.motor` documents both; the plant's read-outs and messages use them).
 
 No MuJoCo or rclpy import: the planner and the controller use these on their own. Compiled
 functions are cached next to this file (numba's ``cache=True``).
@@ -14,6 +17,9 @@ from __future__ import annotations
 import math
 
 import numba
+
+VOLTAGE = 0      # motor command modes (biobiped_msgs/MotorCommands)
+IMPEDANCE = 1
 
 
 @numba.vectorize(["float64(float64, float64, float64, float64)"], cache=True)
@@ -68,3 +74,26 @@ def contact_point(params, x, z, x_dot, z_dot, anchor, sticking, in_contact, slip
         tangential = -mu_k * normal * direction
         slip_velocity = x_dot
     return tangential, normal, anchor, sticking, True, slip_velocity
+
+
+_DRIVE_ARGS = ", float64" * 9
+@numba.vectorize([f"float64(uint8{_DRIVE_ARGS})", f"float64(int64{_DRIVE_ARGS})"], cache=True)
+def drive_voltage(mode, voltage, position, velocity, kp, kd, feedforward, theta, theta_dot, supply):
+    """The voltage a drive applies for its command and the measured motor state, saturated at
+    +-supply [V]: ``voltage`` in VOLTAGE mode, u_ff + kp (theta_d - theta) + kd (theta_dot_d -
+    theta_dot) in IMPEDANCE mode. A ufunc (arrays broadcast); NaN stays NaN, like np.clip."""
+    if mode == IMPEDANCE:
+        u = feedforward + kp * (position - theta) + kd * (velocity - theta_dot)
+    else:
+        u = voltage
+    if u < -supply:
+        return -supply
+    if u > supply:
+        return supply
+    return u
+
+
+@numba.vectorize(["float64(float64, float64, float64, float64)"], cache=True)
+def armature_current(voltage, velocity, back_emf_constant, resistance):
+    """Armature current i = (u - k_v n_g theta_dot) / R_a [A] (no inductance). A ufunc."""
+    return (voltage - back_emf_constant * velocity) / resistance

@@ -25,6 +25,13 @@ if TYPE_CHECKING:
     from biobiped_sim.plant import Plant
 
 FOOT_NAMES = ("left_foot", "right_foot")
+# The state messages (DESIGN.md §5), in publishing order: what a controller acts on first.
+STATE_TOPICS = {"motor_states": ("/biobiped/motor_states", MotorStates),
+                "joint_states": ("/joint_states", JointState),
+                "clock": ("/clock", Clock),
+                "tendon_states": ("/biobiped/tendon_states", TendonStates),
+                "contacts": ("/biobiped/contacts", FootContacts),
+                "base_odometry": ("/biobiped/base_odometry", Odometry)}
 
 
 def f64(values: np.ndarray) -> array.array:
@@ -64,6 +71,7 @@ class CdrTemplate:
             setter(msg, np.zeros(count, dtype))
         self._buffer = bytearray(serialize_message(msg))
         self._views = {}
+        self.fields: dict[str, tuple[int, int, np.dtype]] = {}   # name -> (byte offset, count, dtype)
         for k, (name, (count, dtype, setter)) in enumerate(fields.items()):
             if dtype == "?":
                 probe = np.ones(count, bool)
@@ -86,11 +94,17 @@ class CdrTemplate:
             if offset < 0:
                 raise ValueError(f"{type(msg).__name__}.{name}: not a fixed-layout field of its serialization")
             self._views[name] = np.frombuffer(self._buffer, dtype=np.dtype(dtype), count=count, offset=offset)
+            self.fields[name] = (offset, count, np.dtype(dtype))
 
     def serialize(self, **values) -> bytes:
         """The serialized message with these field values (the others as last set)."""
         for name, value in values.items():
             self._views[name][:] = value
+        return bytes(self._buffer)
+
+    @property
+    def template(self) -> bytes:
+        """The serialized message as last set."""
         return bytes(self._buffer)
 
 
@@ -113,35 +127,22 @@ def _set_nanosec(msg, values):
 STAMP_FIELDS = {"sec": (1, "<i4", _set_sec), "nanosec": (1, "<u4", _set_nanosec)}
 
 
-def _stamp_values(nanoseconds: int) -> dict:
-    return {"sec": nanoseconds // 1_000_000_000, "nanosec": nanoseconds % 1_000_000_000}
-
-
 class StateMessages:
     """The state messages of one control period from a plant, serialized (CDR bytes, as publishers
-    with ``publish(bytes)`` and bag writers take them); :class:`CdrTemplate` per message."""
+    with ``publish(bytes)`` and bag writers take them).
+
+    Each message is a :class:`CdrTemplate`; all six sit in one buffer, and :meth:`serialize` fills
+    their numbers from one :meth:`Plant.readout` with a few array operations."""
+
+    NAMES = tuple(STATE_TOPICS)
 
     def __init__(self, plant: Plant):
         idx = plant.index
         self.plant = plant
         n_joint, n_motor, n_tendon = len(idx.joint_names), len(idx.motor_names), len(idx.structure_names)
         f8 = "<f8"
-        self._clock = CdrTemplate(Clock(), dict(STAMP_FIELDS))
-        self._joints = CdrTemplate(JointState(name=list(idx.joint_names)), {
-            **STAMP_FIELDS, **{f: (n_joint, f8, _set(f)) for f in ("position", "velocity", "effort")}})
-        self._motors = CdrTemplate(MotorStates(name=list(idx.motor_names)), {
-            **STAMP_FIELDS, **{f: (n_motor, f8, _set(f)) for f in ("position", "velocity", "current", "voltage",
-                                                                   "torque", "energy")}})
-        self._tendons = CdrTemplate(TendonStates(name=list(idx.structure_names)), {
-            **STAMP_FIELDS, "elongation": (n_tendon, f8, _set("elongation")), "force": (n_tendon, f8, _set("force")),
-            "slack": (n_tendon, "?", _set("slack", lambda v: [bool(x) for x in v]))})
         contacts = FootContacts(name=list(FOOT_NAMES))
         contacts.header.frame_id = "world"
-        self._contacts = CdrTemplate(contacts, {
-            **STAMP_FIELDS, "in_contact": (len(FOOT_NAMES), "?", _set("in_contact", lambda v: [bool(x) for x in v])),
-            "force": (3 * len(FOOT_NAMES), f8, _set("force", lambda v: [Vector3(x=float(v[i]), y=float(v[i + 1]),
-                                                                              z=float(v[i + 2]))
-                                                                      for i in range(0, len(v), 3)]))})
         odometry = Odometry(child_frame_id="trunk")
         odometry.header.frame_id = "world"
         odometry.pose.pose.orientation.w = 1.0
@@ -151,36 +152,95 @@ class StateMessages:
 
         def set_vz(msg, values):
             msg.twist.twist.linear.z = float(values[0])
-        self._odometry = CdrTemplate(odometry, {**STAMP_FIELDS, "z": (1, f8, set_z), "vz": (1, f8, set_vz)})
+
+        def bools(values):
+            return [bool(x) for x in values]
+
+        def vectors(v):
+            return [Vector3(x=float(v[i]), y=float(v[i + 1]), z=float(v[i + 2])) for i in range(0, len(v), 3)]
+
+        # message -> (template, {field: the plant read-out it carries})
+        templates = {
+            "motor_states": (CdrTemplate(MotorStates(name=list(idx.motor_names)), {
+                **STAMP_FIELDS, **{f: (n_motor, f8, _set(f)) for f in ("position", "velocity", "current", "voltage",
+                                                                       "torque", "energy")}}),
+                {f: f"motor_{f}" for f in ("position", "velocity", "current", "voltage", "torque", "energy")}),
+            "joint_states": (CdrTemplate(JointState(name=list(idx.joint_names)), {
+                **STAMP_FIELDS, **{f: (n_joint, f8, _set(f)) for f in ("position", "velocity", "effort")}}),
+                {f: f"joint_{f}" for f in ("position", "velocity", "effort")}),
+            "clock": (CdrTemplate(Clock(), dict(STAMP_FIELDS)), {}),
+            "tendon_states": (CdrTemplate(TendonStates(name=list(idx.structure_names)), {
+                **STAMP_FIELDS, "elongation": (n_tendon, f8, _set("elongation")), "force": (n_tendon, f8, _set("force")),
+                "slack": (n_tendon, "?", _set("slack", bools))}),
+                {"elongation": "tendon_elongation", "force": "tendon_force", "slack": "tendon_slack"}),
+            "contacts": (CdrTemplate(contacts, {
+                **STAMP_FIELDS, "in_contact": (len(FOOT_NAMES), "?", _set("in_contact", bools)),
+                "force": (3 * len(FOOT_NAMES), f8, _set("force", vectors))}),
+                {"in_contact": "foot_in_contact", "force": "foot_force"}),
+            "base_odometry": (CdrTemplate(odometry, {**STAMP_FIELDS, "z": (1, f8, set_z), "vz": (1, f8, set_vz)}),
+                              {"z": "base_height", "vz": "base_velocity"}),
+        }
+        assert tuple(templates) == self.NAMES
+        # One buffer, each message starting 4 bytes past a multiple of 8: then every float64 of
+        # every message (8-aligned after the 4-byte CDR header) is an element of one float64 view.
+        layout = plant.readout_layout()
+        buffer, spans = bytearray(), []
+        where = {"f8": ([], []), "bool": ([], []), "sec": ([], []), "nanosec": ([], [])}
+        for name, (template, carries) in templates.items():
+            buffer += bytes(-(len(buffer) - 4) % 8)
+            start = len(buffer)
+            buffer += template.template
+            spans.append((name, start, len(buffer)))
+            for field, (offset, count, dtype) in template.fields.items():
+                at = start + offset
+                if field in ("sec", "nanosec"):
+                    where[field][0].append(at // 4)
+                    continue
+                source = layout[carries[field]]
+                assert source.stop - source.start == count, (name, field)
+                kind = "f8" if dtype == np.float64 else "bool"
+                if kind == "f8" and at % 8:
+                    raise ValueError(f"{name}.{field}: a float64 sequence not 8-aligned in its serialization")
+                where[kind][0].extend(range(at // 8, at // 8 + count) if kind == "f8" else range(at, at + count))
+                where[kind][1].extend(range(source.start, source.stop))
+        buffer += bytes(-len(buffer) % 8)
+        self._buffer = np.frombuffer(buffer, np.uint8).copy()          # owns 8-aligned memory
+        self._view = memoryview(self._buffer)
+        self._f8, self._i4, self._u4 = (self._buffer.view(t) for t in ("<f8", "<i4", "<u4"))
+        self._spans = tuple(spans)
+        self._f8_to, self._f8_from = (np.array(a, dtype=np.int64) for a in where["f8"])
+        self._bool_to, self._bool_from = (np.array(a, dtype=np.int64) for a in where["bool"])
+        self._sec_to, self._nanosec_to = (np.array(where[k][0], dtype=np.int64) for k in ("sec", "nanosec"))
+        self._readout = plant.readout()
+
+    def serialize(self, ns: int) -> dict[str, bytes]:
+        """Every state message of the plant's current state, stamped ``ns`` [ns of sim time]:
+        name (:attr:`NAMES`, publishing order) -> serialized bytes."""
+        r = self.plant.readout(self._readout)
+        self._f8[self._f8_to] = r[self._f8_from]
+        self._buffer[self._bool_to] = r[self._bool_from] != 0.0
+        self._i4[self._sec_to] = ns // 1_000_000_000
+        self._u4[self._nanosec_to] = ns % 1_000_000_000
+        view = self._view
+        return {name: bytes(view[a:b]) for name, a, b in self._spans}
 
     def clock(self, ns: int) -> bytes:
-        return self._clock.serialize(**_stamp_values(ns))
+        return self.serialize(ns)["clock"]
 
     def joint_states(self, ns: int) -> bytes:
-        p = self.plant
-        return self._joints.serialize(**_stamp_values(ns), position=p.joint_positions(), velocity=p.joint_velocities(),
-                                      effort=p.elastic_joint_torques())
+        return self.serialize(ns)["joint_states"]
 
     def motor_states(self, ns: int) -> bytes:
-        p = self.plant
-        voltage = p.motor_voltages()
-        velocity = p.motor_velocities()
-        current = p.motor.current(voltage, velocity)
-        return self._motors.serialize(**_stamp_values(ns), position=p.motor_positions(), velocity=velocity,
-                                      current=current, voltage=voltage, torque=p.motor.torque_per_amp * current,
-                                      energy=p.motor_energy)
+        return self.serialize(ns)["motor_states"]
 
     def tendon_states(self, ns: int) -> bytes:
-        state = self.plant.tendon_states()
-        return self._tendons.serialize(**_stamp_values(ns), elongation=state.elongation, force=state.force,
-                                       slack=state.slack)
+        return self.serialize(ns)["tendon_states"]
 
     def contacts(self, ns: int) -> bytes:
-        in_contact, force = self.plant.foot_forces()
-        return self._contacts.serialize(**_stamp_values(ns), in_contact=in_contact, force=force.ravel())
+        return self.serialize(ns)["contacts"]
 
     def base_odometry(self, ns: int) -> bytes:
-        return self._odometry.serialize(**_stamp_values(ns), z=self.plant.base_height(), vz=self.plant.base_velocity())
+        return self.serialize(ns)["base_odometry"]
 
 
 class MessageError(ValueError):
@@ -268,14 +328,30 @@ class CommandDecoder:
         self._names: tuple[str, ...] = ()
         self._mode = np.zeros(0, np.uint8)
         self._floats: list[tuple[int, int]] = []
+        self._gather: np.ndarray | None = None
 
     def __call__(self, data: bytes) -> tuple[int, MotorCommand]:
         """Raises:
             MessageError: the bytes are not a MotorCommands message."""
-        raw = np.frombuffer(data, dtype=np.uint8)
-        if len(data) == self._size and np.array_equal(raw[self._where], self._expect) and data[:2] == b"\x00\x01":
-            arrays = [np.frombuffer(data, "<f8", count=n, offset=at).astype(float) for at, n in self._floats]
-            return self._stamp(data), MotorCommand(self._names, self._mode.copy(), *arrays)
+        ns, names, mode, values = self.decode(data)
+        return ns, MotorCommand(names, mode.copy(), *values)
+
+    def decode(self, data: bytes) -> tuple[int, tuple[str, ...], np.ndarray, np.ndarray | list[np.ndarray]]:
+        """Stamp [ns], names, modes and the value arrays (voltage, position, velocity, kp, kd,
+        feedforward voltage: a (6, n) array when each has one value per name, else a list), as
+        :meth:`Plant.set_command_values` takes them; the modes array is the decoder's own.
+
+        Raises:
+            MessageError: the bytes are not a MotorCommands message."""
+        if len(data) == self._size:
+            raw = np.frombuffer(data, dtype=np.uint8)
+            if raw.take(self._where).tobytes() == self._expect and data[:2] == b"\x00\x01":
+                if self._gather is not None:         # every array one per name: one gather
+                    values = np.frombuffer(data, "<f8", count=(len(data) - 4) // 8, offset=4)[self._gather]
+                    values = values.reshape(len(self._floats), -1)
+                else:
+                    values = [np.frombuffer(data, "<f8", count=n, offset=at).astype(float) for at, n in self._floats]
+                return self._stamp(data), self._names, self._mode, values
         r = _CdrReader(data, "MotorCommands")
         r.u32()
         r.u32()                                              # header.stamp: sec, nanosec
@@ -285,9 +361,12 @@ class CommandDecoder:
         arrays = [r.f64s() for _ in MotorCommand.ARRAYS[1:]]
         layout = r.layout[2:]                                # all but the stamp
         self._where = np.concatenate([np.arange(a, b) for a, b in layout]) if layout else np.zeros(0, int)
-        self._expect = raw[self._where].copy()
+        self._expect = np.frombuffer(data, dtype=np.uint8).take(self._where).tobytes()
         self._size, self._names, self._mode, self._floats = len(data), names, mode, r.floats
-        return self._stamp(data), MotorCommand(names, mode.copy(), *arrays)
+        # float64 sequences sit 8-aligned after the 4-byte header: elements of one float64 view
+        uniform = len(r.floats) > 0 and all(n == len(names) > 0 for _, n in r.floats)
+        self._gather = np.concatenate([np.arange(n) + (at - 4) // 8 for at, n in r.floats]) if uniform else None
+        return self._stamp(data), names, mode, arrays
 
     @staticmethod
     def _stamp(data: bytes) -> int:

@@ -21,9 +21,9 @@ from collections.abc import Sequence
 import numpy as np
 
 from biobiped_sim.config import Motor
+from biobiped_sim.laws import IMPEDANCE, VOLTAGE, armature_current, drive_voltage
 
-VOLTAGE = 0
-IMPEDANCE = 1
+__all__ = ["IMPEDANCE", "MODES", "VOLTAGE", "MotorCommand", "MotorModel", "drive_voltage"]
 MODES = {"VOLTAGE": VOLTAGE, "IMPEDANCE": IMPEDANCE}
 
 
@@ -50,7 +50,7 @@ class MotorModel:
 
     def current(self, voltage: np.ndarray, velocity: np.ndarray) -> np.ndarray:
         """Armature current i = (u - k_v n_g theta_dot) / R_a [A] for an applied voltage."""
-        return (np.asarray(voltage) - self.back_emf_constant * np.asarray(velocity)) / self.motor.armature_resistance
+        return armature_current(voltage, velocity, self.back_emf_constant, self.motor.armature_resistance)
 
     def torque(self, voltage: np.ndarray, velocity: np.ndarray) -> np.ndarray:
         """Output-side motor torque n_g k_t i [N m] for an applied voltage."""
@@ -78,14 +78,6 @@ class MotorModel:
         """Output torque at standstill [N m]."""
         return self.torque_per_amp * voltage / self.motor.armature_resistance
 
-
-def drive_voltage(mode: np.ndarray, voltage: np.ndarray, position: np.ndarray, velocity: np.ndarray,
-                  kp: np.ndarray, kd: np.ndarray, feedforward: np.ndarray,
-                  theta: np.ndarray, theta_dot: np.ndarray, supply: float) -> np.ndarray:
-    """The voltage a drive applies for its command and the measured motor state, saturated [V]."""
-    impedance = feedforward + kp * (position - theta) + kd * (velocity - theta_dot)
-    u = np.where(np.asarray(mode) == IMPEDANCE, impedance, voltage)
-    return np.clip(u, -supply, supply)
 
 
 @dataclasses.dataclass(frozen=True)

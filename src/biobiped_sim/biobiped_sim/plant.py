@@ -99,8 +99,10 @@ class Plant:
         self._paper_contact = config.contact.model == "paper"
         self.contact = PaperContact(config.contact, len(idx.contact_site))
         n_motor = len(idx.motor_names)
-        self._cmd = {k: np.zeros(n_motor) for k in MotorCommand.ARRAYS}
-        self._cmd["mode"] = np.full(n_motor, VOLTAGE, dtype=np.uint8)
+        # the commands in force: mode, and the rows voltage, position, velocity, kp, kd, u_ff
+        self._cmd_mode = np.full(n_motor, VOLTAGE, dtype=np.uint8)
+        self._cmd_values = np.zeros((len(MotorCommand.ARRAYS) - 1, n_motor))
+        self._cmd = {"mode": self._cmd_mode, **dict(zip(MotorCommand.ARRAYS[1:], self._cmd_values))}
         self._usea_qfrc = np.zeros(self.model.nv)
         self._contact_qfrc = np.zeros(self.model.nv)
         self._contact_force = np.zeros((len(idx.contact_site), 3))
@@ -138,6 +140,10 @@ class Plant:
         self._drives = (d.actuator_force, idx.drive_actuator.astype(np.int64), idx.emf_actuator.astype(np.int64),
                         float(self._g_per_volt), float(self.motor.torque_per_amp),
                         float(config.motor.armature_resistance), float(self.dt))
+        self._readout_args = self._readout_layout_args()
+        self._drive_ids = idx.drive_actuator.astype(np.int64)
+        self._biasprm = self.model.actuator_biasprm       # views of MjModel's and MjData's buffers
+        self._warnings = self.data.warning.number          # (iterating d.warning costs ~80 us)
         self.reset("q_flex")
 
     # ------------------------------------------------------------------ set-up
@@ -211,50 +217,70 @@ class Plant:
             CommandError: unknown or repeated motor names, arrays whose length differs from the
                 names, an unknown mode, or a non-finite value (nothing is applied then).
         """
-        names = tuple(command.name)
+        self.set_command_values(command.name, command.mode, [getattr(command, f) for f in MotorCommand.ARRAYS[1:]])
+
+    def set_command_values(self, names: Sequence[str], mode, values) -> None:
+        """:meth:`set_command` from its parts: motor names, modes, and the value arrays (voltage,
+        position, velocity, kp, kd, feedforward voltage) as a (6, n) float64 array or a list.
+
+        Raises:
+            CommandError: as :meth:`set_command`.
+        """
+        names = tuple(names)
         rows = self._command_rows.get(names)
         if rows is None:
             if len(set(names)) != len(names):
                 raise CommandError(f"motor command names repeat a motor: {list(names)}")
             try:
-                rows = np.array([self.index.motor_index(n) for n in names], dtype=int)
+                rows = np.array([self.index.motor_index(n) for n in names], dtype=np.int64)
             except KeyError as err:
                 raise CommandError(str(err.args[0])) from None
             if len(self._command_rows) < 64:              # the few name lists a controller sends
                 self._command_rows[names] = rows
-        arrays = {}
-        for field in MotorCommand.ARRAYS:
-            value = np.asarray(getattr(command, field))
-            if value.shape != (len(names),):
-                raise CommandError(f"motor command field '{field}' has {value.size} values for "
-                                   f"{len(names)} motors; it must have one per name")
-            arrays[field] = value
-        bad_mode = (arrays["mode"] != VOLTAGE) & (arrays["mode"] != IMPEDANCE)
-        if np.any(bad_mode):
-            i = int(np.flatnonzero(bad_mode)[0])
-            raise CommandError(f"motor {names[i]!r}: unknown mode {int(arrays['mode'][i])}; "
+        n = len(names)
+        mode = np.asarray(mode)
+        fields = len(MotorCommand.ARRAYS) - 1
+        if not (isinstance(values, np.ndarray) and values.dtype == np.float64 and values.shape == (fields, n)):
+            try:
+                block = np.array(values, dtype=np.float64)
+            except (TypeError, ValueError):                   # uneven lengths, or not numbers
+                block = None
+            if block is None or block.shape != (fields, n):
+                self._explain_shape(mode, values, n)
+            values = block
+        if mode.shape != (n,) or mode.dtype.kind not in "biu":
+            self._explain_shape(mode, values, n)
+        status, field, i = kernel.apply_command(rows, mode, values, self._cmd_mode, self._cmd_values)
+        if status == 1:
+            raise CommandError(f"motor {names[i]!r}: unknown mode {int(mode[i])}; "
                                f"valid: VOLTAGE={VOLTAGE}, IMPEDANCE={IMPEDANCE}")
-        if not np.isfinite(np.concatenate([arrays[f] for f in MotorCommand.ARRAYS[1:]]).astype(float)).all():
-            for field in MotorCommand.ARRAYS[1:]:                  # which one, for the message
-                finite = np.isfinite(arrays[field].astype(float))
-                if not np.all(finite):
-                    i = int(np.flatnonzero(~finite)[0])
-                    raise CommandError(f"motor {names[i]!r}: field '{field}' is {float(arrays[field][i])!r}; "
-                                       "every value must be finite")
-        for field in MotorCommand.ARRAYS:
-            self._cmd[field][rows] = arrays[field]
+        if status == 2:
+            raise CommandError(f"motor {names[i]!r}: field '{MotorCommand.ARRAYS[1 + field]}' is "
+                               f"{float(values[field, i])!r}; every value must be finite")
         self._load_drives()
 
+    @staticmethod
+    def _explain_shape(mode, values, n: int) -> None:
+        """Raises the :class:`CommandError` for command fields that are not one number per name."""
+        values = list(values)
+        if len(values) != len(MotorCommand.ARRAYS) - 1:
+            raise CommandError(f"motor command has {len(values)} value arrays; it needs one each of "
+                               f"{', '.join(MotorCommand.ARRAYS[1:])}")
+        for field, value in zip(MotorCommand.ARRAYS, [mode, *values]):
+            try:
+                value = np.asarray(value) if field == "mode" else np.asarray(value, dtype=float)
+            except (TypeError, ValueError):
+                raise CommandError(f"motor command field '{field}' holds values that are not numbers") from None
+            if value.shape != (n,):
+                raise CommandError(f"motor command field '{field}' has {value.size} values for "
+                                   f"{n} motors; it must have one per name")
+            if field == "mode" and value.dtype.kind not in "biu":
+                raise CommandError(f"motor command field 'mode' holds {value.dtype} values, not integers")
+        raise CommandError("motor command fields are not one number per name")   # not reached
+
     def _load_drives(self) -> None:
-        c = self._cmd
-        imp = c["mode"] == IMPEDANCE
-        g = self._g_per_volt
-        ctrl = np.where(imp, c["feedforward_voltage"] + c["kp"] * c["position"] + c["kd"] * c["velocity"],
-                        c["voltage"])
-        drive = self.index.drive_actuator
-        self.data.ctrl[drive] = ctrl
-        self.model.actuator_biasprm[drive, 1] = np.where(imp, -g * c["kp"], 0.0)
-        self.model.actuator_biasprm[drive, 2] = np.where(imp, -g * c["kd"], 0.0)
+        kernel.load_drives(self._cmd_mode, self._cmd_values, self._drive_ids, float(self._g_per_volt),
+                           self.data.ctrl, self._biasprm)
 
     # ------------------------------------------------------------------ stepping
     def _contact(self) -> tuple:
@@ -293,14 +319,15 @@ class Plant:
         self._torque_sum[:] = 0.0
         self._run(periods * self.substeps, True)
         self._period_torque = self._torque_sum / (periods * self.substeps)
-        self.check()
+        if not kernel.healthy(self._mj[0], self._mj[1], self._warnings):
+            self.check()
 
     def check(self) -> None:
         """Raises :class:`PlantDiverged` on non-finite state or any MuJoCo warning."""
         d = self.data
         if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
             raise PlantDiverged(f"non-finite state at t = {d.time:.6f} s")
-        counts = d.warning.number          # one array (iterating d.warning costs ~80 us)
+        counts = self._warnings
         if counts.any():
             i = int(counts.nonzero()[0][0])
             raise PlantDiverged(f"MuJoCo warning {mujoco.mjtWarning(i).name} ({int(counts[i])}x) by "
@@ -399,6 +426,53 @@ class Plant:
         ints = [np.array(a, dtype=int) for a in (hip, hip_motor, hip_joint, cable, tendon)]
         return (*ints, np.array(rest, float), np.array(stiffness, float), np.array(winding_qpos, dtype=int),
                 np.array(is_usea, dtype=bool))
+
+    # The read-out of everything at once (what the state messages carry), compiled
+    READOUT = (("joint_position", "joint"), ("joint_velocity", "joint"), ("joint_effort", "joint"),
+               ("motor_position", "motor"), ("motor_velocity", "motor"), ("motor_voltage", "motor"),
+               ("motor_current", "motor"), ("motor_torque", "motor"), ("motor_energy", "motor"),
+               ("tendon_elongation", "structure"), ("tendon_force", "structure"), ("tendon_slack", "structure"),
+               ("foot_in_contact", "foot"), ("foot_force", "foot3"), ("base_height", "one"),
+               ("base_velocity", "one"))
+
+    def readout_layout(self) -> dict[str, slice]:
+        """Where each quantity sits in :meth:`readout`'s array: joint_position, joint_velocity,
+        joint_effort (the read-outs q, q_dot, tau_e,J); motor_position, motor_velocity,
+        motor_voltage, motor_current, motor_torque, motor_energy; tendon_elongation, tendon_force,
+        tendon_slack (1.0 slack); foot_in_contact (1.0 in contact), foot_force (left x, y, z, right
+        x, y, z); base_height, base_velocity."""
+        idx = self.index
+        size = {"joint": len(idx.joint_names), "motor": len(idx.motor_names), "structure": len(idx.structure_names),
+                "foot": 2, "foot3": 6, "one": 1}
+        layout, at = {}, 0
+        for name, kind in self.READOUT:
+            layout[name] = slice(at, at + size[kind])
+            at += size[kind]
+        return layout
+
+    def readout(self, out: np.ndarray | None = None) -> np.ndarray:
+        """All the read-outs of the current state in one array (:meth:`readout_layout`), equal to
+        what the read-out methods return, at a fraction of their cost."""
+        if out is None:
+            out = np.zeros(sum(s.stop - s.start for s in self.readout_layout().values()))
+        d = self.data
+        contact = self._contact_force if self._paper_contact else self.contact_forces()
+        kernel.readout(d.qpos, d.qvel, d.qfrc_passive, d.ten_length, d.xpos, self._usea_qfrc, self._joint_qfrc,
+                       contact, self._cmd_mode, self._cmd_values, self.motor_energy, *self._readout_args, out)
+        return out
+
+    def _readout_layout_args(self) -> tuple[np.ndarray, np.ndarray]:
+        """:func:`kernel.readout`'s index and constant arrays."""
+        idx, cfg = self.index, self.config
+        hip, hip_motor, hip_joint, cable, tendon, rest, stiffness, winding_qpos, is_usea = self._tendon_layout()
+        ints = np.concatenate([[len(idx.joint_names), len(idx.motor_names), len(hip), len(cable), idx.trunk_body,
+                                -1 if idx.base_dof is None else idx.base_dof],
+                               idx.joint_qpos, idx.joint_dof, idx.motor_qpos, idx.motor_dof, hip, hip_motor, hip_joint,
+                               cable, tendon, np.where(is_usea, winding_qpos, -1)]).astype(np.int64)
+        floats = np.concatenate([[cfg.motor.supply_voltage, self.motor.back_emf_constant,
+                                  cfg.motor.armature_resistance, self.motor.torque_per_amp,
+                                  cfg.structures.gl_ilio.stiffness, self._spool], rest, stiffness]).astype(np.float64)
+        return ints, floats
 
     def contact_forces(self) -> np.ndarray:
         """Ground reaction force on each contact point (heel, toe per foot), (4, 3) world [N]."""

@@ -22,10 +22,13 @@ from collections.abc import Callable
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.duration import Duration
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 from biobiped_sim import params
+
+SIGNAL_CHECK_PERIOD = 0.05      # s: how soon a node executable notices SIGINT / SIGTERM
 
 
 def _leaves(cls: type, prefix: str = ""):
@@ -86,6 +89,24 @@ def flush_publishers(node: Node, timeout: float = 2.0) -> bool:
     return all([pub.wait_for_all_acked(Duration(seconds=timeout)) for pub in node.publishers])
 
 
+def spin_until(node: Node, done: Callable[[], bool]) -> None:
+    """Spins ``node`` until ``done()`` (checked after each callback, and at least every
+    :data:`SIGNAL_CHECK_PERIOD`, when a signal is handled too).
+
+    One executor with the node added once, waiting without a timeout: ``rclpy.spin_once(node,
+    timeout_sec=...)`` adds and removes the node and makes a timeout timer on every call, which
+    costs more than a lockstep period's simulation. A slow timer on the node bounds each wait."""
+    executor = SingleThreadedExecutor(context=node.context)
+    executor.add_node(node)
+    timer = node.create_timer(SIGNAL_CHECK_PERIOD, lambda: None)
+    try:
+        while not done():
+            executor.spin_once()
+    finally:
+        node.destroy_timer(timer)
+        executor.remove_node(node)
+
+
 def run_node(make: Callable[[], Node], program: str, args=None) -> int:
     """``main()`` of a node executable: spin until SIGINT or SIGTERM, then let the subscribers
     acknowledge what was published and stop; a bad parameter (any ValueError while the node is
@@ -95,8 +116,7 @@ def run_node(make: Callable[[], Node], program: str, args=None) -> int:
     node = None
     try:
         node = make()
-        while not stop.is_set():
-            rclpy.spin_once(node, timeout_sec=0.05)
+        spin_until(node, stop.is_set)
         flush_publishers(node)
     except ValueError as err:
         print(f"{program}: {err}", file=sys.stderr)

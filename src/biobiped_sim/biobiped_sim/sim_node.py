@@ -6,6 +6,8 @@ Publishes (sim time stamps; all reliable, volatile):
   (force sensing), ``/biobiped/base_odometry`` (the rig's vertical guide): depth 2000, so a
   recorder that falls behind for a moment loses nothing;
 - ``/diagnostics`` (depth 10): drives (watchdog), commands (rejections), tendons (slack), loop.
+Each period in this order: motor states and joint states (what a controller steps on), then the
+clock, tendons, contacts and odometry (while the controller computes).
 Subscribes ``/biobiped/motor_commands`` (reliable, depth 100).
 Services: ``~/reset`` (biobiped_msgs/ResetToKeyframe), ``~/set_paused`` (std_srvs/SetBool).
 
@@ -29,18 +31,16 @@ import sys
 import time
 
 import numpy as np
-from biobiped_msgs.msg import FootContacts, MotorCommands, MotorStates, TendonStates
+from biobiped_msgs.msg import MotorCommands
 from biobiped_msgs.srv import ResetToKeyframe
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from nav_msgs.msg import Odometry
+from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool
 
 from biobiped_sim.config import PlantConfig
-from biobiped_sim.messages import CommandDecoder, MessageError, StateMessages, stamp
+from biobiped_sim.messages import STATE_TOPICS, CommandDecoder, MessageError, StateMessages, stamp
 from biobiped_sim.params import ConfigError, param
 from biobiped_sim.plant import CommandError, MotorCommand, Plant, PlantDiverged
 from biobiped_sim.ros_params import declare_config, run_node
@@ -79,12 +79,15 @@ class SimNode(Node):
         self.period_ns = int(round(self.plant_config.simulation.control_period * 1e9))
         self.motor_names = self.plant.index.motor_names
 
-        self.pub_clock = self.create_publisher(Clock, "/clock", CLOCK_QOS)
-        self.pub_joints = self.create_publisher(JointState, "/joint_states", STATE_QOS)
-        self.pub_motors = self.create_publisher(MotorStates, "/biobiped/motor_states", STATE_QOS)
-        self.pub_tendons = self.create_publisher(TendonStates, "/biobiped/tendon_states", STATE_QOS)
-        self.pub_contacts = self.create_publisher(FootContacts, "/biobiped/contacts", STATE_QOS)
-        self.pub_odometry = self.create_publisher(Odometry, "/biobiped/base_odometry", STATE_QOS)
+        # Without rclpy's default QoS event handlers (a warning when a subscriber's QoS is
+        # incompatible; the subscriber warns on its side too): rclpy's executor polls every handler
+        # of every publisher on each wait, and the six state streams' handlers cost more per
+        # lockstep period than their publishing (bench/lockstep.py, 3 runs each: ratio medians
+        # 0.58-0.72 with them, 0.72-0.76 without).
+        self.state_publishers = tuple(
+            (name, self.create_publisher(kind, topic, CLOCK_QOS if name == "clock" else STATE_QOS,
+                                         event_callbacks=PublisherEventCallbacks(use_default_callbacks=False)))
+            for name, (topic, kind) in STATE_TOPICS.items())
         self.pub_diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
         # raw: the serialized bytes, decoded straight into a plant command
         self.decode_command = CommandDecoder()
@@ -131,16 +134,11 @@ class SimNode(Node):
         self.publish_diagnostics()
 
     def publish_state(self) -> None:
-        ns = self.now_ns
-        m = self.messages
-        self.pub_clock.publish(m.clock(ns))
-        # What a controller reads first, joint states last of those (a lockstep controller acts on
-        # them); then what only recorders read, while the controller computes.
-        self.pub_motors.publish(m.motor_states(ns))
-        self.pub_joints.publish(m.joint_states(ns))
-        self.pub_tendons.publish(m.tendon_states(ns))
-        self.pub_contacts.publish(m.contacts(ns))
-        self.pub_odometry.publish(m.base_odometry(ns))
+        # In STATE_TOPICS order: what a controller acts on (a lockstep controller steps once it has
+        # motor and joint states), then /clock and what only recorders read, while it computes.
+        m = self.messages.serialize(self.now_ns)
+        for name, publisher in self.state_publishers:
+            publisher.publish(m[name])
         self.last_idle_publish = time.monotonic()
 
     def advance(self) -> bool:
@@ -169,9 +167,9 @@ class SimNode(Node):
                                   "the last valid command stays in force", throttle_duration_sec=1.0)
         self.publish_diagnostics()
 
-    def _apply(self, command: MotorCommand) -> bool:
+    def _apply(self, command: tuple) -> bool:
         try:
-            self.plant.set_command(command)
+            self.plant.set_command_values(*command)
         except CommandError as err:
             self._reject(err)
             return False
@@ -180,7 +178,7 @@ class SimNode(Node):
     def on_command(self, data: bytes) -> None:
         """A serialized MotorCommands (the subscription is raw)."""
         try:
-            ns, command = self.decode_command(data)
+            ns, *command = self.decode_command.decode(data)
         except MessageError as err:
             self._reject(err)
             return
