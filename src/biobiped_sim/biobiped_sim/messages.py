@@ -50,9 +50,9 @@ def stamp_ns(t: Time) -> int:
 
 
 class CdrTemplate:
-    """A message of fixed layout (names, frame ids, array lengths) serialized once, whose numbers
-    are then written straight into the serialized bytes: what rclpy would serialize for the same
-    values, at a fraction of the cost of filling and converting a message object.
+    """A message of fixed layout (names, frame ids, array lengths) serialized once, with where each
+    field's numbers sit in the bytes (:attr:`fields`): writing numbers there gives what rclpy would
+    serialize for the same values, at a fraction of the cost of filling and converting a message.
 
     The byte offsets are found, not assumed: each field is set to probe values in the message and
     located in its serialization (``rclpy.serialization``), which must then equal the template
@@ -70,7 +70,6 @@ class CdrTemplate:
         for count, dtype, setter in fields.values():
             setter(msg, np.zeros(count, dtype))
         self._buffer = bytearray(serialize_message(msg))
-        self._views = {}
         self.fields: dict[str, tuple[int, int, np.dtype]] = {}   # name -> (byte offset, count, dtype)
         for k, (name, (count, dtype, setter)) in enumerate(fields.items()):
             if dtype == "?":
@@ -93,18 +92,11 @@ class CdrTemplate:
             setter(msg, np.zeros(count, dtype))
             if offset < 0:
                 raise ValueError(f"{type(msg).__name__}.{name}: not a fixed-layout field of its serialization")
-            self._views[name] = np.frombuffer(self._buffer, dtype=np.dtype(dtype), count=count, offset=offset)
             self.fields[name] = (offset, count, np.dtype(dtype))
-
-    def serialize(self, **values) -> bytes:
-        """The serialized message with these field values (the others as last set)."""
-        for name, value in values.items():
-            self._views[name][:] = value
-        return bytes(self._buffer)
 
     @property
     def template(self) -> bytes:
-        """The serialized message as last set."""
+        """The serialized message, every field's numbers zero."""
         return bytes(self._buffer)
 
 
