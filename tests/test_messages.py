@@ -11,7 +11,8 @@ from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from biobiped_sim.messages import CommandDecoder, MessageError, StateMessages, command_from_msg, msg_from_command
+from biobiped_sim.messages import (STATE_TOPICS, CommandDecoder, MessageError, StateMessages, command_from_msg,
+                                   msg_from_command)
 from biobiped_sim.motor import MotorCommand
 
 
@@ -24,31 +25,33 @@ def test_state_messages_carry_the_plant_read_outs(config, plant_factory):
     for k in range(40):                       # a drop: contact, slack, every value changing
         plant.advance()
         ns = (k + 1) * 1_000_000 + 3_000_000_000 * (k % 2)
-        clock = deserialize_message(messages.clock(ns), Clock)
+        data = messages.serialize(ns)
+        assert list(data) == list(STATE_TOPICS)
+        clock = deserialize_message(data["clock"], Clock)
         assert clock.clock.sec * 10**9 + clock.clock.nanosec == ns
-        joints = deserialize_message(messages.joint_states(ns), JointState)
+        joints = deserialize_message(data["joint_states"], JointState)
         assert list(joints.name) == list(plant.index.joint_names)
         assert joints.header.stamp.sec * 10**9 + joints.header.stamp.nanosec == ns
         np.testing.assert_array_equal(joints.position, plant.joint_positions())
         np.testing.assert_array_equal(joints.velocity, plant.joint_velocities())
         np.testing.assert_array_equal(joints.effort, plant.elastic_joint_torques())
-        motors = deserialize_message(messages.motor_states(ns), MotorStates)
+        motors = deserialize_message(data["motor_states"], MotorStates)
         np.testing.assert_array_equal(motors.position, plant.motor_positions())
         np.testing.assert_array_equal(motors.voltage, plant.motor_voltages())
         np.testing.assert_array_equal(motors.current, plant.motor_currents())
         np.testing.assert_array_equal(motors.torque, plant.motor_torques())
         np.testing.assert_array_equal(motors.energy, plant.motor_energy)
-        tendons = deserialize_message(messages.tendon_states(ns), TendonStates)
+        tendons = deserialize_message(data["tendon_states"], TendonStates)
         state = plant.tendon_states()
         assert list(tendons.name) == list(state.name)
         np.testing.assert_array_equal(tendons.elongation, state.elongation)
         np.testing.assert_array_equal(tendons.force, state.force)
         assert list(tendons.slack) == state.slack.tolist()
-        contacts = deserialize_message(messages.contacts(ns), FootContacts)
+        contacts = deserialize_message(data["contacts"], FootContacts)
         in_contact, force = plant.foot_forces()
         assert list(contacts.in_contact) == in_contact.tolist() and contacts.header.frame_id == "world"
         np.testing.assert_array_equal([[f.x, f.y, f.z] for f in contacts.force], force)
-        odometry = deserialize_message(messages.base_odometry(ns), Odometry)
+        odometry = deserialize_message(data["base_odometry"], Odometry)
         assert odometry.pose.pose.position.z == plant.base_height()
         assert odometry.twist.twist.linear.z == plant.base_velocity() and odometry.pose.pose.orientation.w == 1.0
 

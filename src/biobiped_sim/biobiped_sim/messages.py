@@ -216,24 +216,6 @@ class StateMessages:
         view = self._view
         return {name: bytes(view[a:b]) for name, a, b in self._spans}
 
-    def clock(self, ns: int) -> bytes:
-        return self.serialize(ns)["clock"]
-
-    def joint_states(self, ns: int) -> bytes:
-        return self.serialize(ns)["joint_states"]
-
-    def motor_states(self, ns: int) -> bytes:
-        return self.serialize(ns)["motor_states"]
-
-    def tendon_states(self, ns: int) -> bytes:
-        return self.serialize(ns)["tendon_states"]
-
-    def contacts(self, ns: int) -> bytes:
-        return self.serialize(ns)["contacts"]
-
-    def base_odometry(self, ns: int) -> bytes:
-        return self.serialize(ns)["base_odometry"]
-
 
 class MessageError(ValueError):
     """Serialized message bytes that cannot be decoded (truncated, corrupt, another type)."""
