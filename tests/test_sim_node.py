@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import os
 import subprocess
+import time
 
 import numpy as np
 import pytest
@@ -94,7 +95,7 @@ def test_every_topic_publishes_with_the_design_names_fields_and_units(ros):
     odom = rec.last("/biobiped/base_odometry")
     assert odom.pose.pose.position.z == pytest.approx(plant.standing["q_flex"].hip_height)   # m
     assert {s.name for s in rec.last("/diagnostics").status} == {
-        "biobiped_sim: drives", "biobiped_sim: commands", "biobiped_sim: tendons"}
+        "biobiped_sim: drives", "biobiped_sim: commands", "biobiped_sim: tendons", "biobiped_sim: loop"}
     assert stamp_ns(rec.last("/clock").clock) == 0
 
 
@@ -300,3 +301,38 @@ def test_the_executable_refuses_a_bad_parameter(tmp_path):
                          capture_output=True, text=True, timeout=60)
     assert out.returncode == 2
     assert "motor.gear_ratio: -3.0 is out of range; valid: in [1.0, 1000.0]" in out.stderr
+
+
+def test_the_loop_reports_its_rate(ros):
+    sim = make_sim(ros)                                              # lockstep: a rate, never WARN
+    rec = Recorder(ros)
+    rec.ready(ros)
+    command = hold(sim.plant)
+    rec.node.create_subscription(JointState, "/joint_states", lambda m: rec.commands.publish(
+        msg_from_command(command, stamp_ns(m.header.stamp))), STATE_QOS)
+    ros.spin_until(lambda: (s := rec.status("biobiped_sim: loop")) is not None and s.message.endswith("x real time"),
+                   what="a measured loop rate")
+    loop = rec.status("biobiped_sim: loop")
+    values = {kv.key: float(kv.value) for kv in loop.values}
+    assert loop.level == DiagnosticStatus.OK and values["periods_per_second"] > 0
+    assert values["real_time_factor"] == pytest.approx(values["periods_per_second"] * 1e-3, rel=1e-3)
+
+
+def test_realtime_warns_when_the_loop_falls_behind_the_wall_clock(ros):
+    # a plant that takes 3 ms for a 1 ms period: at most a third of real time
+    slow = make_sim(ros, **{"sim.mode": "realtime"})
+    rec = Recorder(ros)
+    advance = slow.plant.advance
+
+    def slow_advance(*args):
+        time.sleep(0.003)
+        advance(*args)
+
+    slow.plant.advance = slow_advance
+    ros.spin_until(lambda: any(s.name == "biobiped_sim: loop" and s.level == DiagnosticStatus.WARN
+                               for a in rec.msgs["/diagnostics"] for s in a.status), timeout=20,
+                   what="a WARN loop status")
+    warn = next(s for a in rec.msgs["/diagnostics"] for s in a.status
+                if s.name == "biobiped_sim: loop" and s.level == DiagnosticStatus.WARN)
+    assert "behind the wall clock" in warn.message
+    assert float({kv.key: kv.value for kv in warn.values}["real_time_factor"]) < 0.4

@@ -5,7 +5,8 @@ Publishes (sim time stamps; all reliable, volatile):
   ``/biobiped/motor_states`` (drives), ``/biobiped/tendon_states``, ``/biobiped/contacts``
   (force sensing), ``/biobiped/base_odometry`` (the rig's vertical guide): depth 2000, so a
   recorder that falls behind for a moment loses nothing;
-- ``/diagnostics`` (depth 10): drives (watchdog), commands (rejections), tendons (slack), loop.
+- ``/diagnostics`` (depth 10): drives (watchdog), commands (rejections), tendons (slack), loop
+  (periods per wall second and real-time factor; in realtime WARN below 0.9x).
 Each period in this order: motor states and joint states (what a controller steps on), then the
 clock, tendons, contacts and odometry (while the controller computes).
 Subscribes ``/biobiped/motor_commands`` (reliable, depth 100).
@@ -51,6 +52,7 @@ STATE_QOS = QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE)
 COMMAND_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 CLOCK_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)   # deep for recorders
 DIAGNOSTICS_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+REALTIME_BEHIND = 0.9     # realtime: a real-time factor below this over a diagnostics period is WARN
 
 
 @dataclasses.dataclass(frozen=True)
@@ -107,6 +109,9 @@ class SimNode(Node):
         self.trip_ns = None
         self.pending = None           # lockstep: a command for t_k received while paused (bytes)
         self.diverged = ""
+        self.diagnostics_every = max(1, int(round(self.settings.diagnostics_period * 1e9 / self.period_ns)))
+        self.loop_rate = self.real_time_factor = None      # measured over each diagnostics period
+        self.rate_mark = (time.monotonic(), 0)
         self._reset(self.settings.initial_keyframe)
 
         mode = self.settings.mode
@@ -128,6 +133,7 @@ class SimNode(Node):
     def _reset(self, keyframe: str) -> None:
         self.plant.reset(keyframe)
         self.period_index = 0
+        self.rate_mark = (time.monotonic(), 0)
         self.last_idle_publish = time.monotonic()
         self.pending = None
         self.publish_state()
@@ -153,11 +159,21 @@ class SimNode(Node):
             self.publish_diagnostics()
             return False
         self.period_index += 1
-        every = max(1, int(round(self.settings.diagnostics_period * 1e9 / self.period_ns)))
         self.publish_state()
-        if self.period_index % every == 0:
+        if self.period_index % self.diagnostics_every == 0:
+            self._measure_rate()
             self.publish_diagnostics()
         return True
+
+    def _measure_rate(self) -> None:
+        """Real-time factor and periods per wall second since the last measurement."""
+        now = time.monotonic()
+        wall, index = self.rate_mark
+        if now > wall and self.period_index > index:
+            periods = self.period_index - index
+            self.loop_rate = periods / (now - wall)
+            self.real_time_factor = periods * self.period_ns * 1e-9 / (now - wall)
+        self.rate_mark = (now, self.period_index)
 
     # ----------------------------------------------------------------- commands
     def _reject(self, err: Exception) -> None:
@@ -244,6 +260,7 @@ class SimNode(Node):
     def on_set_paused(self, request: SetBool.Request, response: SetBool.Response):
         self.paused = bool(request.data)
         if not self.paused:
+            self.rate_mark = (time.monotonic(), self.period_index)    # the pause is not the loop's
             if self.settings.mode == "lockstep" and self.pending is None:
                 self.publish_state()      # the waiting state, for whoever joined while paused
             self.last_command_wall = time.monotonic() if self.last_command_wall is not None else None
@@ -283,8 +300,27 @@ class SimNode(Node):
         tendon_status = DiagnosticStatus(name="biobiped_sim: tendons", hardware_id="biobiped1_sim",
                                          level=DiagnosticStatus.OK,
                                          message="slack: " + (", ".join(slack) if slack else "none"))
-        array.status = [drives, commands, tendon_status]
+        array.status = [drives, commands, tendon_status, self._loop_status()]
         self.pub_diagnostics.publish(array)
+
+
+    def _loop_status(self) -> DiagnosticStatus:
+        """How fast the loop runs against the wall clock; in realtime, WARN when it falls behind."""
+        status = DiagnosticStatus(name="biobiped_sim: loop", hardware_id="biobiped1_sim", level=DiagnosticStatus.OK)
+        factor = self.real_time_factor
+        if self.paused:
+            status.message = "paused"
+        elif factor is None:
+            status.message = "not measured yet"
+        elif self.settings.mode == "realtime" and factor < REALTIME_BEHIND:
+            status.level = DiagnosticStatus.WARN
+            status.message = (f"behind the wall clock: {factor:.2f}x real time (a period's work takes longer "
+                              f"than the {self.period_ns / 1e6:g} ms period)")
+        else:
+            status.message = f"{factor:.2f}x real time"
+        status.values = [KeyValue(key="periods_per_second", value="" if factor is None else f"{self.loop_rate:.1f}"),
+                         KeyValue(key="real_time_factor", value="" if factor is None else f"{factor:.3f}")]
+        return status
 
 
 def main(args=None) -> int:
