@@ -8,8 +8,10 @@ import mujoco
 import numpy as np
 import pytest
 
+from biobiped_sim.actuation import cable_tension
 from biobiped_sim.contact import PaperContact
-from biobiped_sim.motor import MotorModel
+from biobiped_sim.geometry import cable_paths
+from biobiped_sim.motor import MotorModel, drive_voltage
 from biobiped_sim.plant import CommandError, MotorCommand, PlantDiverged
 
 
@@ -320,12 +322,50 @@ def test_compiled_step_agrees_with_single_steps_and_the_python_contact_law(confi
     assert np.any(a.contact_forces()[:, 2] > 0.0) and a.copper_loss.sum() > 0.0
 
 
+def plain_readout(plant, config) -> dict:
+    """The read-out computed the plain way, from MuJoCo's state, the commands in force and the
+    laws (what the compiled read-out must equal)."""
+    d, idx = plant.data, plant.index
+    theta, theta_dot = d.qpos[idx.motor_qpos], d.qvel[idx.motor_dof]
+    c = plant._cmd_values
+    u = drive_voltage(plant._cmd_mode, *c, theta, theta_dot, config.motor.supply_voltage)
+    i = MotorModel(config.motor).current(u, theta_dot)
+    elongation, force = np.zeros(len(idx.structure_names)), np.zeros(len(idx.structure_names))
+    slack = np.zeros(len(idx.structure_names), bool)
+    paths = cable_paths(config)
+    for row, name in enumerate(idx.structure_names):
+        side, kind = name.split("_", 1)
+        if kind == "gl_ilio":
+            elongation[row] = (d.qpos[idx.motor_qpos[idx.motor_index(f"{side}_hip_motor")]]
+                               - d.qpos[idx.joint_qpos[idx.joint_names.index(f"{side}_hip")]])
+            force[row] = config.structures.gl_ilio.stiffness * elongation[row]
+            continue
+        length, path = d.ten_length[idx.structure_tendon[row]], paths[kind]
+        winding = 0.0
+        if name in idx.usea_names:
+            winding = config.motor.spool_radius * d.qpos[idx.motor_qpos[idx.usea_motor[idx.usea_names.index(name)]]]
+        elongation[row] = length - path.rest_length + winding
+        force[row] = cable_tension(length, path.rest_length, path.stiffness, winding)
+        slack[row] = elongation[row] <= 0.0
+    points = plant.contact_forces().reshape(2, 2, 3)
+    dof = idx.joint_dof
+    return {
+        "joint_position": d.qpos[idx.joint_qpos], "joint_velocity": d.qvel[dof],
+        "joint_effort": d.qfrc_passive[dof] + plant._usea_qfrc[dof] + plant._joint_qfrc[dof],
+        "motor_position": theta, "motor_velocity": theta_dot, "motor_voltage": u, "motor_current": i,
+        "motor_torque": MotorModel(config.motor).torque_per_amp * i, "motor_energy": plant.motor_energy,
+        "tendon_elongation": elongation, "tendon_force": force, "tendon_slack": slack,
+        "foot_in_contact": np.any(np.abs(points).sum(axis=2) > 0.0, axis=1), "foot_force": points.sum(axis=1).ravel(),
+        "base_height": [d.xpos[idx.trunk_body][2]], "base_velocity": [d.qvel[idx.base_dof]]}
+
+
 @pytest.mark.parametrize("contact_model", ["paper", "mujoco"])
-def test_readout_equals_the_read_out_methods(config, plant_factory, contact_model):
-    """The compiled read-out the state messages are filled from is the read-out methods, to the
-    bit, through a drop and a hop: flight, touch-down, slack and taut cables, saturated drives."""
-    plant = plant_factory(dataclasses.replace(config, contact=dataclasses.replace(config.contact,
-                                                                                    model=contact_model)))
+def test_readout_equals_the_laws_on_the_mujoco_state(config, plant_factory, contact_model):
+    """The compiled read-out (the state messages and the read-out methods come from it) is the
+    laws on MuJoCo's state, to the bit, through a drop and a hop: flight, touch-down, slack and taut
+    cables, saturated drives."""
+    config = dataclasses.replace(config, contact=dataclasses.replace(config.contact, model=contact_model))
+    plant = plant_factory(config)
     plant.reset("q_flex")
     plant.set_state(base_height=plant.base_height() + 0.03)
     names = plant.index.motor_names
@@ -342,19 +382,15 @@ def test_readout_equals_the_read_out_methods(config, plant_factory, contact_mode
             plant.set_command(MotorCommand.impedance(names, pose.theta, 0.0, kp, kd, pose.voltage))
         plant.advance()
         assert plant.readout(out) is out
-        state = plant.tendon_states()
-        in_contact, force = plant.foot_forces()
-        expected = {
-            "joint_position": plant.joint_positions(), "joint_velocity": plant.joint_velocities(),
-            "joint_effort": plant.elastic_joint_torques(), "motor_position": plant.motor_positions(),
-            "motor_velocity": plant.motor_velocities(), "motor_voltage": plant.motor_voltages(),
-            "motor_current": plant.motor_currents(), "motor_torque": plant.motor_torques(),
-            "motor_energy": plant.motor_energy, "tendon_elongation": state.elongation, "tendon_force": state.force,
-            "tendon_slack": state.slack, "foot_in_contact": in_contact, "foot_force": force.ravel(),
-            "base_height": [plant.base_height()], "base_velocity": [plant.base_velocity()]}
+        expected = plain_readout(plant, config)
         assert set(expected) == set(layout)
         for name, value in expected.items():
             np.testing.assert_array_equal(out[layout[name]], np.asarray(value, float), err_msg=f"{name}, period {k}")
+        state = plant.tendon_states()
+        in_contact, force = plant.foot_forces()
+        np.testing.assert_array_equal(state.force, expected["tendon_force"])       # the methods read it too
+        np.testing.assert_array_equal(force.ravel(), expected["foot_force"])
+        np.testing.assert_array_equal(plant.motor_voltages(), expected["motor_voltage"])
         seen["slack"] |= bool(state.slack.any())
         seen["taut"] |= bool((~state.slack).any())
         seen["flight"] |= not in_contact.any()

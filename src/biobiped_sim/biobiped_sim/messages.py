@@ -126,8 +126,6 @@ class StateMessages:
     Each message is a :class:`CdrTemplate`; all six sit in one buffer, and :meth:`serialize` fills
     their numbers from one :meth:`Plant.readout` with a few array operations."""
 
-    NAMES = tuple(STATE_TOPICS)
-
     def __init__(self, plant: Plant):
         idx = plant.index
         self.plant = plant
@@ -172,7 +170,7 @@ class StateMessages:
             "base_odometry": (CdrTemplate(odometry, {**STAMP_FIELDS, "z": (1, f8, set_z), "vz": (1, f8, set_vz)}),
                               {"z": "base_height", "vz": "base_velocity"}),
         }
-        assert tuple(templates) == self.NAMES
+        assert tuple(templates) == tuple(STATE_TOPICS)
         # One buffer, each message starting 4 bytes past a multiple of 8: then every float64 of
         # every message (8-aligned after the 4-byte CDR header) is an element of one float64 view.
         layout = plant.readout_layout()
@@ -207,7 +205,7 @@ class StateMessages:
 
     def serialize(self, ns: int) -> dict[str, bytes]:
         """Every state message of the plant's current state, stamped ``ns`` [ns of sim time]:
-        name (:attr:`NAMES`, publishing order) -> serialized bytes."""
+        name (as in :data:`STATE_TOPICS`, publishing order) -> serialized bytes."""
         r = self.plant.readout(self._readout)
         self._f8[self._f8_to] = r[self._f8_from]
         self._buffer[self._bool_to] = r[self._bool_from] != 0.0

@@ -31,7 +31,7 @@ import mujoco
 import numpy as np
 
 from biobiped_sim import kernel
-from biobiped_sim.actuation import Actuation, cable_tension
+from biobiped_sim.actuation import Actuation
 from biobiped_sim.config import PlantConfig
 from biobiped_sim.contact import PaperContact
 from biobiped_sim.geometry import cable_paths
@@ -102,7 +102,6 @@ class Plant:
         # the commands in force: mode, and the rows voltage, position, velocity, kp, kd, u_ff
         self._cmd_mode = np.full(n_motor, VOLTAGE, dtype=np.uint8)
         self._cmd_values = np.zeros((len(MotorCommand.ARRAYS) - 1, n_motor))
-        self._cmd = {"mode": self._cmd_mode, **dict(zip(MotorCommand.ARRAYS[1:], self._cmd_values))}
         self._usea_qfrc = np.zeros(self.model.nv)
         self._contact_qfrc = np.zeros(self.model.nv)
         self._contact_force = np.zeros((len(idx.contact_site), 3))
@@ -113,7 +112,6 @@ class Plant:
         self._torque_sum = np.zeros(n_motor)
         self._period_torque = np.zeros(n_motor)
         self._flags = np.zeros(2, dtype=np.bool_)    # [prepared, contact state pending]
-        self._tendon_rows = None
         self._command_rows: dict[tuple[str, ...], np.ndarray] = {}
         self.motor_energy = np.zeros(n_motor)
         self.copper_loss = np.zeros(n_motor)
@@ -141,7 +139,8 @@ class Plant:
                         float(self._g_per_volt), float(self.motor.torque_per_amp),
                         float(config.motor.armature_resistance), float(self.dt))
         self._readout_args = self._readout_layout_args()
-        self._drive_ids = idx.drive_actuator.astype(np.int64)
+        self._layout = self.readout_layout()
+        self._scratch = np.zeros(self._layout["base_velocity"].stop)
         self._biasprm = self.model.actuator_biasprm       # views of MjModel's and MjData's buffers
         self._warnings = self.data.warning.number          # (iterating d.warning costs ~80 us)
         self.reset("q_flex")
@@ -279,7 +278,7 @@ class Plant:
         raise CommandError("motor command fields are not one number per name")   # not reached
 
     def _load_drives(self) -> None:
-        kernel.load_drives(self._cmd_mode, self._cmd_values, self._drive_ids, float(self._g_per_volt),
+        kernel.load_drives(self._cmd_mode, self._cmd_values, self._drives[1], float(self._g_per_volt),
                            self.data.ctrl, self._biasprm)
 
     # ------------------------------------------------------------------ stepping
@@ -348,8 +347,7 @@ class Plant:
 
     def elastic_joint_torques(self) -> np.ndarray:
         """tau_e,J (6,): what all elastic structures apply to the joints now [N m]."""
-        dof = self.index.joint_dof
-        return self.data.qfrc_passive[dof] + self._usea_qfrc[dof] + self._joint_qfrc[dof]
+        return self._read("joint_effort")
 
     def motor_positions(self) -> np.ndarray:
         """theta (6,), output side [rad]."""
@@ -361,18 +359,15 @@ class Plant:
 
     def motor_voltages(self) -> np.ndarray:
         """The voltage each drive applies now (after saturation) [V]."""
-        c = self._cmd
-        return drive_voltage(c["mode"], c["voltage"], c["position"], c["velocity"], c["kp"], c["kd"],
-                             c["feedforward_voltage"], self.motor_positions(), self.motor_velocities(),
-                             self.config.motor.supply_voltage)
+        return self._read("motor_voltage")
 
     def motor_currents(self) -> np.ndarray:
         """Armature currents [A]."""
-        return self.motor.current(self.motor_voltages(), self.motor_velocities())
+        return self._read("motor_current")
 
     def motor_torques(self) -> np.ndarray:
         """Output-side motor torques n_g k_t i [N m]."""
-        return self.motor.torque_per_amp * self.motor_currents()
+        return self._read("motor_torque")
 
     def mean_motor_torques(self) -> np.ndarray:
         """Output-side motor torques averaged over the last :meth:`advance` [N m]: what the drive
@@ -387,45 +382,10 @@ class Plant:
 
     def tendon_states(self) -> TendonState:
         """Per enabled structure: elongation, force, slack."""
-        rows = self._tendon_rows
-        if rows is None:
-            rows = self._tendon_rows = self._tendon_layout()
-        hip, hip_motor, hip_joint, cable, tendon, rest, stiffness, winding_qpos, is_usea = rows
-        d = self.data
-        names = self.index.structure_names
-        elong = np.zeros(len(names))
-        force = np.zeros(len(names))
-        slack = np.zeros(len(names), dtype=bool)
-        elong[hip] = d.qpos[hip_motor] - d.qpos[hip_joint]
-        force[hip] = self.config.structures.gl_ilio.stiffness * elong[hip]
-        winding = np.where(is_usea, self._spool * d.qpos[winding_qpos], 0.0)
-        elong[cable] = d.ten_length[tendon] - rest + winding
-        force[cable] = cable_tension(d.ten_length[tendon], rest, stiffness, winding)
-        slack[cable] = elong[cable] <= 0.0
-        return TendonState(names, elong, force, slack)
-
-    def _tendon_layout(self) -> tuple:
-        """Index arrays of :meth:`tendon_states`: the b-SEAs (rows, motor and joint qpos) and the
-        cables (rows, MuJoCo tendon, rest length, stiffness, winding motor qpos, u-SEA or not)."""
-        idx, paths = self.index, self._paths
-        usea_row = {n: i for i, n in enumerate(idx.usea_names)}
-        hip, hip_motor, hip_joint, cable, tendon, rest, stiffness, winding_qpos, is_usea = ([] for _ in range(9))
-        for i, name in enumerate(idx.structure_names):
-            side, kind = name.split("_", 1)
-            if kind == "gl_ilio":
-                hip.append(i)
-                hip_motor.append(idx.motor_qpos[idx.motor_index(f"{side}_hip_motor")])
-                hip_joint.append(idx.joint_qpos[idx.joint_names.index(f"{side}_hip")])
-                continue
-            cable.append(i)
-            tendon.append(idx.structure_tendon[i])
-            rest.append(paths[kind].rest_length)
-            stiffness.append(paths[kind].stiffness)
-            winding_qpos.append(self._usea_motor_qpos[usea_row[name]] if name in usea_row else 0)
-            is_usea.append(name in usea_row)
-        ints = [np.array(a, dtype=int) for a in (hip, hip_motor, hip_joint, cable, tendon)]
-        return (*ints, np.array(rest, float), np.array(stiffness, float), np.array(winding_qpos, dtype=int),
-                np.array(is_usea, dtype=bool))
+        r = self.readout(self._scratch)
+        L = self._layout
+        return TendonState(self.index.structure_names, r[L["tendon_elongation"]].copy(), r[L["tendon_force"]].copy(),
+                           r[L["tendon_slack"]] != 0.0)
 
     # The read-out of everything at once (what the state messages carry), compiled
     READOUT = (("joint_position", "joint"), ("joint_velocity", "joint"), ("joint_effort", "joint"),
@@ -454,7 +414,7 @@ class Plant:
         """All the read-outs of the current state in one array (:meth:`readout_layout`), equal to
         what the read-out methods return, at a fraction of their cost."""
         if out is None:
-            out = np.zeros(sum(s.stop - s.start for s in self.readout_layout().values()))
+            out = np.zeros(self._layout["base_velocity"].stop)
         d = self.data
         contact = self._contact_force if self._paper_contact else self.contact_forces()
         kernel.readout(d.qpos, d.qvel, d.qfrc_passive, d.ten_length, d.xpos, self._usea_qfrc, self._joint_qfrc,
@@ -462,13 +422,28 @@ class Plant:
         return out
 
     def _readout_layout_args(self) -> tuple[np.ndarray, np.ndarray]:
-        """:func:`kernel.readout`'s index and constant arrays."""
-        idx, cfg = self.index, self.config
-        hip, hip_motor, hip_joint, cable, tendon, rest, stiffness, winding_qpos, is_usea = self._tendon_layout()
+        """:func:`kernel.readout`'s index and constant arrays: counts, bodies and dofs; per structure
+        the b-SEAs (row, motor and joint qpos) and the cables (row, MuJoCo tendon, winding motor
+        qpos or -1 for a passive one; rest length and stiffness)."""
+        idx, cfg, paths = self.index, self.config, self._paths
+        usea_row = {n: i for i, n in enumerate(idx.usea_names)}
+        hip, hip_motor, hip_joint, cable, tendon, winding, rest, stiffness = ([] for _ in range(8))
+        for i, name in enumerate(idx.structure_names):
+            side, kind = name.split("_", 1)
+            if kind == "gl_ilio":
+                hip.append(i)
+                hip_motor.append(idx.motor_qpos[idx.motor_index(f"{side}_hip_motor")])
+                hip_joint.append(idx.joint_qpos[idx.joint_names.index(f"{side}_hip")])
+                continue
+            cable.append(i)
+            tendon.append(idx.structure_tendon[i])
+            winding.append(self._usea_motor_qpos[usea_row[name]] if name in usea_row else -1)
+            rest.append(paths[kind].rest_length)
+            stiffness.append(paths[kind].stiffness)
         ints = np.concatenate([[len(idx.joint_names), len(idx.motor_names), len(hip), len(cable), idx.trunk_body,
                                 -1 if idx.base_dof is None else idx.base_dof],
                                idx.joint_qpos, idx.joint_dof, idx.motor_qpos, idx.motor_dof, hip, hip_motor, hip_joint,
-                               cable, tendon, np.where(is_usea, winding_qpos, -1)]).astype(np.int64)
+                               cable, tendon, winding]).astype(np.int64)
         floats = np.concatenate([[cfg.motor.supply_voltage, self.motor.back_emf_constant,
                                   cfg.motor.armature_resistance, self.motor.torque_per_amp,
                                   cfg.structures.gl_ilio.stiffness, self._spool], rest, stiffness]).astype(np.float64)
@@ -493,9 +468,12 @@ class Plant:
 
     def foot_forces(self) -> tuple[np.ndarray, np.ndarray]:
         """Per foot (left, right): in-contact flag (2,) and ground reaction force (2, 3) [N]."""
-        points = self.contact_forces().reshape(2, 2, 3)
-        force = points.sum(axis=1)
-        return np.any(np.abs(points).sum(axis=2) > 0.0, axis=1), force
+        r = self.readout(self._scratch)
+        return r[self._layout["foot_in_contact"]] != 0.0, r[self._layout["foot_force"]].reshape(2, 3).copy()
+
+    def _read(self, name: str) -> np.ndarray:
+        """One quantity of :meth:`readout`."""
+        return self.readout(self._scratch)[self._layout[name]].copy()
 
     def base_height(self) -> float:
         """Hip height above the ground [m]."""
