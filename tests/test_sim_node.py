@@ -315,7 +315,8 @@ def test_the_loop_reports_its_rate(ros):
     loop = rec.status("biobiped_sim: loop")
     values = {kv.key: float(kv.value) for kv in loop.values}
     assert loop.level == DiagnosticStatus.OK and values["periods_per_second"] > 0
-    assert values["real_time_factor"] == pytest.approx(values["periods_per_second"] * 1e-3, rel=1e-3)
+    # both printed rounded (3 decimals, 1 decimal): equal to within that rounding
+    assert values["real_time_factor"] == pytest.approx(values["periods_per_second"] * 1e-3, abs=6e-4)
 
 
 def test_realtime_warns_when_the_loop_falls_behind_the_wall_clock(ros):
