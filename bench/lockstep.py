@@ -31,26 +31,26 @@ from biobiped_msgs.msg import MotorCommands
 from rclpy.executors import SingleThreadedExecutor
 from sensor_msgs.msg import JointState
 
-from biobiped_sim.config import load_plant_config
-from biobiped_sim.messages import msg_from_command, stamp_ns
+from biobiped_model.config import load_plant_config
+from biobiped_ros.messages import msg_from_command, stamp_ns
 from biobiped_sim.plant import Plant
-from biobiped_sim.sim_node import COMMAND_QOS, STATE_QOS
+from biobiped_ros import qos
 
 PONG = r'''
 import rclpy, signal, sys
 signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))
 from biobiped_msgs.msg import MotorCommands
 from sensor_msgs.msg import JointState
-from biobiped_sim.sim_node import COMMAND_QOS, STATE_QOS
+from biobiped_ros import qos
 rclpy.init()
 node = rclpy.create_node("bench_pong")
 reply = MotorCommands(name=[f"m{i}" for i in range(6)], mode=bytes(6), voltage=[0.0] * 6, position=[0.0] * 6,
                       velocity=[0.0] * 6, kp=[0.0] * 6, kd=[0.0] * 6, feedforward_voltage=[0.0] * 6)
-pub = node.create_publisher(MotorCommands, "/bench/pong", COMMAND_QOS)
+pub = node.create_publisher(MotorCommands, "/bench/pong", qos.COMMAND_IN)
 def on_ping(msg):
     reply.header.stamp = msg.header.stamp
     pub.publish(reply)
-node.create_subscription(JointState, "/bench/ping", on_ping, STATE_QOS)
+node.create_subscription(JointState, "/bench/ping", on_ping, qos.STATE)
 print("ready", flush=True)
 try:
     rclpy.spin(node)      # one executor, no timeout
@@ -73,12 +73,12 @@ class Bench:
         self.last_ns = -1
         # the lockstep reply: the hold command, made once and re-stamped (as the pong's reply is)
         self.reply = msg_from_command(Plant(load_plant_config()).hold_command("q_flex"), 0)
-        self.command_pub = self.node.create_publisher(MotorCommands, "/biobiped/motor_commands", COMMAND_QOS)
-        self.node.create_subscription(JointState, "/joint_states", self.on_state, STATE_QOS)
+        self.command_pub = self.node.create_publisher(MotorCommands, "/biobiped/motor_commands", qos.COMMAND_IN)
+        self.node.create_subscription(JointState, "/joint_states", self.on_state, qos.STATE)
         self.ping = JointState(name=[f"j{i}" for i in range(6)], position=[0.0] * 6, velocity=[0.0] * 6,
                                effort=[0.0] * 6)
-        self.ping_pub = self.node.create_publisher(JointState, "/bench/ping", STATE_QOS)
-        self.pong_sub = self.node.create_subscription(MotorCommands, "/bench/pong", self.on_pong, COMMAND_QOS)
+        self.ping_pub = self.node.create_publisher(JointState, "/bench/ping", qos.STATE)
+        self.pong_sub = self.node.create_subscription(MotorCommands, "/bench/pong", self.on_pong, qos.COMMAND_IN)
 
     def on_state(self, msg: JointState) -> None:
         ns = stamp_ns(msg.header.stamp)

@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 import time
 
-from biobiped_sim.config import load_plant_config
+from biobiped_model.config import load_plant_config
 from biobiped_sim.plant import MotorCommand, Plant
 
 from biobiped_planning.config import PlanningConfig

@@ -17,7 +17,7 @@ import time
 
 import mujoco
 
-from biobiped_sim.config import load_plant_config
+from biobiped_model.config import load_plant_config
 from biobiped_sim.plant import Plant
 
 

@@ -45,7 +45,7 @@ if [ "$(cat "$stamps/wheels" 2>/dev/null)" != "$lock_hash" ]; then
 fi
 
 # Hash of everything colcon builds from: src/, colcon.meta, and config/ (installed into
-# biobiped_sim's share through a symlink, which find does not follow from src/).
+# biobiped_model's share through a symlink, which find does not follow from src/).
 src_hash="$( { find src config colcon.meta -type f -not -path '*/__pycache__/*' -print0 | sort -z | xargs -0 sha256sum; } | sha256sum | cut -c1-16)"
 if [ "$(cat "$stamps/build" 2>/dev/null)" != "$src_hash" ] || [ ! -f install/local_setup.bash ]; then
   say "colcon build (src/ changed or never built)"

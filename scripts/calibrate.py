@@ -30,8 +30,8 @@ from biobiped_planning.config import PlanningConfig
 from biobiped_planning.excitation import excitation
 from biobiped_planning.reference import JointReference
 from biobiped_planning.steps import step2
-from biobiped_sim.config import load_plant_config
-from biobiped_sim.params import override
+from biobiped_model.config import load_plant_config
+from biobiped_model.params import override
 from biobiped_sim.plant import Plant
 
 PAPER_DUTY, PAPER_HOP = 0.2557, 0.26

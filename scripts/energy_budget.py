@@ -25,10 +25,10 @@ from biobiped_planning.config import PlanningConfig
 from biobiped_planning.excitation import excitation
 from biobiped_planning.reference import JointReference
 from biobiped_planning.steps import motor_feedforward, step2
-from biobiped_planning.trajectory import MotorTrajectory
-from biobiped_sim.config import load_plant_config
-from biobiped_sim.motor import MotorModel
-from biobiped_sim.params import override
+from biobiped_model.trajectory import MotorTrajectory
+from biobiped_model.config import load_plant_config
+from biobiped_model.motor import MotorModel
+from biobiped_model.params import override
 from biobiped_sim.plant import Plant
 
 from calibrate import CYCLES, FREQUENCY, closed_loop

@@ -14,7 +14,7 @@ os.environ.setdefault("ROS_DOMAIN_ID", str(random.Random(os.getpid()).randint(1,
 @pytest.fixture(scope="session")
 def config():
     """The plant config of config/biobiped1.yaml."""
-    from biobiped_sim.config import load_plant_config
+    from biobiped_model.config import load_plant_config
 
     return load_plant_config()
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from biobiped_sim.actuation import Actuation, cable_tension
-from biobiped_sim.geometry import LegGeometry
+from biobiped_model.actuation import Actuation, cable_tension
+from biobiped_model.geometry import LegGeometry
 
 RNG_SEED = 7
 

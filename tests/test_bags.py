@@ -17,7 +17,7 @@ from sensor_msgs.msg import JointState
 
 from biobiped_bringup.bags import TOPICS, BagError, bag_info, play
 from biobiped_bringup.recorder import Recorder, leading_stamp, qos_for
-from biobiped_sim.messages import msg_from_command, stamp_ns
+from biobiped_ros.messages import msg_from_command, stamp_ns
 from biobiped_sim.sim_node import SimNode
 from test_packages import ros2_run_path
 

@@ -20,7 +20,7 @@ CYCLES, FREQUENCY = 10, 2.0
 def open_loop_bag(tmp_path_factory):
     from biobiped_bringup.study import controller_config, planning_config, run_in_process
     from biobiped_planning.excitation import excitation
-    from biobiped_sim.config import load_plant_config
+    from biobiped_model.config import load_plant_config
     from biobiped_sim.plant import Plant
 
     plant_config = load_plant_config()
@@ -66,7 +66,7 @@ def model_based(tmp_path_factory, open_loop_bag):
     from biobiped_bringup.study import controller_config, planning_config, run_in_process
     from biobiped_planning.reference import from_bag
     from biobiped_planning.steps import step2
-    from biobiped_sim.config import load_plant_config
+    from biobiped_model.config import load_plant_config
 
     plant_config = load_plant_config()
     planning = planning_config(None, [], FREQUENCY, CYCLES)

@@ -6,9 +6,9 @@ import re
 
 import pytest
 
-from biobiped_sim import params
-from biobiped_sim.config import PlantConfig, default_config_path, load_plant_config
-from biobiped_sim.params import ConfigError
+from biobiped_model import params
+from biobiped_model.config import PlantConfig, default_config_path, load_plant_config
+from biobiped_model.params import ConfigError
 
 
 def test_file_matches_the_defaults_and_table1(config):

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from biobiped_control.law import Setpoint, check_voltage_mode_stability, control, sample, voltage_mode_poles
-from biobiped_sim.config import motor_names
-from biobiped_sim.motor import IMPEDANCE, VOLTAGE, MotorModel, drive_voltage
+from biobiped_model.config import motor_names
+from biobiped_model.motor import IMPEDANCE, VOLTAGE, MotorModel, drive_voltage
 
 NAMES = motor_names()
 KP = np.array([200.0, 30, 30, 200, 30, 30])

@@ -17,15 +17,16 @@ from sensor_msgs.msg import JointState
 
 from biobiped_control.config import ControllerConfig
 from biobiped_control.controller import Controller
-from biobiped_control.controller_node import COMMAND_QOS, STATE_QOS, TRAJECTORY_QOS, ControllerNode
+from biobiped_control.controller_node import ControllerNode
+from biobiped_ros import qos
 from biobiped_planning.config import PlanningConfig
-from biobiped_planning.messages import to_msg
+from biobiped_ros.trajectory_msgs import to_msg
 from biobiped_planning.reference import JointReference
 from biobiped_planning.steps import plan
-from biobiped_planning.trajectory import MotorTrajectory
-from biobiped_sim.config import joint_names, load_plant_config, motor_names
-from biobiped_sim.messages import f64, msg_from_command, stamp, stamp_ns
-from biobiped_sim.motor import IMPEDANCE, VOLTAGE
+from biobiped_model.trajectory import MotorTrajectory
+from biobiped_model.config import joint_names, load_plant_config, motor_names
+from biobiped_ros.messages import f64, msg_from_command, stamp, stamp_ns
+from biobiped_model.motor import IMPEDANCE, VOLTAGE
 from biobiped_sim.plant import Plant
 
 MS = 1_000_000
@@ -49,11 +50,11 @@ class Rig:
     def __init__(self, ros, config):
         self.node = ros.node("scripted_rig")
         self.clock = self.node.create_publisher(Clock, "/clock", 10)
-        self.joints = self.node.create_publisher(JointState, "/joint_states", STATE_QOS)
-        self.motors = self.node.create_publisher(MotorStates, "/biobiped/motor_states", STATE_QOS)
-        self.trajectory = self.node.create_publisher(MotorTrajectoryMsg, "/biobiped/trajectory", TRAJECTORY_QOS)
+        self.joints = self.node.create_publisher(JointState, "/joint_states", qos.STATE_IN)
+        self.motors = self.node.create_publisher(MotorStates, "/biobiped/motor_states", qos.STATE_IN)
+        self.trajectory = self.node.create_publisher(MotorTrajectoryMsg, "/biobiped/trajectory", qos.TRAJECTORY)
         self.commands = []
-        self.node.create_subscription(MotorCommands, "/biobiped/motor_commands", self.commands.append, COMMAND_QOS)
+        self.node.create_subscription(MotorCommands, "/biobiped/motor_commands", self.commands.append, qos.COMMAND_OUT)
         pose = Plant(config).standing["q_flex"]
         self.q, self.theta = pose.q.copy(), pose.theta.copy()
 
@@ -239,9 +240,9 @@ def closed_loop_over_ros(ros, trajectory, periods):
     node = make_controller(ros)
     watcher = ros.node("watcher")
     commands, joints = [], []
-    watcher.create_subscription(MotorCommands, "/biobiped/motor_commands", commands.append, COMMAND_QOS)
-    watcher.create_subscription(JointState, "/joint_states", joints.append, STATE_QOS)
-    traj_pub = watcher.create_publisher(MotorTrajectoryMsg, "/biobiped/trajectory", TRAJECTORY_QOS)
+    watcher.create_subscription(MotorCommands, "/biobiped/motor_commands", commands.append, qos.COMMAND_OUT)
+    watcher.create_subscription(JointState, "/joint_states", joints.append, qos.STATE_IN)
+    traj_pub = watcher.create_publisher(MotorTrajectoryMsg, "/biobiped/trajectory", qos.TRAJECTORY)
     traj_pub.publish(to_msg(trajectory))
     assert node.trigger_configure() == TransitionCallbackReturn.SUCCESS
     ros.spin_until(lambda: node.trajectory is not None, what="the plan")

@@ -1,5 +1,5 @@
 """State messages written straight into their serialization, and commands read straight from it
-(biobiped_sim.messages): both must be exactly what rclpy's own serialization gives."""
+(biobiped_ros.messages): both must be exactly what rclpy's own serialization gives."""
 
 from __future__ import annotations
 
@@ -11,9 +11,9 @@ from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from biobiped_sim.messages import (STATE_TOPICS, CommandDecoder, MessageError, StateMessages, command_from_msg,
+from biobiped_ros.messages import (STATE_TOPICS, CommandDecoder, MessageError, StateMessages, command_from_msg,
                                    msg_from_command)
-from biobiped_sim.motor import MotorCommand
+from biobiped_model.motor import MotorCommand
 
 
 def test_state_messages_carry_the_plant_read_outs(config, plant_factory):

@@ -46,7 +46,7 @@ def test_model_info_reports_a_bad_override_clearly():
 
 
 def test_installed_config_is_the_repository_config():
-    from biobiped_sim.config import default_config_path
+    from biobiped_model.config import default_config_path
 
     repo = pathlib.Path(__file__).resolve().parents[1] / "config" / "biobiped1.yaml"
     assert default_config_path().read_text() == repo.read_text()
@@ -66,7 +66,7 @@ def test_custom_messages_build_and_carry_the_design_fields():
 def test_mode_constants_agree_with_the_plant():
     from biobiped_msgs.msg import MotorCommands
 
-    from biobiped_sim import motor
+    from biobiped_model import motor
 
     assert (motor.VOLTAGE, motor.IMPEDANCE) == (MotorCommands.VOLTAGE, MotorCommands.IMPEDANCE)
 
@@ -77,7 +77,7 @@ def test_environment_keeps_dds_on_loopback():
 
 
 def test_pure_modules_import_without_mujoco():
-    code = ("import sys; import biobiped_sim.actuation, biobiped_sim.motor, biobiped_sim.config; "
+    code = ("import sys; import biobiped_model.actuation, biobiped_model.motor, biobiped_model.config; "
             "assert 'mujoco' not in sys.modules and 'rclpy' not in sys.modules")
     subprocess.run([sys.executable, "-c", code], check=True, timeout=60)
 

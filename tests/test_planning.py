@@ -13,8 +13,8 @@ from biobiped_planning.excitation import excitation
 from biobiped_planning.filtering import FilterError, lowpass
 from biobiped_planning.reference import JointReference, ReferenceError, from_bag, from_csv, from_spec, sinusoid
 from biobiped_planning.steps import PlanningError, bridge_slack, plan, step1, step2
-from biobiped_planning.trajectory import MotorTrajectory, TrajectoryError
-from biobiped_sim.config import joint_names
+from biobiped_model.trajectory import MotorTrajectory, TrajectoryError
+from biobiped_model.config import joint_names
 from biobiped_sim.plant import MotorCommand, Plant
 
 

@@ -10,9 +10,10 @@ from rclpy.parameter import Parameter
 
 from biobiped_planning.config import PlanningConfig
 from biobiped_planning.excitation import excitation
-from biobiped_planning.messages import from_msg
-from biobiped_planning.planning_node import TRAJECTORY_QOS, PlanningNode
-from biobiped_sim.params import ConfigError
+from biobiped_ros.trajectory_msgs import from_msg
+from biobiped_planning.planning_node import PlanningNode
+from biobiped_ros import qos
+from biobiped_model.params import ConfigError
 from biobiped_sim.plant import Plant
 
 
@@ -23,7 +24,7 @@ def test_publishes_the_plan_for_late_subscribers_and_replans(ros, config, tmp_pa
         Parameter("planning.excitation.cycles", value=1), Parameter("reference.output", value=str(output))]))
     listener = ros.node("late_listener")        # created after the plan was published
     got = []
-    listener.create_subscription(MotorTrajectoryMsg, "/biobiped/trajectory", got.append, TRAJECTORY_QOS)
+    listener.create_subscription(MotorTrajectoryMsg, "/biobiped/trajectory", got.append, qos.TRAJECTORY)
     ros.spin_until(lambda: got, what="the transient-local trajectory")
     received = from_msg(got[0])
     # the node's default phase (PlanningConfig, the file's planning_node section says the same)

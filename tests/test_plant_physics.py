@@ -8,10 +8,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from biobiped_sim.actuation import cable_tension
-from biobiped_sim.contact import PaperContact
-from biobiped_sim.geometry import cable_paths
-from biobiped_sim.motor import MotorModel, drive_voltage
+from biobiped_model.actuation import cable_tension
+from biobiped_model.contact import PaperContact
+from biobiped_model.geometry import cable_paths
+from biobiped_model.motor import MotorModel, drive_voltage
 from biobiped_sim.plant import CommandError, MotorCommand, PlantDiverged
 
 

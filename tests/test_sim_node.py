@@ -18,11 +18,12 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool
 
-from biobiped_sim.config import load_plant_config
-from biobiped_sim.messages import msg_from_command, stamp_ns
-from biobiped_sim.params import ConfigError
+from biobiped_model.config import load_plant_config
+from biobiped_ros.messages import msg_from_command, stamp_ns
+from biobiped_model.params import ConfigError
 from biobiped_sim.plant import MotorCommand, Plant
-from biobiped_sim.sim_node import COMMAND_QOS, STATE_QOS, SimNode
+from biobiped_ros import qos
+from biobiped_sim.sim_node import SimNode
 
 PERIOD_NS = 1_000_000
 
@@ -44,8 +45,8 @@ class Recorder:
         self.node = ros.node("recorder")
         self.msgs = {t: [] for t in self.TOPICS}
         for topic, kind in self.TOPICS.items():
-            self.node.create_subscription(kind, topic, lambda m, t=topic: self.msgs[t].append(m), STATE_QOS)
-        self.commands = self.node.create_publisher(MotorCommands, "/biobiped/motor_commands", COMMAND_QOS)
+            self.node.create_subscription(kind, topic, lambda m, t=topic: self.msgs[t].append(m), qos.STATE)
+        self.commands = self.node.create_publisher(MotorCommands, "/biobiped/motor_commands", qos.COMMAND_IN)
 
     def ready(self, ros):
         """Waits until the sim's first state is here and the command link is matched."""
@@ -224,7 +225,7 @@ def run_lockstep(ros, periods: int):
     sim = make_sim(ros)
     node = ros.node("scripted")
     log, sent = [], []
-    pub = node.create_publisher(MotorCommands, "/biobiped/motor_commands", COMMAND_QOS)
+    pub = node.create_publisher(MotorCommands, "/biobiped/motor_commands", qos.COMMAND_IN)
     plant_cfg = load_plant_config()
     pose = Plant(plant_cfg).standing["q_flex"]
     kp = np.array([200.0, 30, 30, 200, 30, 30])
@@ -244,7 +245,7 @@ def run_lockstep(ros, periods: int):
         sent.append(command)
         pub.publish(msg_from_command(command, ns))
 
-    node.create_subscription(JointState, "/joint_states", on_state, STATE_QOS)
+    node.create_subscription(JointState, "/joint_states", on_state, qos.STATE)
     ros.spin_until(lambda: pub.get_subscription_count() > 0, what="the command link")
     ros.spin_until(lambda: len(log) > periods, timeout=60, what=f"{periods} lockstep periods")
     ros.executor.remove_node(sim)
@@ -309,7 +310,7 @@ def test_the_loop_reports_its_rate(ros):
     rec.ready(ros)
     command = hold(sim.plant)
     rec.node.create_subscription(JointState, "/joint_states", lambda m: rec.commands.publish(
-        msg_from_command(command, stamp_ns(m.header.stamp))), STATE_QOS)
+        msg_from_command(command, stamp_ns(m.header.stamp))), qos.STATE)
     ros.spin_until(lambda: (s := rec.status("biobiped_sim: loop")) is not None and s.message.endswith("x real time"),
                    what="a measured loop rate")
     loop = rec.status("biobiped_sim: loop")

@@ -7,6 +7,8 @@
   <maintainer email="biobiped@example.com">BioBiped developers</maintainer>
   <license>Apache-2.0</license>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>biobiped_model</exec_depend>
+  <exec_depend>biobiped_ros</exec_depend>
   <exec_depend>biobiped_msgs</exec_depend>
   <exec_depend>biobiped_sim</exec_depend>
   <exec_depend>biobiped_planning</exec_depend>

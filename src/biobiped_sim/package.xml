@@ -7,10 +7,9 @@
   <maintainer email="biobiped@example.com">BioBiped developers</maintainer>
   <license>Apache-2.0</license>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>biobiped_model</exec_depend>
+  <exec_depend>biobiped_ros</exec_depend>
   <exec_depend>biobiped_msgs</exec_depend>
-  <exec_depend>sensor_msgs</exec_depend>
-  <exec_depend>nav_msgs</exec_depend>
-  <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <test_depend>python3-pytest</test_depend>

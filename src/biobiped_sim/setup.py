@@ -11,13 +11,13 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
-        ("share/" + package_name + "/config", ["config/biobiped1.yaml"]),
     ],
     install_requires=["setuptools"],
     zip_safe=True,
     maintainer="BioBiped developers",
     maintainer_email="biobiped@example.com",
-    description="BioBiped1 plant: MuJoCo model with SEAs, tendon springs, DC motors and compliant contact; the simulation node.",
+    description="BioBiped1 plant: the MuJoCo model with SEAs, tendon springs, DC motors and compliant contact "
+                "(built from biobiped_model), the compiled physics step; the simulation node.",
     license="Apache-2.0",
     entry_points={"console_scripts": ["model_info = biobiped_sim.model_info:main", "sim_node = biobiped_sim.sim_node:main"]},
 )

@@ -19,6 +19,8 @@ import pathlib
 import sys
 import time
 
+from biobiped_ros.executables import resolve_executable
+
 
 def repo_root() -> pathlib.Path:
     """The workspace the CLI runs from (where bags/ and runs/ live): $BIOBIPED_ROOT or the cwd."""
@@ -27,22 +29,6 @@ def repo_root() -> pathlib.Path:
 
 def utc_stamp() -> str:
     return datetime.datetime.now(datetime.timezone.utc).strftime("%Y%m%dT%H%M%SZ")
-
-
-def resolve_executable(package: str, executable: str) -> pathlib.Path:
-    """``<prefix of package>/lib/<package>/<executable>``, found as ``ros2 run`` finds it."""
-    from ament_index_python.packages import PackageNotFoundError, get_package_prefix  # noqa: PLC0415
-
-    try:
-        prefix = pathlib.Path(get_package_prefix(package))
-    except PackageNotFoundError:
-        raise SystemExit(f"biobiped run: package {package!r} not found in the ament index") from None
-    path = prefix / "lib" / package / executable
-    if not (path.is_file() and os.access(path, os.X_OK)):
-        found = sorted(p.name for p in (prefix / "lib" / package).glob("*")) if (prefix / "lib" / package).is_dir() else []
-        raise SystemExit(f"biobiped run: no executable {executable!r} in package {package!r}; "
-                         f"found: {', '.join(found) or 'none'}")
-    return path
 
 
 def _loopback() -> None:
@@ -55,7 +41,7 @@ def cmd_record(args) -> int:
 
     from biobiped_bringup.bags import TOPICS  # noqa: PLC0415
     from biobiped_bringup.recorder import Recorder  # noqa: PLC0415
-    from biobiped_sim.ros_params import spin_until, stop_on_signals  # noqa: PLC0415
+    from biobiped_ros.ros_params import spin_until, stop_on_signals  # noqa: PLC0415
 
     _loopback()
     topics = TOPICS
@@ -99,7 +85,7 @@ def cmd_play(args) -> int:
 
     from biobiped_bringup.bags import BagError, bag_info, message_class, play  # noqa: PLC0415
     from biobiped_bringup.recorder import Player, qos_for  # noqa: PLC0415
-    from biobiped_sim.ros_params import stop_on_signals  # noqa: PLC0415
+    from biobiped_ros.ros_params import stop_on_signals  # noqa: PLC0415
 
     _loopback()
     try:

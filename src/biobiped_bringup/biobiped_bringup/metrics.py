@@ -24,7 +24,7 @@ import pathlib
 import numpy as np
 
 from biobiped_bringup.bags import BagError, read_messages
-from biobiped_sim.config import joint_names, motor_names
+from biobiped_model.config import joint_names, motor_names
 
 PAPER_TABLE2 = {
     "sigma_q_deg": {"hip": 0.8252, "knee": 1.7741, "ankle": 3.0559},

@@ -15,17 +15,18 @@ import time
 
 import rclpy
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile
 from std_srvs.srv import Trigger
+
+from biobiped_ros import qos
 
 from biobiped_bringup.bags import TOPICS, TRANSIENT_LOCAL, BagWriter, GapCounter, message_class, rosbags_qos
 
 
 def qos_for(topic: str) -> QoSProfile:
-    """The subscription/publication QoS of a §5 topic: reliable and deep; transient local for the plan."""
-    if topic in TRANSIENT_LOCAL:
-        return QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-    return QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE)
+    """The subscription/publication QoS a recorder or player uses on a stack topic
+    (docs/architecture.md, "Topics"): reliable and deep; transient local for the plan."""
+    return qos.TRAJECTORY if topic in TRANSIENT_LOCAL else qos.RECORDING
 
 
 def leading_stamp(data: bytes) -> int | None:

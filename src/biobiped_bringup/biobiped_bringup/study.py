@@ -25,8 +25,8 @@ import time
 
 import yaml
 
-from biobiped_sim import params
-from biobiped_sim.config import PlantConfig, default_config_path, load_plant_config
+from biobiped_model import params
+from biobiped_model.config import PlantConfig, default_config_path, load_plant_config
 
 from biobiped_bringup.bags import TOPICS, BagError
 
@@ -85,8 +85,8 @@ def run_in_process(plant_config: PlantConfig, trajectory, controller_cfg, period
     from biobiped_bringup.recorder import qos_for  # noqa: PLC0415
     from biobiped_bringup.bags import BagWriter, rosbags_qos  # noqa: PLC0415
     from biobiped_control.controller import Controller  # noqa: PLC0415
-    from biobiped_planning.messages import to_msg  # noqa: PLC0415
-    from biobiped_sim.messages import STATE_TOPICS, StateMessages, msg_from_command  # noqa: PLC0415
+    from biobiped_ros.trajectory_msgs import to_msg  # noqa: PLC0415
+    from biobiped_ros.messages import STATE_TOPICS, StateMessages, msg_from_command  # noqa: PLC0415
     from biobiped_sim.plant import Plant  # noqa: PLC0415
 
     plant = Plant(plant_config)
@@ -167,8 +167,8 @@ def run_over_ros(plant_config: PlantConfig, planning_cfg, controller_cfg, period
     from nav_msgs.msg import Odometry  # noqa: PLC0415
     from std_srvs.srv import SetBool, Trigger  # noqa: PLC0415
 
-    from biobiped_bringup.cli import resolve_executable  # noqa: PLC0415
-    from biobiped_sim.ros_params import spin_until  # noqa: PLC0415
+    from biobiped_ros.executables import resolve_executable  # noqa: PLC0415
+    from biobiped_ros.ros_params import spin_until  # noqa: PLC0415
 
     env = dict(os.environ)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"

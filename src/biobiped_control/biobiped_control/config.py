@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from biobiped_sim.params import param
+from biobiped_model.params import param
 
 
 @dataclasses.dataclass(frozen=True)

@@ -11,9 +11,9 @@ import math
 
 import numpy as np
 
-from biobiped_planning.trajectory import MotorTrajectory
-from biobiped_sim.config import PlantConfig, joint_names, motor_names
-from biobiped_sim.motor import MotorCommand, MotorModel
+from biobiped_model.trajectory import MotorTrajectory
+from biobiped_model.config import PlantConfig, joint_names, motor_names
+from biobiped_model.motor import MotorCommand, MotorModel
 
 from biobiped_control.config import ControllerConfig
 from biobiped_control.law import check_voltage_mode_stability, control, safe_command, sample

@@ -33,27 +33,21 @@ from biobiped_msgs.msg import MotorTrajectory as MotorTrajectoryMsg
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.duration import Duration
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 
-from biobiped_planning.messages import from_msg
-from biobiped_planning.trajectory import MotorTrajectory
-from biobiped_sim.config import PlantConfig, joint_names, motor_names
-from biobiped_sim.messages import msg_from_command, stamp, stamp_ns
-from biobiped_sim.motor import MotorCommand
-from biobiped_sim.ros_params import declare_config, spin_until, stop_on_signals
+from biobiped_ros.trajectory_msgs import from_msg
+from biobiped_model.trajectory import MotorTrajectory
+from biobiped_model.config import PlantConfig, joint_names, motor_names
+from biobiped_ros.messages import msg_from_command, stamp, stamp_ns
+from biobiped_model.motor import MotorCommand
+from biobiped_ros import qos
+from biobiped_ros.ros_params import declare_config, spin_until, stop_on_signals
 
 from biobiped_control.config import ControllerConfig
 from biobiped_control.controller import Controller
 from biobiped_control.law import safe_command
 
-STATE_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-# Deep like the state streams: a reliable writer resends only what its history still holds, and a
-# recorder that falls 100 commands behind (lockstep runs at ~800 periods/s) would lose some.
-COMMAND_QOS = QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE)
-TRAJECTORY_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                            durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def _hold_still() -> MotorTrajectory:
@@ -101,12 +95,12 @@ class ControllerNode(LifecycleNode):
         except ValueError as err:
             self.get_logger().error(f"configure failed: {err}")
             return TransitionCallbackReturn.FAILURE
-        self.command_pub = self.create_publisher(MotorCommands, "/biobiped/motor_commands", COMMAND_QOS)
-        self.diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.command_pub = self.create_publisher(MotorCommands, "/biobiped/motor_commands", qos.COMMAND_OUT)
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", qos.DIAGNOSTICS)
         self._subs = [
-            self.create_subscription(JointState, "/joint_states", self.on_joints, STATE_QOS),
-            self.create_subscription(MotorStates, "/biobiped/motor_states", self.on_motors, STATE_QOS),
-            self.create_subscription(MotorTrajectoryMsg, "/biobiped/trajectory", self.on_trajectory, TRAJECTORY_QOS),
+            self.create_subscription(JointState, "/joint_states", self.on_joints, qos.STATE_IN),
+            self.create_subscription(MotorStates, "/biobiped/motor_states", self.on_motors, qos.STATE_IN),
+            self.create_subscription(MotorTrajectoryMsg, "/biobiped/trajectory", self.on_trajectory, qos.TRAJECTORY),
         ]
         self.get_logger().info(f"configured: {self.cfg.mode}, {self.cfg.output} output, {self.cfg.rate:g} Hz, "
                                f"trigger {self.cfg.trigger}")

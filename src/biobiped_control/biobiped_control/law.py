@@ -22,7 +22,7 @@ from collections.abc import Sequence
 import numpy as np
 from scipy.linalg import expm
 
-from biobiped_sim.motor import IMPEDANCE, VOLTAGE, MotorCommand, MotorModel
+from biobiped_model.motor import IMPEDANCE, VOLTAGE, MotorCommand, MotorModel
 
 
 @dataclasses.dataclass(frozen=True)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from biobiped_sim.params import param
+from biobiped_model.params import param
 
 
 @dataclasses.dataclass(frozen=True)

@@ -19,7 +19,7 @@ import numpy as np
 
 from biobiped_sim.plant import Plant
 
-from biobiped_planning.trajectory import MotorTrajectory
+from biobiped_model.trajectory import MotorTrajectory
 
 
 def excitation(plant: Plant, frequency: float, cycles: int, phase: float = -np.pi / 2) -> MotorTrajectory:

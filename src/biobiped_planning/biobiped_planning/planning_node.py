@@ -25,23 +25,21 @@ import time
 from biobiped_msgs.msg import MotorTrajectory as MotorTrajectoryMsg
 from biobiped_msgs.srv import Replan
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from biobiped_sim import params
-from biobiped_sim.config import PlantConfig
-from biobiped_sim.params import ConfigError, param
+from biobiped_model import params
+from biobiped_model.config import PlantConfig
+from biobiped_model.params import ConfigError, param
 from biobiped_sim.plant import Plant
-from biobiped_sim.ros_params import declare_config, run_node
+from biobiped_ros import qos
+from biobiped_ros.ros_params import declare_config, run_node
 
 from biobiped_planning.config import PlanningConfig
 from biobiped_planning.excitation import excitation
-from biobiped_planning.messages import to_msg
+from biobiped_ros.trajectory_msgs import to_msg
 from biobiped_planning.reference import from_bag, from_csv, sinusoid
 from biobiped_planning.steps import plan
-from biobiped_planning.trajectory import MotorTrajectory
+from biobiped_model.trajectory import MotorTrajectory
 
-TRAJECTORY_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                            durability=DurabilityPolicy.TRANSIENT_LOCAL)
 SOURCES = ("excitation", "sinusoid", "csv", "bag", "file")
 
 
@@ -81,7 +79,7 @@ class PlanningNode(Node):
         self.reference: ReferenceSettings = declare_config(self, ReferenceSettings, prefix="reference.")
         self.planning: PlanningConfig = declare_config(self, PlanningConfig, prefix="planning.")
         self.plant_config: PlantConfig = declare_config(self, PlantConfig)
-        self.publisher = self.create_publisher(MotorTrajectoryMsg, "/biobiped/trajectory", TRAJECTORY_QOS)
+        self.publisher = self.create_publisher(MotorTrajectoryMsg, "/biobiped/trajectory", qos.TRAJECTORY)
         self.create_service(Replan, "~/replan", self.on_replan)
         self.trajectory: MotorTrajectory | None = None
         self.replan(self.reference.source, self.reference.path, self.plant_config, self.planning)

@@ -15,7 +15,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from biobiped_sim.config import joint_names
+from biobiped_model.config import joint_names
 
 
 class ReferenceError(ValueError):

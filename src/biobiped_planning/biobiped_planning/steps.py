@@ -6,7 +6,7 @@ physics step. Its states and torques are q_hat(t) and tau_hat_e,J(t): what the e
 has to produce for the motion, ground contact included.
 
 Step 2 — analytic inverse of the elastic actuation. q_hat and tau_hat are filtered (zero phase);
-the motor angles follow from eqs. 5-8 (:meth:`biobiped_sim.actuation.Actuation.inverse`, the code
+the motor angles follow from eqs. 5-8 (:meth:`biobiped_model.actuation.Actuation.inverse`, the code
 the simulator's forces come from); theta_d is filtered again and differentiated; the transmission
 torques tau_e,M (eq. 11) and eq. 4 give tau_m,d, and the motor model the feedforward voltage and
 current. Spans where a u-SEA would have to push, or the voltage would exceed the supply, are
@@ -25,15 +25,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from biobiped_sim.actuation import Actuation
-from biobiped_sim.config import PlantConfig, joint_names, motor_names
-from biobiped_sim.motor import MotorModel
+from biobiped_model.actuation import Actuation
+from biobiped_model.config import PlantConfig, joint_names, motor_names
+from biobiped_model.motor import MotorModel
 from biobiped_sim.plant import Plant
 
 from biobiped_planning.config import PlanningConfig
 from biobiped_planning.filtering import derivative, lowpass
 from biobiped_planning.reference import JointReference, ReferenceError, resample
-from biobiped_planning.trajectory import MotorTrajectory, Violation
+from biobiped_model.trajectory import MotorTrajectory, Violation
 
 
 class PlanningError(ValueError):

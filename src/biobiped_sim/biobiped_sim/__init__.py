@@ -1,6 +1,4 @@
-"""BioBiped1 plant: configuration, geometry, actuation and motor models (pure), the MuJoCo model
-and stepping API (:mod:`biobiped_sim.plant`), and the simulation node.
-
-Importing this package imports neither MuJoCo nor rclpy; the pure modules (``config``, ``params``,
-``geometry``, ``actuation``, ``motor``, ``contact``) are usable on the robot's computer too.
+"""The simulated BioBiped1: the MuJoCo model built from :mod:`biobiped_model` (``mjcf``, ``model``,
+``statics``), the compiled physics step (``kernel``), the stepping API (``plant``), and the
+simulation node (``sim_node`` with its ROS-free core ``sim_core``; ``model_info``).
 """

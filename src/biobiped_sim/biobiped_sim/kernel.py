@@ -1,7 +1,7 @@
 """The plant's physics step, compiled (numba).
 
 One physics step is ``mj_step1`` (kinematics and velocities at the current state), the forces of
-the u-SEA cables and of the paper's contact law (:mod:`biobiped_sim.laws`) evaluated on that state
+the u-SEA cables and of the paper's contact law (:mod:`biobiped_model.laws`) evaluated on that state
 and applied as generalized forces, then ``mj_step2`` (drives, acceleration, integration), and the
 drives' energy counters. :class:`biobiped_sim.plant.Plant` keeps the arrays and calls
 :func:`advance`.
@@ -22,7 +22,7 @@ import llvmlite.binding
 import mujoco
 import numba
 
-from biobiped_sim.laws import IMPEDANCE, VOLTAGE, armature_current, cable_tension, contact_point, drive_voltage
+from biobiped_model.laws import IMPEDANCE, VOLTAGE, armature_current, cable_tension, contact_point, drive_voltage
 
 _LIBRARY = sorted(glob.glob(os.path.join(os.path.dirname(mujoco.__file__), "libmujoco.so*")))
 if not _LIBRARY:

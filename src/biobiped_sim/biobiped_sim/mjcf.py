@@ -26,8 +26,8 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 
-from biobiped_sim.config import SIDES, PlantConfig
-from biobiped_sim.geometry import USEAS, LegGeometry, cable_paths
+from biobiped_model.config import SIDES, PlantConfig
+from biobiped_model.geometry import USEAS, LegGeometry, cable_paths
 
 #: Rotor bodies are tiny point masses; their inertia about the motor axis is the reflected inertia.
 ROTOR_MASS = 1e-3

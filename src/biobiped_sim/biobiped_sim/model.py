@@ -12,9 +12,9 @@ import dataclasses
 import mujoco
 import numpy as np
 
-from biobiped_sim.actuation import structure_names
-from biobiped_sim.config import CONTACT_POINTS, SIDES, PlantConfig, joint_names, motor_names
-from biobiped_sim.geometry import USEAS, cable_paths
+from biobiped_model.actuation import structure_names
+from biobiped_model.config import CONTACT_POINTS, SIDES, PlantConfig, joint_names, motor_names
+from biobiped_model.geometry import USEAS, cable_paths
 from biobiped_sim.mjcf import build_xml
 
 

@@ -15,9 +15,9 @@ import sys
 
 import numpy as np
 
-from biobiped_sim.config import load_plant_config
-from biobiped_sim.geometry import cable_paths
-from biobiped_sim.params import ConfigError
+from biobiped_model.config import load_plant_config
+from biobiped_model.geometry import cable_paths
+from biobiped_model.params import ConfigError
 
 
 def main(argv: list[str] | None = None) -> int:

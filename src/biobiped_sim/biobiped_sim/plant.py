@@ -31,12 +31,12 @@ import mujoco
 import numpy as np
 
 from biobiped_sim import kernel
-from biobiped_sim.actuation import Actuation
-from biobiped_sim.config import PlantConfig
-from biobiped_sim.contact import PaperContact
-from biobiped_sim.geometry import cable_paths
+from biobiped_model.actuation import Actuation
+from biobiped_model.config import PlantConfig
+from biobiped_model.contact import PaperContact
+from biobiped_model.geometry import cable_paths
 from biobiped_sim.model import ModelIndex, compile_model
-from biobiped_sim.motor import IMPEDANCE, VOLTAGE, MotorCommand, MotorModel, drive_voltage  # noqa: F401
+from biobiped_model.motor import IMPEDANCE, VOLTAGE, MotorCommand, MotorModel, drive_voltage  # noqa: F401
 from biobiped_sim.statics import StandingPose
 
 

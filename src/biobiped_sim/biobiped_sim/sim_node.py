@@ -37,21 +37,15 @@ from biobiped_msgs.srv import ResetToKeyframe
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_srvs.srv import SetBool
 
-from biobiped_sim.config import PlantConfig
-from biobiped_sim.messages import STATE_TOPICS, CommandDecoder, MessageError, StateMessages, stamp
-from biobiped_sim.params import ConfigError, param
+from biobiped_model.config import PlantConfig
+from biobiped_ros.messages import STATE_TOPICS, CommandDecoder, MessageError, StateMessages, stamp
+from biobiped_model.params import ConfigError, param
 from biobiped_sim.plant import CommandError, MotorCommand, Plant, PlantDiverged
-from biobiped_sim.ros_params import declare_config, run_node
+from biobiped_ros import qos
+from biobiped_ros.ros_params import declare_config, run_node
 
-# Deep: reliable KEEP_LAST drops what a slow reader has not acknowledged once the depth is used up,
-# and a recorder writing a bag can fall a few hundred periods behind for a moment.
-STATE_QOS = QoSProfile(depth=2000, reliability=ReliabilityPolicy.RELIABLE)
-COMMAND_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-CLOCK_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)   # deep for recorders
-DIAGNOSTICS_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 REALTIME_BEHIND = 0.9     # realtime: a real-time factor below this over a diagnostics period is WARN
 
 
@@ -87,13 +81,13 @@ class SimNode(Node):
         # lockstep period than their publishing (bench/lockstep.py, 3 runs each: ratio medians
         # 0.58-0.72 with them, 0.72-0.76 without).
         self.state_publishers = tuple(
-            (name, self.create_publisher(kind, topic, CLOCK_QOS if name == "clock" else STATE_QOS,
+            (name, self.create_publisher(kind, topic, qos.CLOCK if name == "clock" else qos.STATE,
                                          event_callbacks=PublisherEventCallbacks(use_default_callbacks=False)))
             for name, (topic, kind) in STATE_TOPICS.items())
-        self.pub_diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
+        self.pub_diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", qos.DIAGNOSTICS)
         # raw: the serialized bytes, decoded straight into a plant command
         self.decode_command = CommandDecoder()
-        self.create_subscription(MotorCommands, "/biobiped/motor_commands", self.on_command, COMMAND_QOS,
+        self.create_subscription(MotorCommands, "/biobiped/motor_commands", self.on_command, qos.COMMAND_IN,
                                  raw=True)
         self.create_service(ResetToKeyframe, "~/reset", self.on_reset)
         self.create_service(SetBool, "~/set_paused", self.on_set_paused)

@@ -22,10 +22,10 @@ import dataclasses
 import mujoco
 import numpy as np
 
-from biobiped_sim.actuation import Actuation
-from biobiped_sim.config import PlantConfig
-from biobiped_sim.geometry import LegGeometry
-from biobiped_sim.motor import MotorModel
+from biobiped_model.actuation import Actuation
+from biobiped_model.config import PlantConfig
+from biobiped_model.geometry import LegGeometry
+from biobiped_model.motor import MotorModel
 
 
 class PostureError(ValueError):

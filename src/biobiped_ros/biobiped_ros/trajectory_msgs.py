@@ -6,9 +6,9 @@ import numpy as np
 from biobiped_msgs.msg import MotorTrajectory as MotorTrajectoryMsg
 from builtin_interfaces.msg import Duration
 
-from biobiped_sim.messages import f64
+from biobiped_ros.messages import f64
 
-from biobiped_planning.trajectory import ARRAYS, MotorTrajectory, TrajectoryError
+from biobiped_model.trajectory import ARRAYS, MotorTrajectory, TrajectoryError
 
 
 def to_msg(trajectory: MotorTrajectory) -> MotorTrajectoryMsg:

@@ -3,10 +3,10 @@
 - :func:`cable_tension`, a ufunc: the tension-only linear spring cable (the planner's inverse uses
   it on arrays, the plant's compiled step on scalars);
 - :func:`contact_point`: the paper's contact law at one point (documented in
-  :mod:`biobiped_sim.contact`), with its stick-slip state in and out;
+  :mod:`biobiped_model.contact`), with its stick-slip state in and out;
 - :func:`drive_voltage` and :func:`armature_current`, ufuncs: the drive law a motor command asks
   for, saturated at the supply, and the armature's quasi-static electrics
-  (:mod:`biobiped_sim.motor` documents both; the plant's read-outs and messages use them).
+  (:mod:`biobiped_model.motor` documents both; the plant's read-outs and messages use them).
 
 No MuJoCo or rclpy import: the planner and the controller use these on their own. Compiled
 functions are cached next to this file (numba's ``cache=True``).
@@ -36,7 +36,7 @@ def cable_tension(length, rest_length, stiffness, winding):
 
 @numba.njit(cache=True)
 def contact_point(params, x, z, x_dot, z_dot, anchor, sticking, in_contact, slip_velocity):
-    """The paper's contact law at one point against z = 0 (see :mod:`biobiped_sim.contact`).
+    """The paper's contact law at one point against z = 0 (see :mod:`biobiped_model.contact`).
 
     Args:
         params: k_c, lambda_c, k_fs, d_fs, mu_fs, mu_fk, v_stic.

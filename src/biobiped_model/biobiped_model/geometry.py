@@ -1,7 +1,7 @@
 """Planar leg geometry of BioBiped1: segment frames, contact points, tendon attachment points.
 
 One source of geometry for the whole stack: the MJCF builder places its bodies and sites from
-these functions, and the analytic actuation model (:mod:`biobiped_sim.actuation`) evaluates the
+these functions, and the analytic actuation model (:mod:`biobiped_model.actuation`) evaluates the
 same points as functions of the joint angles. A test checks that MuJoCo's kinematics of the built
 model and these functions agree.
 
@@ -18,7 +18,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from biobiped_sim.config import BI_STRUCTURES, MONO_STRUCTURES, PlantConfig
+from biobiped_model.config import BI_STRUCTURES, MONO_STRUCTURES, PlantConfig
 
 #: Leg segments from the trunk down; segment i+1 hangs from joint i (0 hip, 1 knee, 2 ankle).
 SEGMENTS = ("trunk", "thigh", "shank", "foot")

@@ -12,7 +12,7 @@ import pathlib
 
 import numpy as np
 
-from biobiped_sim.config import joint_names, motor_names
+from biobiped_model.config import joint_names, motor_names
 
 ARRAYS = ("time", "position", "velocity", "acceleration", "torque", "feedforward_voltage",
           "feedforward_current", "joint_position", "joint_torque")

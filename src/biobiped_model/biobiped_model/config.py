@@ -12,8 +12,8 @@ import math
 import pathlib
 from collections.abc import Iterable
 
-from biobiped_sim import params
-from biobiped_sim.params import param
+from biobiped_model import params
+from biobiped_model.params import param
 
 SIDES = ("left", "right")
 JOINT_TYPES = ("hip", "knee", "ankle")
@@ -297,7 +297,7 @@ def default_config_path() -> pathlib.Path:
     try:
         from ament_index_python.packages import get_package_share_directory  # noqa: PLC0415
 
-        share = pathlib.Path(get_package_share_directory("biobiped_sim")) / "config" / "biobiped1.yaml"
+        share = pathlib.Path(get_package_share_directory("biobiped_model")) / "config" / "biobiped1.yaml"
         if share.exists():
             return share
     except Exception:  # noqa: BLE001  (no ament index: running from the source tree)

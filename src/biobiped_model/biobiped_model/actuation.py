@@ -18,7 +18,7 @@ tau_m = I theta_ddot + D theta_dot + tau_e,M. The paper's eq. 11 writes -r_M ||F
 theta is counted the other way round; magnitudes are identical.
 
 Arrays: a leg's joint angles are (..., 3) in (hip, knee, ankle); both legs are (..., 6) in the
-order of :func:`biobiped_sim.config.joint_names`.
+order of :func:`biobiped_model.config.joint_names`.
 """
 
 from __future__ import annotations
@@ -27,9 +27,9 @@ import dataclasses
 
 import numpy as np
 
-from biobiped_sim import laws
-from biobiped_sim.config import JOINT_TYPES, SIDES, PlantConfig
-from biobiped_sim.geometry import USEAS, CablePath, LegGeometry, cable_paths, path_vector
+from biobiped_model import laws
+from biobiped_model.config import JOINT_TYPES, SIDES, PlantConfig
+from biobiped_model.geometry import USEAS, CablePath, LegGeometry, cable_paths, path_vector
 
 # A u-SEA asked for less tension than minus this [N] would have to push (reported by the inverse).
 PUSH_TOLERANCE = 1e-6
@@ -45,7 +45,7 @@ def cable_tension(length: np.ndarray, rest_length: float, stiffness: float,
         stiffness: k_e [N/m].
         winding: Cable wound up by a motor, r_M theta [m] (0 for a passive structure).
 
-    The law itself is :func:`biobiped_sim.laws.cable_tension`, the one the compiled physics step
+    The law itself is :func:`biobiped_model.laws.cable_tension`, the one the compiled physics step
     applies.
     """
     return laws.cable_tension(np.asarray(length, float), rest_length, stiffness, winding)

@@ -1,15 +1,17 @@
-"""Plant read-outs to ROS messages and MotorCommands messages to and from commands.
+"""The stack's message codecs: state read-outs to serialized ROS messages (the CDR fast path),
+MotorCommands to and from commands, stamps.
 
-No MuJoCo import: the controller (which runs on the robot) uses the command conversions too.
+No MuJoCo import: the controller (which runs on the robot) uses the command conversions too, and
+:class:`StateMessages` works on anything that offers the plant's read-out (:class:`ReadoutSource`).
 
-The message layouts are DESIGN.md §5: per-item arrays indexed like ``name[]``. Numbers are SI,
-angles in radians; stamps are sim time.
+The message layouts are in ``docs/architecture.md`` ("Topics"): per-item arrays indexed like
+``name[]``. Numbers are SI, angles in radians; stamps are sim time (or the robot's clock).
 """
 
 from __future__ import annotations
 
 import array
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 from biobiped_msgs.msg import FootContacts, MotorCommands, MotorStates, TendonStates
@@ -19,13 +21,27 @@ from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from biobiped_sim.motor import MotorCommand
+from biobiped_model.motor import MotorCommand
 
-if TYPE_CHECKING:
-    from biobiped_sim.plant import Plant
+
+class _Names(Protocol):
+    joint_names: tuple[str, ...]
+    motor_names: tuple[str, ...]
+    structure_names: tuple[str, ...]
+
+
+class ReadoutSource(Protocol):
+    """What :class:`StateMessages` reads: names, and one array of every read-out with its layout
+    (``biobiped_sim.plant.Plant`` is one; a hardware driver would be another)."""
+
+    index: _Names
+
+    def readout_layout(self) -> dict[str, slice]: ...
+
+    def readout(self, out: np.ndarray | None = None) -> np.ndarray: ...
 
 FOOT_NAMES = ("left_foot", "right_foot")
-# The state messages (DESIGN.md §5), in publishing order: what a controller acts on first.
+# The state messages (docs/architecture.md, "Topics"), in publishing order: what a controller acts on first.
 STATE_TOPICS = {"motor_states": ("/biobiped/motor_states", MotorStates),
                 "joint_states": ("/joint_states", JointState),
                 "clock": ("/clock", Clock),
@@ -126,7 +142,7 @@ class StateMessages:
     Each message is a :class:`CdrTemplate`; all six sit in one buffer, and :meth:`serialize` fills
     their numbers from one :meth:`Plant.readout` with a few array operations."""
 
-    def __init__(self, plant: Plant):
+    def __init__(self, plant: ReadoutSource):
         idx = plant.index
         self.plant = plant
         n_joint, n_motor, n_tendon = len(idx.joint_names), len(idx.motor_names), len(idx.structure_names)

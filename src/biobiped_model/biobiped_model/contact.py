@@ -23,8 +23,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from biobiped_sim.config import Contact
-from biobiped_sim.laws import contact_point
+from biobiped_model.config import Contact
+from biobiped_model.laws import contact_point
 
 
 class PaperContact:
@@ -45,7 +45,7 @@ class PaperContact:
         """Ground reaction force on each point, shape (n, 3), world frame [N], and the contact
         state after this step (pass it to :meth:`commit` when the step is taken).
 
-        The law is :func:`biobiped_sim.laws.contact_point`, the one the plant's compiled step
+        The law is :func:`biobiped_model.laws.contact_point`, the one the plant's compiled step
         applies.
 
         Args:

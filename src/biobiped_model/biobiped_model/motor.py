@@ -20,8 +20,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from biobiped_sim.config import Motor
-from biobiped_sim.laws import IMPEDANCE, VOLTAGE, armature_current, drive_voltage
+from biobiped_model.config import Motor
+from biobiped_model.laws import IMPEDANCE, VOLTAGE, armature_current, drive_voltage
 
 __all__ = ["IMPEDANCE", "MODES", "VOLTAGE", "MotorCommand", "MotorModel", "drive_voltage"]
 MODES = {"VOLTAGE": VOLTAGE, "IMPEDANCE": IMPEDANCE}
@@ -29,7 +29,7 @@ MODES = {"VOLTAGE": VOLTAGE, "IMPEDANCE": IMPEDANCE}
 
 @dataclasses.dataclass(frozen=True)
 class MotorModel:
-    """The motor electrics and mechanics of :class:`~biobiped_sim.config.Motor`, output side."""
+    """The motor electrics and mechanics of :class:`~biobiped_model.config.Motor`, output side."""
 
     motor: Motor
 
