@@ -38,7 +38,7 @@ def record_some_lockstep(ros, path: pathlib.Path, periods: int = 20) -> Recorder
     command = sim.plant.hold_command("q_flex")
     for k in range(periods):
         pub.publish(msg_from_command(command, k * 1_000_000))
-        ros.spin_until(lambda k=k: sim.period_index == k + 1, what=f"period {k + 1}")
+        ros.spin_until(lambda k=k: sim.loop.period_index == k + 1, what=f"period {k + 1}")
     ros.spin_until(lambda: recorder.gaps.last.get("/biobiped/base_odometry") == periods * 1_000_000,
                    what="the last state (odometry goes out last)")
     return recorder

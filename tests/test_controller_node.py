@@ -125,7 +125,26 @@ def test_lifecycle_transitions(ros, config):
     rig.tick(3 * MS)
     ros.spin_for(0.2)
     assert len(rig.commands) == n + 1, "inactive: no commands"
+    topics = ("/biobiped/motor_commands", "/diagnostics", "/joint_states", "/biobiped/motor_states",
+              "/biobiped/trajectory")
+
+    def endpoints():
+        return {t: (len(node.get_publishers_info_by_topic(t)), len(node.get_subscriptions_info_by_topic(t)))
+                for t in topics}
+
+    configured = endpoints()
     assert node.trigger_cleanup() == TransitionCallbackReturn.SUCCESS
+    # cleanup destroys what configure created: the node's own publishers and subscriptions are gone
+    mine = node.get_name()
+    ros.spin_until(lambda: not any(i.node_name == mine for t in topics for i in
+                                   [*node.get_publishers_info_by_topic(t), *node.get_subscriptions_info_by_topic(t)]),
+                   what="the controller's endpoints to go")
+    assert node.command_pub is None and node.diagnostics_pub is None and not node._subs
+    assert endpoints() != configured
+    # and configuring again makes them anew
+    assert node.trigger_configure() == TransitionCallbackReturn.SUCCESS
+    ros.spin_until(lambda: any(i.node_name == mine for i in node.get_publishers_info_by_topic(
+        "/biobiped/motor_commands")), what="the command publisher again")
 
 
 def test_one_command_per_state_stamped_like_it_whatever_the_topic_order(ros, config):
@@ -248,7 +267,7 @@ def closed_loop_over_ros(ros, trajectory, periods):
     ros.spin_until(lambda: node.trajectory is not None, what="the plan")
     assert node.trigger_activate() == TransitionCallbackReturn.SUCCESS
     last = (periods - 1) * MS
-    ros.spin_until(lambda: sim.period_index >= periods and commands and stamp_ns(commands[-1].header.stamp) >= last
+    ros.spin_until(lambda: sim.loop.period_index >= periods and commands and stamp_ns(commands[-1].header.stamp) >= last
                    and joints and stamp_ns(joints[-1].header.stamp) >= last, timeout=120,
                    what=f"{periods} lockstep periods")
     node.trigger_deactivate()

@@ -117,7 +117,7 @@ def test_lockstep_advances_one_period_per_command_and_never_without(ros):
     rec.commands.publish(msg_from_command(command, 2 * PERIOD_NS))
     ros.spin_for(0.2)
     assert max(rec.joint_stamps()) == 5 * PERIOD_NS
-    assert sim.stale == 1
+    assert sim.loop.stale == 1
 
 
 @pytest.mark.parametrize("breakage", ["nan", "length", "name", "mode", "corrupt"])
@@ -141,7 +141,7 @@ def test_malformed_commands_are_rejected_and_the_node_lives_on(ros, breakage):
     rec.commands.publish(bad)
     ros.spin_until(lambda: (s := rec.status("biobiped_sim: commands")) is not None and s.level == DiagnosticStatus.WARN,
                    what="a WARN diagnostics entry for the rejected command")
-    assert sim.rejected == 1
+    assert sim.loop.rejected == 1
     assert max(rec.joint_stamps()) == 0, "a rejected command must not advance the sim"
     rec.commands.publish(good)
     ros.spin_until(lambda: max(rec.joint_stamps()) == PERIOD_NS, what="the valid command to be executed")
@@ -160,21 +160,21 @@ def test_realtime_watchdog_zeroes_the_drives_within_the_timeout_and_recovers(ros
             rec.commands.publish(msg_from_command(command, 0))
 
     commander.create_timer(0.004, send)
-    ros.spin_until(lambda: not sim.tripped and len(rec.msgs["/joint_states"]) > 200, what="commanded running")
+    ros.spin_until(lambda: not sim.loop.watchdog.tripped and len(rec.msgs["/joint_states"]) > 200, what="commanded running")
     assert np.all(np.abs(rec.last("/biobiped/motor_states").voltage) > 0.01)
     sending["on"] = False
-    ros.spin_until(lambda: sim.tripped, timeout=5, what="the watchdog to trip")
+    ros.spin_until(lambda: sim.loop.watchdog.tripped, timeout=5, what="the watchdog to trip")
     ros.spin_until(lambda: (s := rec.status("biobiped_sim: drives")) is not None and s.level == DiagnosticStatus.ERROR,
                    what="diagnostics ERROR")
     values = {kv.key: kv.value for kv in rec.status("biobiped_sim: drives").values}
     periods = (float(values["last_trip_sim_time"]) - float(values["last_command_sim_time"])) / 1e-3
     assert periods <= timeout / 1e-3 + 2, "tripped later than one period after the timeout"
-    trip_ns = sim.trip_ns
+    trip_ns = sim.loop.watchdog.trip_ns
     ros.spin_until(lambda: max(rec.joint_stamps()) > trip_ns, what="a state after the trip")
     after = [m for m in rec.msgs["/biobiped/motor_states"] if stamp_ns(m.header.stamp) > trip_ns]
     assert all(np.all(np.asarray(m.voltage) == 0.0) for m in after)
     sending["on"] = True
-    ros.spin_until(lambda: not sim.tripped, what="recovery")
+    ros.spin_until(lambda: not sim.loop.watchdog.tripped, what="recovery")
     ros.spin_until(lambda: rec.status("biobiped_sim: drives").level == DiagnosticStatus.OK, what="diagnostics OK again")
     n = len(rec.msgs["/biobiped/motor_states"])
     ros.spin_until(lambda: len(rec.msgs["/biobiped/motor_states"]) > n + 5, what="states after recovery")

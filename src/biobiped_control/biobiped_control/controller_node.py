@@ -46,6 +46,7 @@ from biobiped_ros.ros_params import declare_config, spin_until, stop_on_signals
 
 from biobiped_control.config import ControllerConfig
 from biobiped_control.controller import Controller
+from biobiped_control.core import ControllerStats, StatePairing, Staleness, StateSample
 from biobiped_control.law import safe_command
 
 
@@ -56,6 +57,9 @@ def _hold_still() -> MotorTrajectory:
 
 
 class ControllerNode(LifecycleNode):
+    """The ROS wiring of :class:`Controller` (the law) and :mod:`biobiped_control.core` (pairing,
+    staleness, statistics)."""
+
     def __init__(self, **kwargs):
         super().__init__("controller_node", **kwargs)
         self.names = motor_names()
@@ -71,17 +75,10 @@ class ControllerNode(LifecycleNode):
         self.reset_state()
 
     def reset_state(self) -> None:
-        self.joint_msg = None          # (stamp_ns, q, q_dot)
-        self.motor_msg = None          # (stamp_ns, theta, theta_dot)
-        self.last_commanded = None     # stamp of the last state a command was computed from
-        self.answer_again = False      # that state came again (republished): command it once more
-        self.last_state_ros = None     # ROS time [ns] when the last complete state arrived
+        self.pairing = StatePairing()
+        self.staleness: Staleness | None = None
         self.fault = ""                # why the last command was the safe one ("" = none)
-        self.commands_sent = 0
-        self.safe_sent = 0
-        self.overruns = 0
-        self.compute_ms = []
-        self.command_periods_ms = []
+        self.stats = ControllerStats()
 
     # ----------------------------------------------------------------- lifecycle
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -95,8 +92,9 @@ class ControllerNode(LifecycleNode):
         except ValueError as err:
             self.get_logger().error(f"configure failed: {err}")
             return TransitionCallbackReturn.FAILURE
-        self.command_pub = self.create_publisher(MotorCommands, "/biobiped/motor_commands", qos.COMMAND_OUT)
-        self.diagnostics_pub = self.create_publisher(DiagnosticArray, "/diagnostics", qos.DIAGNOSTICS)
+        # Lifecycle publishers: they carry messages only while the node is active.
+        self.command_pub = self.create_lifecycle_publisher(MotorCommands, "/biobiped/motor_commands", qos.COMMAND_OUT)
+        self.diagnostics_pub = self.create_lifecycle_publisher(DiagnosticArray, "/diagnostics", qos.DIAGNOSTICS)
         self._subs = [
             self.create_subscription(JointState, "/joint_states", self.on_joints, qos.STATE_IN),
             self.create_subscription(MotorStates, "/biobiped/motor_states", self.on_motors, qos.STATE_IN),
@@ -104,7 +102,7 @@ class ControllerNode(LifecycleNode):
         ]
         self.get_logger().info(f"configured: {self.cfg.mode}, {self.cfg.output} output, {self.cfg.rate:g} Hz, "
                                f"trigger {self.cfg.trigger}")
-        return TransitionCallbackReturn.SUCCESS
+        return super().on_configure(state)
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
         if self.trajectory is None:
@@ -115,28 +113,41 @@ class ControllerNode(LifecycleNode):
             self.trajectory, self.next_trajectory = self.next_trajectory, None
         self.reset_state()
         self.controller = Controller(self.cfg, self.plant_config, self.trajectory)
+        self.staleness = Staleness(self.cfg.stale_periods / self.cfg.rate * 1e9, self.get_clock().now().nanoseconds)
+        result = super().on_activate(state)          # enables the lifecycle publishers
         self.active = True
-        self.activated_ros = self.get_clock().now().nanoseconds
-        period = 1.0 / self.cfg.rate
-        self._timers = [self.create_timer(period, self.on_timer)]
-        self._timers.append(self.create_timer(0.1, self.publish_diagnostics))
+        self._timers = [self.create_timer(1.0 / self.cfg.rate, self.on_timer),
+                        self.create_timer(0.1, self.publish_diagnostics)]
         self.get_logger().info(f"active: following a {self.trajectory.kind} trajectory of {self.trajectory.duration:.3f} s")
-        return TransitionCallbackReturn.SUCCESS
+        return result
 
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
         self.stop("deactivated")
-        return TransitionCallbackReturn.SUCCESS
+        return super().on_deactivate(state)
 
     def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
-        for sub in self._subs:
-            self.destroy_subscription(sub)
-        self._subs = []
-        self.trajectory = None
-        return TransitionCallbackReturn.SUCCESS
+        self._destroy_entities()
+        self.trajectory = self.next_trajectory = None
+        self.cfg = None
+        return super().on_cleanup(state)
 
     def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
         self.stop("shutting down")
-        return TransitionCallbackReturn.SUCCESS
+        result = super().on_shutdown(state)
+        self._destroy_entities()
+        return result
+
+    def _destroy_entities(self) -> None:
+        """Destroys what configure created: subscriptions and publishers (and any timers)."""
+        for timer in self._timers:
+            self.destroy_timer(timer)
+        for sub in self._subs:
+            self.destroy_subscription(sub)
+        for pub in (self.command_pub, self.diagnostics_pub):
+            if pub is not None:
+                self.destroy_lifecycle_publisher(pub)
+        self._timers, self._subs = [], []
+        self.command_pub = self.diagnostics_pub = None
 
     def stop(self, why: str) -> None:
         """Stops commanding, with a last safe command."""
@@ -146,8 +157,8 @@ class ControllerNode(LifecycleNode):
             self.destroy_timer(timer)
         self._timers = []
         if self.command_pub is not None and was_active:
-            stamp_of = self.joint_msg[0] if self.joint_msg else 0
-            self.command_pub.publish(msg_from_command(safe_command(self.names), stamp_of))
+            joints = self.pairing.joints
+            self.command_pub.publish(msg_from_command(safe_command(self.names), joints.ns if joints else 0))
             # Before a process exits, make sure the drives got it (reliable QoS: wait for the acks).
             acked = self.command_pub.wait_for_all_acked(Duration(seconds=1.0))
             self.get_logger().info(f"{why}: safe command sent (all drives at 0 V)"
@@ -172,65 +183,54 @@ class ControllerNode(LifecycleNode):
         self.get_logger().info(f"trajectory received: {trajectory.kind}, {trajectory.duration:.3f} s")
 
     @staticmethod
-    def _arrays(msg, names, fields):
+    def _sample(msg, names) -> StateSample:
         index = {n: i for i, n in enumerate(msg.name)}
         try:
             order = [index[n] for n in names]
         except KeyError as err:
             raise ValueError(f"message lacks {err.args[0]!r}") from None
-        return tuple(np.asarray(getattr(msg, f), float)[order] if len(getattr(msg, f)) == len(msg.name)
-                     else np.full(len(names), np.nan) for f in fields)
+        position, velocity = (np.asarray(getattr(msg, f), float)[order] if len(getattr(msg, f)) == len(msg.name)
+                              else np.full(len(names), np.nan) for f in ("position", "velocity"))
+        return StateSample(stamp_ns(msg.header.stamp), position, velocity)
 
     def on_joints(self, msg: JointState) -> None:
-        if stamp_ns(msg.header.stamp) == self.last_commanded:
-            # The lockstep sim republishes a state it has waited on (its command was lost, or it is
-            # paused): answer it again, the same command for the same state.
-            self.answer_again = True
-        self._on_state(msg, "/joint_states", self.joints, "joint_msg")
+        self._on_state(msg, "/joint_states", self.joints, self.pairing.offer_joints)
 
     def on_motors(self, msg: MotorStates) -> None:
-        self._on_state(msg, "/biobiped/motor_states", self.names, "motor_msg")
+        self._on_state(msg, "/biobiped/motor_states", self.names, self.pairing.offer_motors)
 
-    def _on_state(self, msg, topic: str, names, slot: str) -> None:
-        """Keeps (stamp, position, velocity) of a state message in ``slot``, then maybe steps."""
+    def _on_state(self, msg, topic: str, names, offer) -> None:
         try:
-            position, velocity = self._arrays(msg, names, ("position", "velocity"))
+            sample = self._sample(msg, names)
         except ValueError as err:
             self.get_logger().error(f"{topic}: {err}", throttle_duration_sec=1.0)
             return
-        setattr(self, slot, (stamp_ns(msg.header.stamp), position, velocity))
-        self.maybe_step()
-
-    def maybe_step(self) -> None:
-        if not (self.active and self.joint_msg and self.motor_msg):
+        offer(sample)
+        if not self.active:
             return
-        ns = self.joint_msg[0]
-        if ns != self.motor_msg[0] or (ns == self.last_commanded and not self.answer_again):
+        ns = self.pairing.ready()
+        if ns is None:
             return
-        self.answer_again = False
-        self.last_state_ros = self.get_clock().now().nanoseconds
+        self.staleness.fresh(self.get_clock().now().nanoseconds)
         if self.cfg.trigger == "state":
             self.step(ns)
 
     def on_timer(self) -> None:
         if not self.active:
             return
-        now = self.get_clock().now().nanoseconds
-        stale_after = self.cfg.stale_periods / self.cfg.rate * 1e9
-        fresh_since = self.last_state_ros if self.last_state_ros is not None else self.activated_ros
-        if now - fresh_since > stale_after:
+        if self.staleness.stale(self.get_clock().now().nanoseconds):
             self.send_safe(f"stale state: no new joint and motor state for {self.cfg.stale_periods} periods")
             return
-        if self.cfg.trigger == "timer" and self.joint_msg and self.motor_msg and \
-                self.joint_msg[0] == self.motor_msg[0]:
-            self.step(self.joint_msg[0])
+        ns = self.pairing.latest()
+        if self.cfg.trigger == "timer" and ns is not None:
+            self.step(ns)
 
     # ----------------------------------------------------------------- the step
     def step(self, ns: int) -> None:
         start = time.perf_counter()
-        _, q, q_dot = self.joint_msg
-        _, theta, theta_dot = self.motor_msg
-        command, fault = self.controller.command(ns, q, q_dot, theta, theta_dot)
+        joints, motors = self.pairing.joints, self.pairing.motors
+        command, fault = self.controller.command(ns, joints.position, joints.velocity, motors.position,
+                                                 motors.velocity)
         if fault:
             self.send_safe(fault, ns)
             return
@@ -240,23 +240,24 @@ class ControllerNode(LifecycleNode):
             self.publish_diagnostics()
         self.publish(command, ns)
         elapsed = time.perf_counter() - start
-        self.compute_ms.append(elapsed * 1e3)
+        self.stats.compute_ms.add(elapsed * 1e3)
         if elapsed > 1.0 / self.cfg.rate:
-            self.overruns += 1
+            self.stats.overruns += 1
 
     def send_safe(self, why: str, ns: int | None = None) -> None:
         if why != self.fault:
             self.get_logger().error(f"safe command: {why}")
             self.fault = why
             self.publish_diagnostics()
-        self.safe_sent += 1
-        self.publish(safe_command(self.names), self.joint_msg[0] if ns is None and self.joint_msg else (ns or 0))
+        self.stats.safe_commands += 1
+        joints = self.pairing.joints
+        self.publish(safe_command(self.names), joints.ns if ns is None and joints else (ns or 0))
 
     def publish(self, command: MotorCommand, ns: int) -> None:
-        if self.last_commanded is not None and ns != self.last_commanded:
-            self.command_periods_ms.append((ns - self.last_commanded) * 1e-6)
-        self.last_commanded = ns
-        self.commands_sent += 1
+        step = self.pairing.commanded(ns)
+        if step is not None:
+            self.stats.command_period_ms.add(step * 1e-6)
+        self.stats.commands += 1
         self.command_pub.publish(msg_from_command(command, ns))
 
     # ----------------------------------------------------------------- diagnostics
@@ -267,15 +268,10 @@ class ControllerNode(LifecycleNode):
         status.level = DiagnosticStatus.ERROR if self.fault else DiagnosticStatus.OK
         status.message = f"safe command: {self.fault}" if self.fault else (
             f"{self.cfg.mode} active" if self.active else "inactive")
-        periods = np.array(self.command_periods_ms[-1000:]) if self.command_periods_ms else np.zeros(1)
-        compute = np.array(self.compute_ms[-1000:]) if self.compute_ms else np.zeros(1)
         t_start = self.controller.t_start if self.active else None
-        progress = 0.0 if t_start is None or self.last_commanded is None else (self.last_commanded - t_start) * 1e-9
-        status.values = [KeyValue(key=k, value=v) for k, v in (
-            ("commands", str(self.commands_sent)), ("safe_commands", str(self.safe_sent)),
-            ("overruns", str(self.overruns)), ("trajectory_time", f"{progress:.3f}"),
-            ("command_period_mean_ms", f"{periods.mean():.4f}"), ("command_period_max_ms", f"{periods.max():.4f}"),
-            ("compute_mean_ms", f"{compute.mean():.4f}"), ("compute_max_ms", f"{compute.max():.4f}"))]
+        last = self.pairing.last_commanded
+        progress = 0.0 if t_start is None or last is None else (last - t_start) * 1e-9
+        status.values = [KeyValue(key=k, value=v) for k, v in self.stats.values(progress)]
         array = DiagnosticArray(status=[status])
         array.header.stamp = stamp(self.get_clock().now().nanoseconds)
         self.diagnostics_pub.publish(array)

@@ -1,0 +1,153 @@
+"""The sim node's core without ROS (biobiped_sim.sim_core): lockstep gate, pause, watchdog, rate,
+diagnostics. A fake clock stands in for the wall clock."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+from biobiped_sim.sim_core import APPLY, ERROR, HOLD, OK, STALE, WARN, RateMeter, SimLoop, Watchdog
+
+MS = 1_000_000
+
+
+class Clock:
+    def __init__(self):
+        self.t = 100.0
+
+    def __call__(self):
+        return self.t
+
+
+def test_the_core_imports_without_rclpy():
+    code = "import sys, biobiped_sim.sim_core; assert 'rclpy' not in sys.modules and 'mujoco' not in sys.modules"
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=60)
+
+
+def test_lockstep_applies_only_the_stamp_it_waits_on_and_holds_it_while_paused():
+    loop = SimLoop("lockstep", MS, 0.02, 100)
+    assert loop.gate(0) == APPLY
+    loop.applied()
+    assert loop.last_command_ns == 0
+    loop.advanced()
+    assert loop.now_ns == MS
+    assert loop.gate(0) == STALE and loop.gate(5 * MS) == STALE and loop.stale == 2   # old and future stamps
+    loop.set_paused(True)
+    assert loop.gate(MS) == HOLD and loop.stale == 2
+    loop.set_paused(False)
+    assert loop.gate(MS) == APPLY
+
+
+def test_realtime_applies_every_command_and_the_watchdog_trips_after_its_timeout():
+    clock = Clock()
+    loop = SimLoop("realtime", MS, 0.02, 100, clock=clock)
+    assert loop.gate(123) == APPLY                               # realtime ignores stamps
+    run, why = loop.tick()
+    assert run and why == "no command yet (timeout 20 ms)" and loop.watchdog.trips == 1
+    assert loop.tick() == (True, "")                            # tripped once, not again every tick
+    assert loop.applied() is True and not loop.watchdog.tripped  # a fresh command re-enables
+    clock.t += 0.019
+    assert loop.tick() == (True, "")
+    clock.t += 0.0015                                           # 20.5 ms since the command
+    run, why = loop.tick()
+    assert why == "last command 20.5 ms ago (timeout 20 ms)" and loop.watchdog.tripped
+    assert loop.watchdog.trip_ns == loop.now_ns
+
+
+def test_free_mode_never_trips():
+    clock = Clock()
+    loop = SimLoop("free", MS, 0.02, 100, clock=clock)
+    clock.t += 10
+    assert loop.tick() == (True, "")
+
+
+def test_a_pause_is_not_the_controllers_silence():
+    clock = Clock()
+    loop = SimLoop("realtime", MS, 0.02, 100, clock=clock)
+    loop.applied()
+    loop.set_paused(True)
+    clock.t += 5.0
+    assert loop.tick() == (False, "")                          # paused: no step, no trip
+    loop.set_paused(False)
+    assert loop.tick() == (True, "")
+
+
+def test_last_command_time_follows_the_periods_run_under_a_command():
+    clock = Clock()
+    loop = SimLoop("realtime", MS, 0.02, 100, clock=clock)
+    loop.applied()
+    loop.tick()
+    loop.advanced()
+    assert loop.last_command_ns == MS
+    clock.t += 1.0
+    loop.tick()                                                # trips
+    loop.advanced()
+    assert loop.last_command_ns == MS                          # drives at 0 V: not a commanded period
+
+
+def test_rate_meter_measures_periods_per_wall_second():
+    clock = Clock()
+    meter = RateMeter(MS, clock)
+    clock.t += 0.5
+    meter.measure(1000)
+    assert meter.rate == pytest.approx(2000.0) and meter.factor == pytest.approx(2.0)
+    meter.restart(5000)
+    clock.t += 2.0
+    meter.measure(6000)
+    assert meter.rate == pytest.approx(500.0) and meter.factor == pytest.approx(0.5)
+    meter.measure(6000)                                        # no time, no periods: keeps the last figure
+    assert meter.rate == pytest.approx(500.0)
+
+
+def test_diagnostics_are_due_every_n_periods_and_measure_the_rate_then():
+    clock = Clock()
+    loop = SimLoop("lockstep", MS, 0.02, 3, clock=clock)
+    clock.t += 0.003
+    due = [loop.advanced() for _ in range(6)]
+    assert due == [False, False, True, False, False, True]
+    assert loop.rate.factor is not None
+
+
+def test_statuses_report_the_drives_commands_tendons_and_loop():
+    clock = Clock()
+    loop = SimLoop("realtime", MS, 0.02, 10, clock=clock)
+    drives, commands, tendons, rate = loop.statuses(["left_vas"])
+    assert drives.level == OK and drives.message == "drives enabled"
+    assert commands.level == OK and tendons.message == "slack: left_vas" and rate.message == "not measured yet"
+    loop.reject("motor 'x': unknown")
+    loop.tick()
+    drives, commands, _, _ = loop.statuses([])
+    assert drives.level == ERROR and "watchdog" in drives.message
+    assert dict(drives.values)["watchdog_trips"] == "1"
+    assert commands.level == WARN and commands.message == "1 rejected; last: motor 'x': unknown"
+    loop.diverged = "non-finite state"
+    assert loop.statuses([])[0].message == "plant diverged: non-finite state"
+
+
+def test_the_loop_status_warns_only_in_realtime_when_behind():
+    clock = Clock()
+    for mode, level in (("realtime", WARN), ("free", OK), ("lockstep", OK)):
+        loop = SimLoop(mode, MS, 0.02, 10, clock=clock)
+        clock.t += 0.1                                          # 10 periods in 0.1 s: 0.1x real time
+        for _ in range(10):
+            loop.advanced()
+        status = loop.loop_status()
+        assert status.level == level, mode
+        assert dict(status.values)["real_time_factor"] == "0.100"
+
+
+def test_watchdog_alone():
+    clock = Clock()
+    dog = Watchdog(0.5, clock)
+    dog.feed()
+    clock.t += 0.5
+    assert dog.check(0) == ""                                   # at the timeout: not yet
+    clock.t += 0.01
+    assert dog.check(7) != "" and dog.trip_ns == 7
+
+
+def test_unknown_mode_is_refused():
+    with pytest.raises(ValueError, match="valid: lockstep, realtime, free"):
+        SimLoop("fast", MS, 0.02, 1)
