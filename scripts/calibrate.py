@@ -24,6 +24,8 @@ import multiprocessing
 
 import numpy as np
 
+from biobiped_bringup.closed_loop import run_closed_loop
+from biobiped_bringup.metrics import run_metrics, table2
 from biobiped_control.config import ControllerConfig
 from biobiped_control.controller import Controller
 from biobiped_planning.config import PlanningConfig
@@ -61,29 +63,11 @@ def overrides_of(x) -> list[str]:
                   f"robot.foot.mass={foot:.6g}", f"structures.attachment_levers={levers}"]
 
 
-def closed_loop(plant: Plant, controller: Controller, periods: int):
-    """q, tau_e,J, hip height, left-foot contact and theta per period (k = 0..periods), as the bags
-    have them."""
-    n = periods + 1
-    q, tau, theta = np.zeros((n, 6)), np.zeros((n, 6)), np.zeros((n, 6))
-    height, contact = np.zeros(n), np.zeros(n, dtype=bool)
-    for k in range(n):
-        q[k], tau[k], theta[k] = plant.joint_positions(), plant.elastic_joint_torques(), plant.motor_positions()
-        height[k], contact[k] = plant.base_height(), plant.foot_forces()[0][0]
-        if k < periods:
-            command, _ = controller.command(k * 1_000_000, q[k], plant.joint_velocities(), plant.motor_positions(),
-                                            plant.motor_velocities())
-            plant.set_command(command)
-            plant.advance()
-    return q, tau, height, contact, theta
-
-
 def evaluate(sets: list[str]) -> dict:
     plant_sets = [s for s in sets if not s.startswith("planning.")]
     planning = override(PlanningConfig(), [s[len("planning."):] for s in sets if s.startswith("planning.")])
     config = load_plant_config(None, plant_sets)
     periods = int(round(CYCLES / FREQUENCY / config.simulation.control_period))
-    per_cycle = periods // CYCLES
     runs = {}
     for mode in ("pd", "feedforward_pd"):
         plant = Plant(config)
@@ -92,17 +76,17 @@ def evaluate(sets: list[str]) -> dict:
             trajectory = excitation(plant, FREQUENCY, CYCLES, planning.excitation.phase)
         else:
             t = np.arange(periods + 1) * config.simulation.control_period
-            trajectory = step2(JointReference(t, runs["pd"][0], runs["pd"][1], "open loop"), config, planning)
+            trajectory = step2(JointReference(t, runs["pd"].q, runs["pd"].effort, "open loop"), config, planning)
         controller = Controller(dataclasses.replace(ControllerConfig(), mode=mode), config, trajectory)
-        runs[mode] = (*closed_loop(plant, controller, periods), plant.electrical_energy)
-    q, _, height, contact, _, energy = runs["pd"]
-    cycles = [slice(c * per_cycle, (c + 1) * per_cycle) for c in range(1, CYCLES)]
-    duty = np.array([contact[s].mean() for s in cycles])
-    hop = np.array([np.ptp(height[s]) for s in cycles])
-    sigma = np.degrees(np.std(runs["feedforward_pd"][0][per_cycle:, :3] - q[per_cycle:, :3], axis=0))
-    return {"duty_factor": float(duty.mean()), "hop_height_m": float(hop.mean()),
-            "spread": float(duty.std() + hop.std()), "sigma_q_deg": sigma.round(4).tolist(),
-            "energy_ratio": float(runs["feedforward_pd"][-1] / energy)}
+        runs[mode] = run_closed_loop(plant, controller, periods)
+    # the study's metrics (biobiped_bringup.metrics), on the runs' arrays instead of their bags
+    open_loop = run_metrics(runs["pd"], FREQUENCY, CYCLES)
+    model_based = run_metrics(runs["feedforward_pd"], FREQUENCY, CYCLES)
+    sigma = table2(runs["pd"], runs["feedforward_pd"], FREQUENCY)["sigma_q_deg"]
+    spread = np.std(open_loop["duty_factor_per_cycle"]) + np.std(open_loop["hop_height_per_cycle_m"])
+    return {"duty_factor": open_loop["duty_factor"], "hop_height_m": open_loop["hop_height_m"],
+            "spread": float(spread), "sigma_q_deg": [round(sigma[j], 4) for j in ("hip", "knee", "ankle")],
+            "energy_ratio": model_based["electrical_energy_J"] / open_loop["electrical_energy_J"]}
 
 
 def cost(r: dict) -> float:

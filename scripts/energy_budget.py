@@ -19,6 +19,7 @@ import dataclasses
 
 import numpy as np
 
+from biobiped_bringup.closed_loop import run_closed_loop
 from biobiped_control.config import ControllerConfig
 from biobiped_control.controller import Controller
 from biobiped_planning.config import PlanningConfig
@@ -31,7 +32,7 @@ from biobiped_model.motor import MotorModel
 from biobiped_model.params import override
 from biobiped_sim.plant import Plant
 
-from calibrate import CYCLES, FREQUENCY, closed_loop
+from calibrate import CYCLES, FREQUENCY
 
 
 def replay_plan(time: np.ndarray, theta: np.ndarray, q: np.ndarray, config) -> MotorTrajectory:
@@ -66,8 +67,8 @@ def main() -> None:
             mode = "feedforward_pd"
             trajectory = replay_plan(time, runs["open loop"]["theta"], runs["open loop"]["q"], config)
         controller = Controller(dataclasses.replace(ControllerConfig(), mode=mode), config, trajectory)
-        q, tau, _, _, theta = closed_loop(plant, controller, periods)
-        runs[name] = dict(q=q, tau=tau, theta=theta, total=plant.motor_energy.copy(), copper=plant.copper_loss.copy(),
+        run = run_closed_loop(plant, controller, periods)
+        runs[name] = dict(q=run.q, tau=run.effort, theta=run.theta, total=plant.motor_energy.copy(), copper=plant.copper_loss.copy(),
                           mechanical=plant.motor_energy - plant.copper_loss)
         print(f"[energy] {name}: {plant.electrical_energy:.1f} J", flush=True)
 

@@ -34,7 +34,8 @@ def open_loop_bag(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def open_loop(open_loop_bag):
-    from biobiped_bringup.metrics import load_run, run_metrics
+    from biobiped_bringup.metrics import run_metrics
+    from biobiped_bringup.runs import load_run
     bag, periods = open_loop_bag
     return run_metrics(load_run(bag, CYCLES / FREQUENCY), FREQUENCY, CYCLES)
 
@@ -62,7 +63,8 @@ ENERGY_PARITY = 1.005
 
 @pytest.fixture(scope="module")
 def model_based(tmp_path_factory, open_loop_bag):
-    from biobiped_bringup.metrics import load_run, table2
+    from biobiped_bringup.metrics import table2
+    from biobiped_bringup.runs import load_run
     from biobiped_bringup.study import controller_config, planning_config, run_in_process
     from biobiped_planning.reference import from_bag
     from biobiped_planning.steps import step2

@@ -17,6 +17,7 @@ from sensor_msgs.msg import JointState
 
 from biobiped_control.config import ControllerConfig
 from biobiped_control.controller import Controller
+from biobiped_bringup.closed_loop import run_closed_loop
 from biobiped_control.controller_node import ControllerNode
 from biobiped_ros import qos
 from biobiped_planning.config import PlanningConfig
@@ -309,15 +310,14 @@ def test_closed_loop_with_sim_node_tracks_a_planned_motion_deterministically(ros
     # The same experiment in-process (plant + controller core, no ROS) gives the same commands.
     plant = Plant(config)
     plant.reset("q_flex")
-    controller = Controller(ControllerConfig(), config, trajectory)
-    direct = []
-    for k in range(periods):
-        command, fault = controller.command(k * MS, plant.joint_positions(), plant.joint_velocities(),
-                                            plant.motor_positions(), plant.motor_velocities())
-        assert not fault
-        direct.append(command_array(msg_from_command(command, k * MS)))
-        plant.set_command(command)
-        plant.advance()
+    direct, faults = [], []
+
+    def on_command(ns, command, fault):
+        direct.append(command_array(msg_from_command(command, ns)))
+        faults.append(fault)
+
+    run_closed_loop(plant, Controller(ControllerConfig(), config, trajectory), periods, on_command=on_command)
+    assert not any(faults), faults[:3]
     direct = np.array(direct)
     differ = np.flatnonzero(np.any(a != direct, axis=1))
     assert differ.size == 0, (f"ROS and in-process commands differ from period {differ[0]} on "

@@ -1,4 +1,9 @@
-"""The study's metrics, computed from a run's bag alone.
+"""The study's metrics, as functions of a run's arrays (:class:`Run`).
+
+A :class:`Run` comes from a bag (:func:`biobiped_bringup.runs.load_run`, what the study does) or
+straight from an in-process closed loop (:func:`biobiped_bringup.closed_loop.run_closed_loop`, what
+scripts/calibrate.py does); both give the same arrays for the same run, so every figure is computed
+by the same code whichever way the run was made.
 
 Definitions (also written into report.md):
 - samples: one per control period, by header stamp (copies of a stamp, e.g. states republished
@@ -23,7 +28,6 @@ import pathlib
 
 import numpy as np
 
-from biobiped_bringup.bags import BagError, read_messages
 from biobiped_model.config import joint_names, motor_names
 
 PAPER_TABLE2 = {
@@ -37,17 +41,16 @@ PAPER_HOP_HEIGHT_M = 0.26
 LEFT = {"hip": 0, "knee": 1, "ankle": 2}
 
 
-def _stamp(msg) -> int:
-    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-
-
 @dataclasses.dataclass(frozen=True)
 class Run:
     """One run's samples, aligned on the stamps every stream has."""
 
     stamps: np.ndarray          # (N,) [ns]
     q: np.ndarray               # (N, 6) [rad]
+    q_dot: np.ndarray           # (N, 6) [rad/s]
+    effort: np.ndarray          # (N, 6) tau_e,J: what the elastic structures apply to the joints [N m]
     theta: np.ndarray           # (N, 6) [rad]
+    theta_dot: np.ndarray       # (N, 6) [rad/s]
     voltage: np.ndarray         # (N, 6) [V]
     current: np.ndarray         # (N, 6) [A]
     energy: np.ndarray          # (N, 6) electrical energy counters [J]
@@ -68,59 +71,6 @@ class Run:
         return float(np.median(np.diff(self.time)))
 
 
-def load_run(bag: str | pathlib.Path, duration: float | None = None) -> Run:
-    """The aligned samples of a bag, up to ``duration`` [s] after the first (the run's planned
-    length: a controller stopped a period late must not change the metrics). Raises BagError when
-    streams are missing."""
-    streams = {"/joint_states": {}, "/biobiped/motor_states": {}, "/biobiped/contacts": {},
-               "/biobiped/base_odometry": {}, "/biobiped/tendon_states": {}, "/biobiped/motor_commands": {}}
-    for topic, _, msg in read_messages(bag, list(streams)):
-        streams[topic].setdefault(_stamp(msg), msg)
-    common = set(streams["/joint_states"])
-    for topic in ("/biobiped/motor_states", "/biobiped/contacts", "/biobiped/base_odometry", "/biobiped/tendon_states"):
-        common &= set(streams[topic])
-    if len(common) < 2:
-        raise BagError(f"{bag}: fewer than 2 control periods have every state stream")
-    stamps = np.array(sorted(common), dtype=np.int64)
-    if duration is not None:
-        stamps = stamps[stamps - stamps[0] <= int(round(duration * 1e9))]
-    joints, motors = list(joint_names()), list(motor_names())
-
-    def ordered(msg, names, field):
-        index = {n: i for i, n in enumerate(msg.name)}
-        values = np.asarray(getattr(msg, field), float)
-        return values[[index[n] for n in names]]
-
-    js = [streams["/joint_states"][s] for s in stamps]
-    ms = [streams["/biobiped/motor_states"][s] for s in stamps]
-    cs = [streams["/biobiped/contacts"][s] for s in stamps]
-    od = [streams["/biobiped/base_odometry"][s] for s in stamps]
-    ts = [streams["/biobiped/tendon_states"][s] for s in stamps]
-    cmd = streams["/biobiped/motor_commands"]
-    ff = np.zeros((stamps.size, 6))
-    for k, s in enumerate(stamps):
-        if s in cmd:
-            c = cmd[s]
-            impedance = np.asarray(c.mode) == 1
-            ff[k] = np.where(impedance, ordered(c, motors, "feedforward_voltage"), 0.0)
-    tendon_names = tuple(ts[0].name)
-    return Run(
-        stamps=stamps,
-        q=np.array([ordered(m, joints, "position") for m in js]),
-        theta=np.array([ordered(m, motors, "position") for m in ms]),
-        voltage=np.array([ordered(m, motors, "voltage") for m in ms]),
-        current=np.array([ordered(m, motors, "current") for m in ms]),
-        energy=np.array([ordered(m, motors, "energy") for m in ms]),
-        in_contact=np.array([list(m.in_contact) for m in cs], dtype=bool),
-        grf=np.array([[f.z for f in m.force] for m in cs]),
-        height=np.array([m.pose.pose.position.z for m in od]),
-        tendon_names=tendon_names,
-        tendon_force=np.array([np.asarray(m.force, float) for m in ts]),
-        slack=np.array([np.asarray(m.slack, bool) for m in ts]),
-        feedforward=ff,
-    )
-
-
 def cycle_slices(run: Run, frequency: float) -> list[slice]:
     """Index ranges of the whole cycles of the evaluation window (the first cycle left out)."""
     per_cycle = int(round(1.0 / frequency / run.period))
@@ -128,10 +78,14 @@ def cycle_slices(run: Run, frequency: float) -> list[slice]:
     return [slice(c * per_cycle, (c + 1) * per_cycle) for c in range(1, n_cycles)]
 
 
+class MetricsError(ValueError):
+    """A run too short (or otherwise unfit) for the metrics."""
+
+
 def run_metrics(run: Run, frequency: float, cycles: int) -> dict:
     slices = cycle_slices(run, frequency)
     if not slices:
-        raise BagError("the run is shorter than two cycles: nothing to evaluate after the first")
+        raise MetricsError("the run is shorter than two cycles: nothing to evaluate after the first")
     duty = float(np.mean([run.in_contact[s, 0].mean() for s in slices]))
     hop = float(np.mean([np.ptp(run.height[s]) for s in slices]))
     energy = float(np.sum(run.energy[-1] - run.energy[0]))

@@ -78,15 +78,17 @@ def controller_config(config: str | None, mode: str, overrides):
 
 # ----------------------------------------------------------------------------- in-process runs
 def run_in_process(plant_config: PlantConfig, trajectory, controller_cfg, periods: int, bag: pathlib.Path,
-                   label: str) -> None:
-    """Closes the loop plant <-> controller here, writing the bag the ROS path's recorder writes."""
+                   label: str):
+    """Closes the loop plant <-> controller here (:func:`run_closed_loop`), writing the bag the ROS
+    path's recorder writes; returns the run's samples."""
     from rclpy.serialization import serialize_message  # noqa: PLC0415
 
-    from biobiped_bringup.recorder import qos_for  # noqa: PLC0415
     from biobiped_bringup.bags import BagWriter, rosbags_qos  # noqa: PLC0415
+    from biobiped_bringup.closed_loop import run_closed_loop  # noqa: PLC0415
+    from biobiped_bringup.recorder import qos_for  # noqa: PLC0415
     from biobiped_control.controller import Controller  # noqa: PLC0415
-    from biobiped_ros.trajectory_msgs import to_msg  # noqa: PLC0415
     from biobiped_ros.messages import STATE_TOPICS, StateMessages, msg_from_command  # noqa: PLC0415
+    from biobiped_ros.trajectory_msgs import to_msg  # noqa: PLC0415
     from biobiped_sim.plant import Plant  # noqa: PLC0415
 
     plant = Plant(plant_config)
@@ -95,23 +97,24 @@ def run_in_process(plant_config: PlantConfig, trajectory, controller_cfg, period
     controller = Controller(controller_cfg, plant_config, trajectory)
     topics = {t: ty for t, ty in TOPICS.items() if t != "/diagnostics"}
     writer = BagWriter(bag, topics, {t: rosbags_qos(qos_for(t)) for t in topics})
-    period_ns = int(round(plant_config.simulation.control_period * 1e9))
+    period = plant_config.simulation.control_period
+    every = max(1, periods // 10)
+
+    def on_state(ns: int) -> None:
+        for name, data in messages.serialize(ns).items():       # serialized, in the sim's order
+            writer.write(STATE_TOPICS[name][0], ns, data)
+
+    def on_command(ns: int, command, fault: str) -> None:
+        writer.write("/biobiped/motor_commands", ns, serialize_message(msg_from_command(command, ns)))
+
+    def progress(k: int) -> None:
+        if k % every == 0:
+            say(f"{label}: {k * period:6.2f} s of {periods * period:.2f} s simulated")
+
     try:
         writer.write("/biobiped/trajectory", 0, serialize_message(to_msg(trajectory)))
-        progress = max(1, periods // 10)
-        for k in range(periods + 1):
-            ns = k * period_ns
-            for name, data in messages.serialize(ns).items():       # serialized, in the sim's order
-                writer.write(STATE_TOPICS[name][0], ns, data)
-            if k == periods:
-                break
-            command, _ = controller.command(ns, plant.joint_positions(), plant.joint_velocities(),
-                                            plant.motor_positions(), plant.motor_velocities())
-            writer.write("/biobiped/motor_commands", ns, serialize_message(msg_from_command(command, ns)))
-            plant.set_command(command)
-            plant.advance()
-            if k % progress == 0:
-                say(f"{label}: {k * period_ns * 1e-9:6.2f} s of {periods * period_ns * 1e-9:.2f} s simulated")
+        return run_closed_loop(plant, controller, periods, on_state=on_state, on_command=on_command,
+                               progress=progress)
     finally:
         writer.close()
 
@@ -270,6 +273,7 @@ def run_study(cycles: int = 10, frequency: float = 2.0, config: str | None = Non
 
     from biobiped_bringup import metrics as m  # noqa: PLC0415
     from biobiped_bringup.report import write_report  # noqa: PLC0415
+    from biobiped_bringup.runs import load_run  # noqa: PLC0415
 
     root = pathlib.Path(root or os.getcwd())
     if cycles < 2:
@@ -331,7 +335,7 @@ def run_study(cycles: int = 10, frequency: float = 2.0, config: str | None = Non
 
     say("metrics from the bags")
     try:
-        runs = {r: m.load_run(bags[r], periods * period) for r in RUNS}
+        runs = {r: load_run(bags[r], periods * period) for r in RUNS}
         for r, run in runs.items():
             if run.stamps.size != periods + 1:
                 raise BagError(f"{bags[r]}: {run.stamps.size} complete control periods, expected {periods + 1}")

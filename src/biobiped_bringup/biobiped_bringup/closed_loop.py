@@ -1,0 +1,80 @@
+"""The closed loop plant <-> controller in one process, written once.
+
+:func:`run_closed_loop` is what the study's in-process path (which also writes the bags),
+``scripts/calibrate.py``, ``scripts/energy_budget.py`` and the tests run. Each control period k:
+the plant's read-out of its state (what the sim publishes, stamped t_k), the controller's command
+for that state, the plant advanced one period under it. It returns the run's samples as a
+:class:`biobiped_bringup.metrics.Run`, equal to what :func:`biobiped_bringup.runs.load_run` reads from
+the bag of the same run (tests/test_closed_loop.py checks it to the bit), so the metrics are the
+same code on either.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from biobiped_bringup.metrics import Run
+from biobiped_control.controller import Controller
+from biobiped_model.motor import IMPEDANCE, MotorCommand
+from biobiped_sim.plant import Plant
+
+
+def run_closed_loop(plant: Plant, controller: Controller, periods: int, *,
+                    on_state: Callable[[int], None] | None = None,
+                    on_command: Callable[[int, MotorCommand, str], None] | None = None,
+                    progress: Callable[[int], None] | None = None) -> Run:
+    """Closes the loop for ``periods`` control periods from the plant's current state.
+
+    Args:
+        plant: The simulated robot, reset where the run starts (its time is the run's t = 0).
+        controller: Computes the command for each state.
+        periods: Control periods to run; the run has ``periods + 1`` samples (the last state too).
+        on_state: Called with the stamp [ns] of each state before its command (e.g. to record it).
+        on_command: Called with the stamp, the command computed for it, and the controller's fault
+            ("" when none; the command is then the safe one).
+        progress: Called with k after each period.
+
+    Returns:
+        The samples of every period, as a bag of the run would give them.
+    """
+    layout = plant.readout_layout()
+    period_ns = int(round(plant.control_period * 1e9))
+    rows = np.zeros((periods + 1, layout["base_velocity"].stop))
+    feedforward = np.zeros((periods + 1, len(plant.index.motor_names)))
+    q, q_dot = layout["joint_position"], layout["joint_velocity"]
+    theta, theta_dot = layout["motor_position"], layout["motor_velocity"]
+    for k in range(periods + 1):
+        ns = k * period_ns
+        r = plant.readout(rows[k])
+        if on_state is not None:
+            on_state(ns)
+        if k == periods:
+            break
+        command, fault = controller.command(ns, r[q].copy(), r[q_dot].copy(), r[theta].copy(), r[theta_dot].copy())
+        if on_command is not None:
+            on_command(ns, command, fault)
+        feedforward[k] = np.where(np.asarray(command.mode) == IMPEDANCE, command.feedforward_voltage, 0.0)
+        plant.set_command(command)
+        plant.advance()
+        if progress is not None:
+            progress(k)
+    return run_from_readouts(plant, rows, feedforward, period_ns)
+
+
+def run_from_readouts(plant: Plant, rows: np.ndarray, feedforward: np.ndarray, period_ns: int) -> Run:
+    """A :class:`Run` from per-period plant read-outs (``rows``, :meth:`Plant.readout_layout`)."""
+    L = plant.readout_layout()
+    n = rows.shape[0]
+
+    def take(name):
+        return rows[:, L[name]].copy()
+
+    force = take("foot_force").reshape(n, 2, 3)
+    return Run(stamps=np.arange(n, dtype=np.int64) * period_ns, q=take("joint_position"),
+               q_dot=take("joint_velocity"), effort=take("joint_effort"), theta=take("motor_position"),
+               theta_dot=take("motor_velocity"), voltage=take("motor_voltage"), current=take("motor_current"),
+               energy=take("motor_energy"), in_contact=take("foot_in_contact") != 0.0, grf=force[:, :, 2].copy(),
+               height=rows[:, L["base_height"].start].copy(), tendon_names=tuple(plant.index.structure_names),
+               tendon_force=take("tendon_force"), slack=take("tendon_slack") != 0.0, feedforward=feedforward)
