@@ -327,8 +327,8 @@ def plain_readout(plant, config) -> dict:
     laws (what the compiled read-out must equal)."""
     d, idx = plant.data, plant.index
     theta, theta_dot = d.qpos[idx.motor_qpos], d.qvel[idx.motor_dof]
-    c = plant._cmd_values
-    u = drive_voltage(plant._cmd_mode, *c, theta, theta_dot, config.motor.supply_voltage)
+    c = plant._commands.values
+    u = drive_voltage(plant._commands.mode, *c, theta, theta_dot, config.motor.supply_voltage)
     i = MotorModel(config.motor).current(u, theta_dot)
     elongation, force = np.zeros(len(idx.structure_names)), np.zeros(len(idx.structure_names))
     slack = np.zeros(len(idx.structure_names), bool)
@@ -351,7 +351,7 @@ def plain_readout(plant, config) -> dict:
     dof = idx.joint_dof
     return {
         "joint_position": d.qpos[idx.joint_qpos], "joint_velocity": d.qvel[dof],
-        "joint_effort": d.qfrc_passive[dof] + plant._usea_qfrc[dof] + plant._joint_qfrc[dof],
+        "joint_effort": d.qfrc_passive[dof] + plant._forces.usea_qfrc[dof] + plant._forces.joint_qfrc[dof],
         "motor_position": theta, "motor_velocity": theta_dot, "motor_voltage": u, "motor_current": i,
         "motor_torque": MotorModel(config.motor).torque_per_amp * i, "motor_energy": plant.motor_energy,
         "tendon_elongation": elongation, "tendon_force": force, "tendon_slack": slack,

@@ -1,10 +1,18 @@
-"""The plant's physics step, compiled (numba).
+"""The plant's physics step, compiled (numba), and the named records it works on.
 
 One physics step is ``mj_step1`` (kinematics and velocities at the current state), the forces of
 the u-SEA cables and of the paper's contact law (:mod:`biobiped_model.laws`) evaluated on that state
 and applied as generalized forces, then ``mj_step2`` (drives, acceleration, integration), and the
 drives' energy counters. :class:`biobiped_sim.plant.Plant` keeps the arrays and calls
 :func:`advance`.
+
+The compiled functions take named records (``typing.NamedTuple``, which numba compiles as
+tuples with named fields): :class:`MjViews` (MjData's buffers), :class:`Cables` (the u-SEA set-up),
+:class:`ContactLaw` and :class:`ContactState`, :class:`JointPD`, :class:`Forces`, :class:`Drives`,
+:class:`Counters`, :class:`Commands`, :class:`ReadoutIndex`. Each record's fields are typed and
+documented below; a record built with another array dtype compiles a second specialization
+instead of misreading memory. :func:`bind` resolves a function's compiled specialization for a
+plant's argument types once, so that a per-period call skips numba's argument typing.
 
 MuJoCo is called through its C library (the same ``libmujoco`` the ``mujoco`` module loaded), on
 the addresses of the ``MjModel``/``MjData`` the plant owns and of their buffers, which MuJoCo does
@@ -17,10 +25,12 @@ from __future__ import annotations
 import glob
 import math
 import os
+from typing import NamedTuple
 
 import llvmlite.binding
 import mujoco
 import numba
+import numpy as np
 
 from biobiped_model.laws import IMPEDANCE, VOLTAGE, armature_current, cable_tension, contact_point, drive_voltage
 
@@ -38,155 +48,268 @@ _mj_apply_ft = numba.types.ExternalFunction(
     "mj_applyFT", numba.types.void(_POINTER, _POINTER, _POINTER, _POINTER, _POINTER, numba.types.int32, _POINTER))
 
 
-@numba.njit(cache=True)
-def prepare(m, d, mj, usea, contact, joint, out):
-    """mj_step1 and the explicit forces on the state it computed (into ``qfrc_applied``).
+# ----------------------------------------------------------------------------- records
+class MjViews(NamedTuple):
+    """Views of the plant's MjData buffers (MuJoCo does not move them)."""
 
-    ``mj``: views of MjData (qpos, qvel, ten_length, ten_J, site_xpos, sensordata, qfrc_applied);
-    ``usea``: tendon ids, motor qpos and dof, rest lengths, stiffnesses, spool radius, rigid flag,
-    the tendon Jacobian's entries, columns and owning u-SEA; ``contact``: on flag, law parameters,
-    sites, velocity addresses, bodies, a zero 3-vector, the state (anchor, sticking, in contact,
-    slip velocity) and the pending state it writes; ``joint``: the rigid model's joint PD (on flag,
-    rows q_d, q_dot_d, kp, kd, ff; qpos and dof indices); ``out``: u-SEA tensions, their
-    generalized force, the contact's generalized force, the contact forces (n, 3), the joint PD's.
-    """
-    qpos, qvel, ten_length, ten_j, site_xpos, sensordata, qfrc_applied = mj
-    tendon, motor_qpos, motor_dof, rest, stiffness, spool, rigid, entries, cols, owner = usea
-    on, params, sites, vel_adr, bodies, zero3, state, pending = contact
-    pd_on, pd, joint_qpos, joint_dof = joint
-    tension, usea_qfrc, contact_qfrc, contact_force, joint_qfrc = out
+    qpos: np.ndarray            # (nq,)
+    qvel: np.ndarray            # (nv,)
+    ten_length: np.ndarray      # (ntendon,)
+    ten_J: np.ndarray           # sparse tendon Jacobian entries, flat
+    site_xpos: np.ndarray       # (nsite, 3)
+    sensordata: np.ndarray      # (nsensordata,): the contact points' linear velocities
+    qfrc_applied: np.ndarray    # (nv,): where the explicit forces go
+    qfrc_passive: np.ndarray    # (nv,): MuJoCo's springs (b-SEA, passive tendons)
+    xpos: np.ndarray            # (nbody, 3)
+    actuator_force: np.ndarray  # (nu,)
+
+
+class Cables(NamedTuple):
+    """The u-SEA cables (VAS, SOL), whose force the plant adds: F = cable_tension(||l(q)||, L0, k, r_M theta)."""
+
+    tendon: np.ndarray          # int64 (n,): MuJoCo tendon of each cable path
+    motor_qpos: np.ndarray      # int64 (n,): qpos address of its winding motor
+    motor_dof: np.ndarray       # int64 (n,): dof of that motor
+    rest_length: np.ndarray     # float64 (n,): L0 [m]
+    stiffness: np.ndarray       # float64 (n,): k_e [N/m]
+    spool_radius: float         # r_M [m]
+    rigid: bool                 # the rigid model (Step 1): no cable force
+    jac_entry: np.ndarray       # int64: where each cable's Jacobian entries sit in MjData.ten_J
+    jac_col: np.ndarray         # int64: the dof of each entry
+    jac_owner: np.ndarray       # int64: the cable each entry belongs to
+
+
+class ContactLaw(NamedTuple):
+    """The paper's contact law at the contact points (heel, toe per foot)."""
+
+    on: bool                    # contact.model == "paper"
+    params: np.ndarray          # float64 (7,): k_c, lambda_c, k_fs, d_fs, mu_fs, mu_fk, v_stic
+    site: np.ndarray            # int64 (n,): the points' sites
+    velocity_adr: np.ndarray    # int64 (n,): sensordata address of each point's linear velocity
+    body: np.ndarray            # int32 (n,): the body each point is on
+    zero3: np.ndarray           # float64 (3,): zeros (no contact torque)
+
+
+class ContactState(NamedTuple):
+    """Per contact point: stick anchor [m], sticking, in contact, slip velocity [m/s]."""
+
+    anchor: np.ndarray          # float64 (n,)
+    sticking: np.ndarray        # bool (n,)
+    in_contact: np.ndarray      # bool (n,)
+    slip_velocity: np.ndarray   # float64 (n,)
+
+
+class JointPD(NamedTuple):
+    """The rigid model's joint drive (Step 1): tau = ff + kp (q_d - q) + kd (q_dot_d - q_dot)."""
+
+    on: bool
+    setpoint: np.ndarray        # float64 (5, joints): rows q_d, q_dot_d, kp, kd, ff
+    qpos: np.ndarray            # int64 (joints,)
+    dof: np.ndarray             # int64 (joints,)
+
+
+class Forces(NamedTuple):
+    """The explicit forces of the current state (written by :func:`prepare`)."""
+
+    usea_tension: np.ndarray    # (cables,) [N]
+    usea_qfrc: np.ndarray       # (nv,): the cables' generalized force
+    contact_qfrc: np.ndarray    # (nv,): the contact law's generalized force
+    contact_force: np.ndarray   # (points, 3): the ground reaction force at each point, world [N]
+    joint_qfrc: np.ndarray      # (nv,): the joint PD's (rigid model)
+
+
+class Drives(NamedTuple):
+    """The motors' MuJoCo actuators and the constants of their energy counters."""
+
+    drive_id: np.ndarray        # int64 (motors,): the drive actuator (u_ff + PD, as a torque)
+    emf_id: np.ndarray          # int64 (motors,): the back-EMF actuator
+    torque_per_volt: float      # n_g k_t / R_a [N m/V]
+    torque_per_amp: float       # n_g k_t [N m/A]
+    resistance: float           # R_a [Ohm]
+    dt: float                   # physics step [s]
+
+
+class Counters(NamedTuple):
+    """Per motor, updated every physics step."""
+
+    torque_sum: np.ndarray      # sum of the output torques since the period started [N m]
+    energy: np.ndarray          # electrical energy u i dt [J]
+    copper_loss: np.ndarray     # R_a i^2 dt [J]
+    current: np.ndarray         # the last step's armature current [A]
+
+
+class Commands(NamedTuple):
+    """The commands in force, per motor."""
+
+    mode: np.ndarray            # uint8 (motors,): VOLTAGE or IMPEDANCE
+    values: np.ndarray          # float64 (6, motors): rows voltage, position, velocity, kp, kd, feedforward voltage
+
+
+class ReadoutIndex(NamedTuple):
+    """Where :func:`readout` finds each quantity, and the constants of its laws."""
+
+    joint_qpos: np.ndarray      # int64 (joints,)
+    joint_dof: np.ndarray       # int64 (joints,)
+    motor_qpos: np.ndarray      # int64 (motors,)
+    motor_dof: np.ndarray       # int64 (motors,)
+    hip_row: np.ndarray         # int64: the b-SEAs' rows among the structures
+    hip_motor_qpos: np.ndarray  # int64: their motors' qpos
+    hip_joint_qpos: np.ndarray  # int64: their joints' qpos
+    cable_row: np.ndarray       # int64: the cable structures' rows (u-SEAs and passive springs)
+    cable_tendon: np.ndarray    # int64: their MuJoCo tendons
+    cable_winding: np.ndarray   # int64: qpos of the winding motor, -1 for a passive spring
+    cable_rest: np.ndarray      # float64: L0 [m]
+    cable_stiffness: np.ndarray  # float64: k [N/m]
+    trunk_body: int
+    base_dof: int               # -1: no vertical slide
+    supply: float               # [V]
+    back_emf: float             # k_v n_g [V s/rad]
+    resistance: float           # R_a [Ohm]
+    torque_per_amp: float       # n_g k_t [N m/A]
+    hip_stiffness: float        # the b-SEA's [N m/rad]
+    spool_radius: float         # r_M [m]
+
+
+def bind(function, *args):
+    """The compiled entry point of ``function`` (a numba dispatcher) for the types of ``args``,
+    loaded from the cache or compiled now. Calling it skips the dispatcher's argument typing
+    (microseconds per call); the caller must pass arguments of exactly these types, which a
+    :class:`~biobiped_sim.plant.Plant` does: it owns the arrays and never changes their dtypes."""
+    signature = tuple(numba.typeof(a) for a in args)
+    function.compile(signature)
+    return function.overloads[signature].entry_point
+
+
+# ----------------------------------------------------------------------------- the step
+@numba.njit(cache=True)
+def prepare(m, d, mj, cables, law, state, pending, pd, forces):
+    """mj_step1 and the explicit forces on the state it computed (into ``mj.qfrc_applied``); the
+    contact law writes the state after this step into ``pending``."""
     _mj_step1(m, d)
     # u-SEA cables: MuJoCo's path length and moment arms, the shared cable law; generalized
     # force -F dL/dq, and -r_M F on the motor
-    for k in range(tendon.size):
-        tension[k] = cable_tension(ten_length[tendon[k]], rest[k], stiffness[k], spool * qpos[motor_qpos[k]])
-        if rigid:
+    tension, usea_qfrc = forces.usea_tension, forces.usea_qfrc
+    spool = cables.spool_radius
+    for k in range(cables.tendon.size):
+        tension[k] = cable_tension(mj.ten_length[cables.tendon[k]], cables.rest_length[k], cables.stiffness[k],
+                                   spool * mj.qpos[cables.motor_qpos[k]])
+        if cables.rigid:
             tension[k] = tension[k] * 0.0
     usea_qfrc[:] = 0.0
-    for e in range(entries.size):
-        usea_qfrc[cols[e]] += tension[owner[e]] * ten_j[entries[e]]
+    for e in range(cables.jac_entry.size):
+        usea_qfrc[cables.jac_col[e]] += tension[cables.jac_owner[e]] * mj.ten_J[cables.jac_entry[e]]
     for v in range(usea_qfrc.size):
         usea_qfrc[v] = -usea_qfrc[v]
-    for k in range(tendon.size):
-        usea_qfrc[motor_dof[k]] -= spool * tension[k]
+    for k in range(cables.tendon.size):
+        usea_qfrc[cables.motor_dof[k]] -= spool * tension[k]
     # the paper's contact law, per point
+    contact_qfrc, contact_force, site_xpos = forces.contact_qfrc, forces.contact_force, mj.site_xpos
     contact_qfrc[:] = 0.0
-    if on:
-        anchor, sticking, in_contact, slip = state
-        p_anchor, p_sticking, p_in_contact, p_slip = pending
-        for i in range(sites.size):
-            s, a = sites[i], vel_adr[i]
-            ft, fn, p_anchor[i], p_sticking[i], p_in_contact[i], p_slip[i] = contact_point(
-                params, site_xpos[s, 0], site_xpos[s, 2], sensordata[a], sensordata[a + 2],
-                anchor[i], sticking[i], in_contact[i], slip[i])
+    if law.on:
+        for i in range(law.site.size):
+            s, a = law.site[i], law.velocity_adr[i]
+            (ft, fn, pending.anchor[i], pending.sticking[i], pending.in_contact[i],
+             pending.slip_velocity[i]) = contact_point(
+                law.params, site_xpos[s, 0], site_xpos[s, 2], mj.sensordata[a], mj.sensordata[a + 2],
+                state.anchor[i], state.sticking[i], state.in_contact[i], state.slip_velocity[i])
             contact_force[i, 0], contact_force[i, 1], contact_force[i, 2] = ft, 0.0, fn
         row = contact_force.shape[1] * 8
-        for i in range(sites.size):
+        for i in range(law.site.size):
             if contact_force[i, 2] != 0.0:
-                _mj_apply_ft(m, d, contact_force.ctypes.data + i * row, zero3.ctypes.data,
-                             site_xpos.ctypes.data + sites[i] * site_xpos.shape[1] * 8, bodies[i],
+                _mj_apply_ft(m, d, contact_force.ctypes.data + i * row, law.zero3.ctypes.data,
+                             site_xpos.ctypes.data + law.site[i] * site_xpos.shape[1] * 8, law.body[i],
                              contact_qfrc.ctypes.data)
-    if pd_on:
-        for j in range(joint_dof.size):
-            v = joint_dof[j]
-            joint_qfrc[v] = pd[4, j] + pd[2, j] * (pd[0, j] - qpos[joint_qpos[j]]) + pd[3, j] * (pd[1, j] - qvel[v])
+    joint_qfrc, sp = forces.joint_qfrc, pd.setpoint
+    if pd.on:
+        for j in range(pd.dof.size):
+            v = pd.dof[j]
+            joint_qfrc[v] = sp[4, j] + sp[2, j] * (sp[0, j] - mj.qpos[pd.qpos[j]]) + sp[3, j] * (sp[1, j] - mj.qvel[v])
+    qfrc_applied = mj.qfrc_applied
     for v in range(qfrc_applied.size):
         qfrc_applied[v] = usea_qfrc[v] + contact_qfrc[v] + joint_qfrc[v]
 
 
 @numba.njit(cache=True)
-def advance(steps, finish, flags, m, d, mj, usea, contact, joint, out, drives, counters):
+def advance(steps, finish, flags, m, d, mj, cables, law, state, pending, pd, forces, drives, counters):
     """``steps`` physics steps; with ``finish``, the state after the last one prepared.
 
-    ``flags``: [prepared, contact state pending] (updated); ``drives``: actuator_force, drive and
-    back-EMF actuator ids, volts per N m (torque per volt), N m per A, R_a, physics step;
-    ``counters``: torque sum, energy, copper loss, current of the last step, per motor (updated).
-    The other arguments are :func:`prepare`'s.
+    ``flags``: bool [prepared, contact state pending] (updated). The other arguments are
+    :func:`prepare`'s, and the drives and their counters (updated).
     """
-    actuator_force, drive_ids, emf_ids, per_volt, per_amp, resistance, dt = drives
-    torque_sum, energy, copper, current = counters
-    state, pending = contact[6], contact[7]
+    actuator_force = mj.actuator_force
     for _ in range(steps):
         if not flags[0]:
-            prepare(m, d, mj, usea, contact, joint, out)
-            flags[0], flags[1] = True, contact[0]
+            prepare(m, d, mj, cables, law, state, pending, pd, forces)
+            flags[0], flags[1] = True, law.on
         if flags[1]:
-            state[0][:] = pending[0]
-            state[1][:] = pending[1]
-            state[2][:] = pending[2]
-            state[3][:] = pending[3]
+            state.anchor[:] = pending.anchor
+            state.sticking[:] = pending.sticking
+            state.in_contact[:] = pending.in_contact
+            state.slip_velocity[:] = pending.slip_velocity
             flags[1] = False
         _mj_step2(m, d)
         flags[0] = False
         # electrical energy of the step, from the drive torques MuJoCo applied over it
-        for j in range(drive_ids.size):
-            drive = actuator_force[drive_ids[j]]
-            voltage = drive / per_volt
-            torque = drive + actuator_force[emf_ids[j]]
-            torque_sum[j] += torque
-            current[j] = torque / per_amp
-            energy[j] += voltage * current[j] * dt
-            copper[j] += resistance * current[j] * current[j] * dt
+        for j in range(drives.drive_id.size):
+            drive = actuator_force[drives.drive_id[j]]
+            voltage = drive / drives.torque_per_volt
+            torque = drive + actuator_force[drives.emf_id[j]]
+            counters.torque_sum[j] += torque
+            counters.current[j] = torque / drives.torque_per_amp
+            counters.energy[j] += voltage * counters.current[j] * drives.dt
+            counters.copper_loss[j] += drives.resistance * counters.current[j] * counters.current[j] * drives.dt
     if finish and not flags[0]:
-        prepare(m, d, mj, usea, contact, joint, out)
-        flags[0], flags[1] = True, contact[0]
-
+        prepare(m, d, mj, cables, law, state, pending, pd, forces)
+        flags[0], flags[1] = True, law.on
 
 
 @numba.njit(cache=True)
-def readout(qpos, qvel, qfrc_passive, ten_length, xpos, usea_qfrc, joint_qfrc, contact_force, mode, command,
-            energy, ints, floats, out):
-    """Everything the state messages carry, into ``out`` (layout: :meth:`Plant.readout_layout`):
+def readout(mj, forces, commands, counters, index, out):
+    """Everything the state messages carry, into ``out`` (layout: :mod:`biobiped_sim.readout`):
     q, q_dot, tau_e,J; theta, theta_dot, u, i, tau_m, energy; per structure elongation, force,
     slack (1.0 / 0.0); per foot in contact (1.0 / 0.0) and force (x, y, z); trunk height and
     vertical velocity. The quantities of the plant's read-out methods, by the same laws.
-
-    ``ints``: counts (joints, motors, b-SEAs, cables), trunk body, base dof (-1: none), then joint
-    qpos, joint dof; motor qpos, motor dof; b-SEA rows, motor qpos, joint qpos; cable rows, MuJoCo
-    tendons, winding motor qpos (-1: passive). ``floats``: supply, k_v n_g, R_a, n_g k_t, the
-    b-SEA stiffness, spool radius, then the cables' rest lengths and stiffnesses. ``command``:
-    rows voltage, position, velocity, kp, kd, feedforward voltage; ``contact_force``: (heel, toe)
-    per foot, (n, 3).
-    """
-    n_j, n_m, n_h, n_c, trunk, base_dof = ints[0], ints[1], ints[2], ints[3], ints[4], ints[5]
-    supply, back_emf, resistance, per_amp, k_hip, spool = (floats[0], floats[1], floats[2], floats[3],
-                                                           floats[4], floats[5])
-    at, o = 6, 0
+    ``forces.contact_force``: (heel, toe) per foot, (n, 3)."""
+    qpos, qvel = mj.qpos, mj.qvel
+    n_j, n_m = index.joint_qpos.size, index.motor_qpos.size
+    o = 0
     for j in range(n_j):
-        q, v = ints[at + j], ints[at + n_j + j]
-        out[o + j] = qpos[q]
+        v = index.joint_dof[j]
+        out[o + j] = qpos[index.joint_qpos[j]]
         out[o + n_j + j] = qvel[v]
-        out[o + 2 * n_j + j] = qfrc_passive[v] + usea_qfrc[v] + joint_qfrc[v]
-    at, o = at + 2 * n_j, o + 3 * n_j
+        out[o + 2 * n_j + j] = mj.qfrc_passive[v] + forces.usea_qfrc[v] + forces.joint_qfrc[v]
+    o += 3 * n_j
+    command = commands.values
     for k in range(n_m):
-        theta, theta_dot = qpos[ints[at + k]], qvel[ints[at + n_m + k]]
-        u = drive_voltage(mode[k], command[0, k], command[1, k], command[2, k], command[3, k], command[4, k],
-                          command[5, k], theta, theta_dot, supply)
-        i = armature_current(u, theta_dot, back_emf, resistance)
+        theta, theta_dot = qpos[index.motor_qpos[k]], qvel[index.motor_dof[k]]
+        u = drive_voltage(commands.mode[k], command[0, k], command[1, k], command[2, k], command[3, k], command[4, k],
+                          command[5, k], theta, theta_dot, index.supply)
+        i = armature_current(u, theta_dot, index.back_emf, index.resistance)
         out[o + k] = theta
         out[o + n_m + k] = theta_dot
         out[o + 2 * n_m + k] = u
         out[o + 3 * n_m + k] = i
-        out[o + 4 * n_m + k] = per_amp * i
-        out[o + 5 * n_m + k] = energy[k]
-    at, o = at + 2 * n_m, o + 6 * n_m
+        out[o + 4 * n_m + k] = index.torque_per_amp * i
+        out[o + 5 * n_m + k] = counters.energy[k]
+    o += 6 * n_m
+    n_h, n_c = index.hip_row.size, index.cable_row.size
     n_t = n_h + n_c
     for h in range(n_h):
-        row = ints[at + h]
-        elongation = qpos[ints[at + n_h + h]] - qpos[ints[at + 2 * n_h + h]]
+        row = index.hip_row[h]
+        elongation = qpos[index.hip_motor_qpos[h]] - qpos[index.hip_joint_qpos[h]]
         out[o + row] = elongation
-        out[o + n_t + row] = k_hip * elongation
+        out[o + n_t + row] = index.hip_stiffness * elongation
         out[o + 2 * n_t + row] = 0.0
-    at += 3 * n_h
     for c in range(n_c):
-        row, tendon, winding_qpos = ints[at + c], ints[at + n_c + c], ints[at + 2 * n_c + c]
-        rest, stiffness = floats[6 + c], floats[6 + n_c + c]
-        winding = spool * qpos[winding_qpos] if winding_qpos >= 0 else 0.0
-        elongation = ten_length[tendon] - rest + winding
+        row, tendon, winding_qpos = index.cable_row[c], index.cable_tendon[c], index.cable_winding[c]
+        rest, stiffness = index.cable_rest[c], index.cable_stiffness[c]
+        winding = index.spool_radius * qpos[winding_qpos] if winding_qpos >= 0 else 0.0
+        elongation = mj.ten_length[tendon] - rest + winding
         out[o + row] = elongation
-        out[o + n_t + row] = cable_tension(ten_length[tendon], rest, stiffness, winding)
+        out[o + n_t + row] = cable_tension(mj.ten_length[tendon], rest, stiffness, winding)
         out[o + 2 * n_t + row] = 1.0 if elongation <= 0.0 else 0.0
     o += 3 * n_t
+    contact_force = forces.contact_force
     n_f = contact_force.shape[0] // 2
     for f in range(n_f):
         touching = False
@@ -197,18 +320,18 @@ def readout(qpos, qvel, qfrc_passive, ten_length, xpos, usea_qfrc, joint_qfrc, c
         for a in range(3):
             out[o + n_f + 3 * f + a] = contact_force[2 * f, a] + contact_force[2 * f + 1, a]
     o += 4 * n_f
-    out[o] = xpos[trunk, 2]
-    out[o + 1] = qvel[base_dof] if base_dof >= 0 else 0.0
+    out[o] = mj.xpos[index.trunk_body, 2]
+    out[o + 1] = qvel[index.base_dof] if index.base_dof >= 0 else 0.0
 
 
 @numba.njit(cache=True)
-def load_drives(mode, command, drive_ids, torque_per_volt, ctrl, biasprm):
+def load_drives(commands, drives, ctrl, biasprm):
     """The drives' MuJoCo actuators for the commands in force (see :mod:`biobiped_sim.plant`):
     control u_ff + kp theta_d + kd theta_dot_d (IMPEDANCE) or the voltage (VOLTAGE), bias
-    -kp theta - kd theta_dot, all times the actuator's gain. ``command``: rows voltage, position,
-    velocity, kp, kd, feedforward voltage."""
-    for k in range(drive_ids.size):
-        a = drive_ids[k]
+    -kp theta - kd theta_dot, all times the actuator's gain."""
+    mode, command, torque_per_volt = commands.mode, commands.values, drives.torque_per_volt
+    for k in range(drives.drive_id.size):
+        a = drives.drive_id[k]
         if mode[k] == IMPEDANCE:
             ctrl[a] = command[5, k] + command[3, k] * command[1, k] + command[4, k] * command[2, k]
             biasprm[a, 1] = -torque_per_volt * command[3, k]
@@ -235,7 +358,7 @@ def healthy(qpos, qvel, warnings):
 
 
 @numba.njit(cache=True)
-def apply_command(rows, mode, values, cmd_mode, cmd_values):
+def apply_command(rows, mode, values, commands):
     """Validates commands for the motors ``rows`` (``values``: rows voltage, position, velocity,
     kp, kd, feedforward voltage) and, if all are valid, puts them into the commands in force.
 
@@ -249,7 +372,7 @@ def apply_command(rows, mode, values, cmd_mode, cmd_values):
             if not math.isfinite(values[f, k]):
                 return 2, f, k
     for k in range(rows.size):
-        cmd_mode[rows[k]] = mode[k]
+        commands.mode[rows[k]] = mode[k]
         for f in range(values.shape[0]):
-            cmd_values[f, rows[k]] = values[f, k]
+            commands.values[f, rows[k]] = values[f, k]
     return 0, 0, 0

@@ -5,9 +5,11 @@ MuJoCo cannot express natively — the u-SEA cables and the paper's contact law 
 state and applied as generalized forces, then ``mj_step2`` (drives, acceleration, integration).
 That is exactly how MuJoCo treats its own passive springs, so the explicit and native parts of the
 model are evaluated at the same instant. The step runs compiled (:mod:`biobiped_sim.kernel`, which
-holds the cable and contact laws); this class owns the model, the data and the arrays it works on.
+calls the cable and contact laws); this class owns the model, the data and the arrays it works on,
+as the kernel's named records. Command validation is :mod:`biobiped_sim.commands`, the read-out's
+layout :mod:`biobiped_sim.readout`.
 
-The drive of each motor executes its command at the physics rate (DESIGN.md §7): MuJoCo's
+The drive of each motor executes its command at the physics rate (docs/architecture.md, "Drives"): MuJoCo's
 actuator carries u_ff + kp theta_d + kd theta_dot_d as control and -kp theta - kd theta_dot as
 bias, so the stiff velocity feedback is integrated implicitly (``implicitfast``), and the supply
 saturation is the actuator's force range.
@@ -30,18 +32,17 @@ from collections.abc import Sequence
 import mujoco
 import numpy as np
 
-from biobiped_sim import kernel
 from biobiped_model.actuation import Actuation
 from biobiped_model.config import PlantConfig
 from biobiped_model.contact import PaperContact
 from biobiped_model.geometry import cable_paths
-from biobiped_sim.model import ModelIndex, compile_model
-from biobiped_model.motor import IMPEDANCE, VOLTAGE, MotorCommand, MotorModel, drive_voltage  # noqa: F401
+from biobiped_model.motor import VOLTAGE, MotorCommand, MotorModel
+from biobiped_sim import kernel, readout
+from biobiped_sim.commands import FIELDS, CommandError, CommandRows, status_error, value_block
+from biobiped_sim.model import compile_model
 from biobiped_sim.statics import StandingPose
 
-
-class CommandError(ValueError):
-    """A motor command is malformed (names, lengths, modes, non-finite values)."""
+__all__ = ["CommandError", "MotorCommand", "Plant", "PlantDiverged", "TendonState"]
 
 
 class PlantDiverged(RuntimeError):
@@ -79,70 +80,70 @@ class Plant:
         self.substeps = config.simulation.substeps
         self.dt = config.simulation.physics_step
         self.control_period = config.simulation.control_period
-        idx = self.index
-        paths = self._paths = cable_paths(config)
-        leg_name = [n.split("_", 1)[1] for n in idx.usea_names]
-        self._usea_rest = np.array([paths[n].rest_length for n in leg_name])
-        self._usea_stiffness = np.array([paths[n].stiffness for n in leg_name])
-        self._usea_motor_qpos = idx.motor_qpos[idx.usea_motor]
-        self._usea_motor_dof = idx.motor_dof[idx.usea_motor]
-        self._spool = config.motor.spool_radius
-        # MuJoCo keeps tendon Jacobians sparse (row pattern in the model): where each u-SEA's
-        # entries sit in data.ten_J, which dof each is, and which u-SEA it belongs to.
-        m = self.model
-        entries = [np.arange(m.ten_J_rowadr[t], m.ten_J_rowadr[t] + m.ten_J_rownnz[t]) for t in idx.usea_tendon]
-        self._usea_jac_entries = np.concatenate(entries) if entries else np.zeros(0, int)
-        self._usea_jac_cols = m.ten_J_colind[self._usea_jac_entries] if entries else np.zeros(0, int)
-        self._usea_jac_owner = np.concatenate([np.full(len(e), k) for k, e in enumerate(entries)]) \
-            if entries else np.zeros(0, int)
-        self._g_per_volt = config.motor.torque_per_volt
+        m, d, idx = self.model, self.data, self.index
+        paths = cable_paths(config)
+        n_motor, n_point = len(idx.motor_names), len(idx.contact_site)
         self._paper_contact = config.contact.model == "paper"
-        self.contact = PaperContact(config.contact, len(idx.contact_site))
-        n_motor = len(idx.motor_names)
-        # the commands in force: mode, and the rows voltage, position, velocity, kp, kd, u_ff
-        self._cmd_mode = np.full(n_motor, VOLTAGE, dtype=np.uint8)
-        self._cmd_values = np.zeros((len(MotorCommand.ARRAYS) - 1, n_motor))
-        self._usea_qfrc = np.zeros(self.model.nv)
-        self._contact_qfrc = np.zeros(self.model.nv)
-        self._contact_force = np.zeros((len(idx.contact_site), 3))
-        self._usea_tension = np.zeros(len(idx.usea_names))
-        self._joint_pd = np.zeros((5, 6))            # rigid model: rows q_d, q_dot_d, kp, kd, ff
-        self._joint_pd_on = False
-        self._joint_qfrc = np.zeros(self.model.nv)
-        self._torque_sum = np.zeros(n_motor)
-        self._period_torque = np.zeros(n_motor)
-        self._flags = np.zeros(2, dtype=np.bool_)    # [prepared, contact state pending]
-        self._command_rows: dict[tuple[str, ...], np.ndarray] = {}
+        self.contact = PaperContact(config.contact, n_point)
+        self._rows = CommandRows(idx.motor_names)
         self.motor_energy = np.zeros(n_motor)
         self.copper_loss = np.zeros(n_motor)
         self.step_current = np.zeros(n_motor)
-        # What the compiled step (biobiped_sim.kernel) works on: MjData's buffers (MuJoCo does not
-        # move them), the u-SEA and contact set-up, and the plant's own arrays, all updated in place.
-        d = self.data
-        self._mj = (d.qpos, d.qvel, d.ten_length, d.ten_J.reshape(-1), d.site_xpos, d.sensordata, d.qfrc_applied)
-        self._usea = (idx.usea_tendon.astype(np.int64), self._usea_motor_qpos.astype(np.int64),
-                      self._usea_motor_dof.astype(np.int64), self._usea_rest, self._usea_stiffness,
-                      float(self._spool), bool(rigid), self._usea_jac_entries.astype(np.int64),
-                      self._usea_jac_cols.astype(np.int64), self._usea_jac_owner.astype(np.int64))
+        self._period_torque = np.zeros(n_motor)
+        self._flags = np.zeros(2, dtype=np.bool_)    # [prepared, contact state pending]
+
+        # What the compiled step works on (biobiped_sim.kernel's records), all updated in place.
+        self._mj = kernel.MjViews(d.qpos, d.qvel, d.ten_length, d.ten_J.reshape(-1), d.site_xpos, d.sensordata,
+                                  d.qfrc_applied, d.qfrc_passive, d.xpos, d.actuator_force)
+        # MuJoCo keeps tendon Jacobians sparse (row pattern in the model): where each u-SEA's
+        # entries sit in data.ten_J, which dof each is, and which u-SEA it belongs to.
+        entries = [np.arange(m.ten_J_rowadr[t], m.ten_J_rowadr[t] + m.ten_J_rownnz[t]) for t in idx.usea_tendon]
+        jac_entry = np.concatenate(entries) if entries else np.zeros(0, int)
+        leg_name = [n.split("_", 1)[1] for n in idx.usea_names]
+        self._cables = kernel.Cables(
+            tendon=idx.usea_tendon.astype(np.int64), motor_qpos=idx.motor_qpos[idx.usea_motor].astype(np.int64),
+            motor_dof=idx.motor_dof[idx.usea_motor].astype(np.int64),
+            rest_length=np.array([paths[n].rest_length for n in leg_name]),
+            stiffness=np.array([paths[n].stiffness for n in leg_name]), spool_radius=float(config.motor.spool_radius),
+            rigid=bool(rigid), jac_entry=jac_entry.astype(np.int64),
+            jac_col=(m.ten_J_colind[jac_entry] if entries else np.zeros(0, int)).astype(np.int64),
+            jac_owner=np.concatenate([np.full(len(e), k) for k, e in enumerate(entries)]).astype(np.int64)
+            if entries else np.zeros(0, np.int64))
         c = config.contact
-        n_point = len(idx.contact_site)
-        self._contact_params = np.array([c.stiffness, c.damping, c.tangential_stiffness, c.tangential_damping,
-                                         c.mu_static, c.mu_kinetic, c.stiction_velocity])
-        self._pending = (np.zeros(n_point), np.zeros(n_point, np.bool_), np.zeros(n_point, np.bool_),
-                         np.zeros(n_point))
-        self._contact_static = (self._paper_contact, self._contact_params, idx.contact_site.astype(np.int64),
-                                idx.contact_velocity_adr.astype(np.int64), idx.contact_body.astype(np.int32),
-                                np.zeros(3))
-        self._joint = (self._joint_pd, idx.joint_qpos.astype(np.int64), idx.joint_dof.astype(np.int64))
-        self._out = (self._usea_tension, self._usea_qfrc, self._contact_qfrc, self._contact_force, self._joint_qfrc)
-        self._drives = (d.actuator_force, idx.drive_actuator.astype(np.int64), idx.emf_actuator.astype(np.int64),
-                        float(self._g_per_volt), float(self.motor.torque_per_amp),
-                        float(config.motor.armature_resistance), float(self.dt))
-        self._readout_args = self._readout_layout_args()
-        self._layout = self.readout_layout()
+        self._law = kernel.ContactLaw(
+            on=self._paper_contact, params=np.array([c.stiffness, c.damping, c.tangential_stiffness,
+                                                     c.tangential_damping, c.mu_static, c.mu_kinetic,
+                                                     c.stiction_velocity]),
+            site=idx.contact_site.astype(np.int64), velocity_adr=idx.contact_velocity_adr.astype(np.int64),
+            body=idx.contact_body.astype(np.int32), zero3=np.zeros(3))
+        self._pending = kernel.ContactState(np.zeros(n_point), np.zeros(n_point, np.bool_),
+                                            np.zeros(n_point, np.bool_), np.zeros(n_point))
+        self._pd = kernel.JointPD(False, np.zeros((5, len(idx.joint_names))), idx.joint_qpos.astype(np.int64),
+                                  idx.joint_dof.astype(np.int64))
+        self._forces = kernel.Forces(np.zeros(len(idx.usea_names)), np.zeros(m.nv), np.zeros(m.nv),
+                                     np.zeros((n_point, 3)), np.zeros(m.nv))
+        self._drives = kernel.Drives(idx.drive_actuator.astype(np.int64), idx.emf_actuator.astype(np.int64),
+                                     float(config.motor.torque_per_volt), float(self.motor.torque_per_amp),
+                                     float(config.motor.armature_resistance), float(self.dt))
+        self._counters = kernel.Counters(np.zeros(n_motor), self.motor_energy, self.copper_loss, self.step_current)
+        # the commands in force: mode, and the rows voltage, position, velocity, kp, kd, u_ff
+        self._commands = kernel.Commands(np.full(n_motor, VOLTAGE, dtype=np.uint8), np.zeros((len(FIELDS), n_motor)))
+        self._readout_index = readout.readout_index(idx, config, paths, self.motor)
+        self._layout = readout.layout(idx)
         self._scratch = np.zeros(self._layout["base_velocity"].stop)
-        self._biasprm = self.model.actuator_biasprm       # views of MjModel's and MjData's buffers
-        self._warnings = self.data.warning.number          # (iterating d.warning costs ~80 us)
+        self._biasprm = m.actuator_biasprm               # views of MjModel's and MjData's buffers
+        self._warnings = d.warning.number                 # (iterating d.warning costs ~80 us)
+        self._contact_state()                             # the contact state's arrays as the kernel takes them
+        # The compiled functions' entry points for exactly these records' types (kernel.bind): a
+        # per-period call then skips numba's argument typing.
+        self._advance = kernel.bind(kernel.advance, 1, True, self._flags, m._address, d._address, self._mj,
+                                    self._cables, self._law, self._state, self._pending, self._pd, self._forces,
+                                    self._drives, self._counters)
+        self._readout = kernel.bind(kernel.readout, self._mj, self._forces, self._commands, self._counters,
+                                    self._readout_index, self._scratch)
+        self._load = kernel.bind(kernel.load_drives, self._commands, self._drives, d.ctrl, self._biasprm)
+        self._apply = kernel.bind(kernel.apply_command, np.zeros(1, np.int64), np.zeros(1, np.uint8),
+                                  np.zeros((len(FIELDS), 1)), self._commands)
         self.reset("q_flex")
 
     # ------------------------------------------------------------------ set-up
@@ -153,8 +154,8 @@ class Plant:
             names = [self.model.key(i).name for i in range(self.model.nkey)]
             raise KeyError(f"unknown keyframe {keyframe!r}; valid: {', '.join(names)}")
         mujoco.mj_resetDataKeyframe(self.model, self.data, key)
-        self._joint_pd_on = False
-        self._joint_qfrc[:] = 0.0
+        self._pd = self._pd._replace(on=False)
+        self._forces.joint_qfrc[:] = 0.0
         self.data.time = 0.0
         self.contact.reset()
         if keyframe in self.standing:
@@ -190,9 +191,10 @@ class Plant:
         every physics step (like a drive), held until the next call. Units N m/rad, N m s/rad."""
         if not self.rigid:
             raise RuntimeError("set_joint_pd drives the rigid model's joints; build Plant(config, rigid=True)")
+        n = self._pd.setpoint.shape[1]
         for row, a in enumerate((position, velocity, kp, kd, feedforward)):
-            self._joint_pd[row] = np.broadcast_to(np.asarray(a, float), (6,))
-        self._joint_pd_on = True
+            self._pd.setpoint[row] = np.broadcast_to(np.asarray(a, float), (n,))
+        self._pd = self._pd._replace(on=True)
         self._flags[0] = False
 
     def hold_command(self, keyframe: str = "q_flex") -> MotorCommand:
@@ -216,7 +218,7 @@ class Plant:
             CommandError: unknown or repeated motor names, arrays whose length differs from the
                 names, an unknown mode, or a non-finite value (nothing is applied then).
         """
-        self.set_command_values(command.name, command.mode, [getattr(command, f) for f in MotorCommand.ARRAYS[1:]])
+        self.set_command_values(command.name, command.mode, [getattr(command, f) for f in FIELDS])
 
     def set_command_values(self, names: Sequence[str], mode, values) -> None:
         """:meth:`set_command` from its parts: motor names, modes, and the value arrays (voltage,
@@ -226,84 +228,45 @@ class Plant:
             CommandError: as :meth:`set_command`.
         """
         names = tuple(names)
-        rows = self._command_rows.get(names)
-        if rows is None:
-            if len(set(names)) != len(names):
-                raise CommandError(f"motor command names repeat a motor: {list(names)}")
-            try:
-                rows = np.array([self.index.motor_index(n) for n in names], dtype=np.int64)
-            except KeyError as err:
-                raise CommandError(str(err.args[0])) from None
-            if len(self._command_rows) < 64:              # the few name lists a controller sends
-                self._command_rows[names] = rows
-        n = len(names)
-        mode = np.asarray(mode)
-        fields = len(MotorCommand.ARRAYS) - 1
-        if not (isinstance(values, np.ndarray) and values.dtype == np.float64 and values.shape == (fields, n)):
-            try:
-                block = np.array(values, dtype=np.float64)
-            except (TypeError, ValueError):                   # uneven lengths, or not numbers
-                block = None
-            if block is None or block.shape != (fields, n):
-                self._explain_shape(mode, values, n)
-            values = block
-        if mode.shape != (n,) or mode.dtype.kind not in "biu":
-            self._explain_shape(mode, values, n)
-        status, field, i = kernel.apply_command(rows, mode, values, self._cmd_mode, self._cmd_values)
-        if status == 1:
-            raise CommandError(f"motor {names[i]!r}: unknown mode {int(mode[i])}; "
-                               f"valid: VOLTAGE={VOLTAGE}, IMPEDANCE={IMPEDANCE}")
-        if status == 2:
-            raise CommandError(f"motor {names[i]!r}: field '{MotorCommand.ARRAYS[1 + field]}' is "
-                               f"{float(values[field, i])!r}; every value must be finite")
+        rows = self._rows.rows(names)
+        mode, values = value_block(mode, values, len(names))
+        # bound for what a decoded message gives (uint8 modes, a C-ordered block); else the dispatcher
+        apply = self._apply if mode.dtype == np.uint8 and values.flags.c_contiguous else kernel.apply_command
+        error = status_error(*apply(rows, mode, values, self._commands), names, mode, values)
+        if error is not None:
+            raise error
         self._load_drives()
 
-    @staticmethod
-    def _explain_shape(mode, values, n: int) -> None:
-        """Raises the :class:`CommandError` for command fields that are not one number per name."""
-        values = list(values)
-        if len(values) != len(MotorCommand.ARRAYS) - 1:
-            raise CommandError(f"motor command has {len(values)} value arrays; it needs one each of "
-                               f"{', '.join(MotorCommand.ARRAYS[1:])}")
-        for field, value in zip(MotorCommand.ARRAYS, [mode, *values]):
-            try:
-                value = np.asarray(value) if field == "mode" else np.asarray(value, dtype=float)
-            except (TypeError, ValueError):
-                raise CommandError(f"motor command field '{field}' holds values that are not numbers") from None
-            if value.shape != (n,):
-                raise CommandError(f"motor command field '{field}' has {value.size} values for "
-                                   f"{n} motors; it must have one per name")
-            if field == "mode" and value.dtype.kind not in "biu":
-                raise CommandError(f"motor command field 'mode' holds {value.dtype} values, not integers")
-        raise CommandError("motor command fields are not one number per name")   # not reached
-
     def _load_drives(self) -> None:
-        kernel.load_drives(self._cmd_mode, self._cmd_values, self._drives[1], float(self._g_per_volt),
-                           self.data.ctrl, self._biasprm)
+        self._load(self._commands, self._drives, self.data.ctrl, self._biasprm)
 
     # ------------------------------------------------------------------ stepping
-    def _contact(self) -> tuple:
-        """The contact arguments of the compiled step, with the current state's arrays (whoever
-        assigned them, e.g. :meth:`reset`, as float64 / bool arrays of one entry per point)."""
+    def _contact_state(self) -> None:
+        """The contact state's record, with the current arrays (whoever assigned them, e.g.
+        :meth:`reset`, as float64 / bool arrays of one entry per point)."""
         c = self.contact
-        c.anchor = np.ascontiguousarray(c.anchor, dtype=np.float64)
-        c.sticking = np.ascontiguousarray(c.sticking, dtype=np.bool_)
-        c.in_contact = np.ascontiguousarray(c.in_contact, dtype=np.bool_)
-        c.slip_velocity = np.ascontiguousarray(c.slip_velocity, dtype=np.float64)
-        return (*self._contact_static, (c.anchor, c.sticking, c.in_contact, c.slip_velocity), self._pending)
+        c.anchor = np.require(c.anchor, np.float64, "CW")       # C-contiguous, writeable (copied if not)
+        c.sticking = np.require(c.sticking, np.bool_, "CW")
+        c.in_contact = np.require(c.in_contact, np.bool_, "CW")
+        c.slip_velocity = np.require(c.slip_velocity, np.float64, "CW")
+        self._state = kernel.ContactState(c.anchor, c.sticking, c.in_contact, c.slip_velocity)
 
     def _prepare(self) -> None:
         """Kinematics at the current state and the explicitly computed forces on it."""
         if self._flags[0]:
             return
-        kernel.prepare(self.model._address, self.data._address, self._mj, self._usea, self._contact(),
-                       (self._joint_pd_on, *self._joint), self._out)
+        self._contact_state()
+        kernel.prepare(self.model._address, self.data._address, self._mj, self._cables, self._law, self._state,
+                       self._pending, self._pd, self._forces)
         self._flags[0], self._flags[1] = True, self._paper_contact
 
     def _run(self, steps: int, finish: bool) -> None:
-        kernel.advance(steps, finish, self._flags, self.model._address, self.data._address, self._mj, self._usea,
-                       self._contact(), (self._joint_pd_on, *self._joint), self._out, self._drives,
-                       (self._torque_sum, self.motor_energy, self.copper_loss, self.step_current))
+        c, state = self.contact, self._state
+        if not (c.anchor is state.anchor and c.sticking is state.sticking and c.in_contact is state.in_contact
+                and c.slip_velocity is state.slip_velocity):
+            self._contact_state()
+        self._advance(steps, finish, self._flags, self.model._address, self.data._address, self._mj, self._cables,
+                      self._law, self._state, self._pending, self._pd, self._forces, self._drives, self._counters)
 
     def step(self) -> None:
         """One physics step."""
@@ -315,10 +278,11 @@ class Plant:
         Raises:
             PlantDiverged: the state became non-finite or MuJoCo raised a warning.
         """
-        self._torque_sum[:] = 0.0
+        torque_sum = self._counters.torque_sum
+        torque_sum[:] = 0.0
         self._run(periods * self.substeps, True)
-        self._period_torque = self._torque_sum / (periods * self.substeps)
-        if not kernel.healthy(self._mj[0], self._mj[1], self._warnings):
+        self._period_torque = torque_sum / (periods * self.substeps)
+        if not kernel.healthy(self._mj.qpos, self._mj.qvel, self._warnings):
             self.check()
 
     def check(self) -> None:
@@ -378,7 +342,7 @@ class Plant:
         """tau_e,M (6,): the transmission torque the elastic structures put on each motor [N m]."""
         dof = self.index.motor_dof
         elastic = self.data.qfrc_passive[dof] + self.model.dof_damping[dof] * self.data.qvel[dof]
-        return -(elastic + self._usea_qfrc[dof])
+        return -(elastic + self._forces.usea_qfrc[dof])
 
     def tendon_states(self) -> TendonState:
         """Per enabled structure: elongation, force, slack."""
@@ -387,72 +351,23 @@ class Plant:
         return TendonState(self.index.structure_names, r[L["tendon_elongation"]].copy(), r[L["tendon_force"]].copy(),
                            r[L["tendon_slack"]] != 0.0)
 
-    # The read-out of everything at once (what the state messages carry), compiled
-    READOUT = (("joint_position", "joint"), ("joint_velocity", "joint"), ("joint_effort", "joint"),
-               ("motor_position", "motor"), ("motor_velocity", "motor"), ("motor_voltage", "motor"),
-               ("motor_current", "motor"), ("motor_torque", "motor"), ("motor_energy", "motor"),
-               ("tendon_elongation", "structure"), ("tendon_force", "structure"), ("tendon_slack", "structure"),
-               ("foot_in_contact", "foot"), ("foot_force", "foot3"), ("base_height", "one"),
-               ("base_velocity", "one"))
-
     def readout_layout(self) -> dict[str, slice]:
-        """Where each quantity sits in :meth:`readout`'s array: joint_position, joint_velocity,
-        joint_effort (the read-outs q, q_dot, tau_e,J); motor_position, motor_velocity,
-        motor_voltage, motor_current, motor_torque, motor_energy; tendon_elongation, tendon_force,
-        tendon_slack (1.0 slack); foot_in_contact (1.0 in contact), foot_force (left x, y, z, right
-        x, y, z); base_height, base_velocity."""
-        idx = self.index
-        size = {"joint": len(idx.joint_names), "motor": len(idx.motor_names), "structure": len(idx.structure_names),
-                "foot": 2, "foot3": 6, "one": 1}
-        layout, at = {}, 0
-        for name, kind in self.READOUT:
-            layout[name] = slice(at, at + size[kind])
-            at += size[kind]
-        return layout
+        """Where each quantity sits in :meth:`readout`'s array (:mod:`biobiped_sim.readout`)."""
+        return dict(self._layout)
 
     def readout(self, out: np.ndarray | None = None) -> np.ndarray:
         """All the read-outs of the current state in one array (:meth:`readout_layout`), equal to
         what the read-out methods return, at a fraction of their cost."""
         if out is None:
             out = np.zeros(self._layout["base_velocity"].stop)
-        d = self.data
-        contact = self._contact_force if self._paper_contact else self.contact_forces()
-        kernel.readout(d.qpos, d.qvel, d.qfrc_passive, d.ten_length, d.xpos, self._usea_qfrc, self._joint_qfrc,
-                       contact, self._cmd_mode, self._cmd_values, self.motor_energy, *self._readout_args, out)
+        forces = self._forces if self._paper_contact else self._forces._replace(contact_force=self.contact_forces())
+        self._readout(self._mj, forces, self._commands, self._counters, self._readout_index, out)
         return out
-
-    def _readout_layout_args(self) -> tuple[np.ndarray, np.ndarray]:
-        """:func:`kernel.readout`'s index and constant arrays: counts, bodies and dofs; per structure
-        the b-SEAs (row, motor and joint qpos) and the cables (row, MuJoCo tendon, winding motor
-        qpos or -1 for a passive one; rest length and stiffness)."""
-        idx, cfg, paths = self.index, self.config, self._paths
-        usea_row = {n: i for i, n in enumerate(idx.usea_names)}
-        hip, hip_motor, hip_joint, cable, tendon, winding, rest, stiffness = ([] for _ in range(8))
-        for i, name in enumerate(idx.structure_names):
-            side, kind = name.split("_", 1)
-            if kind == "gl_ilio":
-                hip.append(i)
-                hip_motor.append(idx.motor_qpos[idx.motor_index(f"{side}_hip_motor")])
-                hip_joint.append(idx.joint_qpos[idx.joint_names.index(f"{side}_hip")])
-                continue
-            cable.append(i)
-            tendon.append(idx.structure_tendon[i])
-            winding.append(self._usea_motor_qpos[usea_row[name]] if name in usea_row else -1)
-            rest.append(paths[kind].rest_length)
-            stiffness.append(paths[kind].stiffness)
-        ints = np.concatenate([[len(idx.joint_names), len(idx.motor_names), len(hip), len(cable), idx.trunk_body,
-                                -1 if idx.base_dof is None else idx.base_dof],
-                               idx.joint_qpos, idx.joint_dof, idx.motor_qpos, idx.motor_dof, hip, hip_motor, hip_joint,
-                               cable, tendon, winding]).astype(np.int64)
-        floats = np.concatenate([[cfg.motor.supply_voltage, self.motor.back_emf_constant,
-                                  cfg.motor.armature_resistance, self.motor.torque_per_amp,
-                                  cfg.structures.gl_ilio.stiffness, self._spool], rest, stiffness]).astype(np.float64)
-        return ints, floats
 
     def contact_forces(self) -> np.ndarray:
         """Ground reaction force on each contact point (heel, toe per foot), (4, 3) world [N]."""
         if self._paper_contact:
-            return self._contact_force.copy()
+            return self._forces.contact_force.copy()
         out = np.zeros((len(self.index.contact_site), 3))
         wrench = np.zeros(6)
         geoms = [self.model.geom(n).id for n in self.index.contact_names]
