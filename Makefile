@@ -1,6 +1,6 @@
 # The README's two commands. Both bootstrap whatever is missing (venv, pinned wheels, build).
 #   make hop    the paper's hopping study
-#   make test   every test
+#   make test   ruff (scripts/lint.sh), then every test
 SHELL := /bin/bash
 .DEFAULT_GOAL := help
 PYTEST_ARGS ?=
@@ -9,13 +9,14 @@ PYTEST_ARGS ?=
 
 help:
 	@echo "make hop    run the paper's hopping study (bootstraps first)"
-	@echo "make test   run every test (bootstraps first)"
+	@echo "make test   run ruff and every test (bootstraps first)"
 	@echo "make bench  run the benchmarks in bench/"
 
 bootstrap:
 	@bash scripts/bootstrap.sh
 
 test: bootstrap
+	@bash scripts/lint.sh
 	@bash scripts/run.sh python -m pytest tests $(PYTEST_ARGS)
 
 hop: bootstrap

@@ -27,14 +27,14 @@ import tempfile
 import time
 
 import rclpy
-from biobiped_msgs.msg import MotorCommands
 from rclpy.executors import SingleThreadedExecutor
 from sensor_msgs.msg import JointState
 
 from biobiped_model.config import load_plant_config
+from biobiped_msgs.msg import MotorCommands
+from biobiped_ros import qos
 from biobiped_ros.messages import msg_from_command, stamp_ns
 from biobiped_sim.plant import Plant
-from biobiped_ros import qos
 
 PONG = r'''
 import rclpy, signal, sys

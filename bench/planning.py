@@ -12,11 +12,10 @@ import argparse
 import time
 
 from biobiped_model.config import load_plant_config
-from biobiped_sim.plant import MotorCommand, Plant
-
 from biobiped_planning.config import PlanningConfig
 from biobiped_planning.reference import sinusoid
 from biobiped_planning.steps import step1, step2
+from biobiped_sim.plant import MotorCommand, Plant
 
 
 def main() -> None:

@@ -11,7 +11,8 @@ that produced the "calibrated" values of config/biobiped1.yaml: it perturbs the 
 within their ranges and keeps a candidate when the cost (distance to the paper's duty factor and
 hop height, cycle-to-cycle spread, sigma_q beyond 0.7 x the paper's, energy beyond 0.98 x the open
 loop's; the worse of the candidate and a slightly nudged copy) drops. ``neighbours`` evaluates
-the shipped point and seven close to it (phase, mass split, sole pitch, physics step). Plant keys are given as --set overrides, planning keys as --set planning.KEY.
+the shipped point and seven close to it (phase, mass split, sole pitch, physics step). Plant keys
+are given as --set overrides, planning keys as --set planning.KEY.
 """
 
 from __future__ import annotations
@@ -28,12 +29,12 @@ from biobiped_bringup.closed_loop import run_closed_loop
 from biobiped_bringup.metrics import run_metrics, table2
 from biobiped_control.config import ControllerConfig
 from biobiped_control.controller import Controller
+from biobiped_model.config import load_plant_config
+from biobiped_model.params import override
 from biobiped_planning.config import PlanningConfig
 from biobiped_planning.excitation import excitation
 from biobiped_planning.reference import JointReference
 from biobiped_planning.steps import step2
-from biobiped_model.config import load_plant_config
-from biobiped_model.params import override
 from biobiped_sim.plant import Plant
 
 PAPER_DUTY, PAPER_HOP = 0.2557, 0.26
@@ -49,7 +50,7 @@ SPACE = [("robot.foot.sole_pitch_at_zero_deg", 12.0, 20.0), ("robot.foot.length"
 
 def overrides_of(x) -> list[str]:
     """--set strings of a point of SPACE (10 kg in total; the legs' mass split thigh/shank/foot)."""
-    v = dict(zip((k for k, _, _ in SPACE), x))
+    v = dict(zip((k for k, _, _ in SPACE), x, strict=True))
     per_leg = (10.0 - v["robot.trunk.mass"]) / 2
     foot = 0.3 * per_leg / 2.8
     shank = (per_leg - foot) * v["shank_fraction"]
@@ -152,7 +153,7 @@ def neighbours(x0, sets: list[str]) -> None:
     with multiprocessing.Pool(2) as pool:
         results = pool.map(evaluate, [c + sets for c in cases.values()])
     print(f"{'point':40s} {'duty':>6s} {'hop [m]':>8s}   sigma_q hip / knee / ankle [deg]   energy vs open loop")
-    for name, r in zip(cases, results):
+    for name, r in zip(cases, results, strict=True):
         s = r["sigma_q_deg"]
         print(f"{name:40s} {r['duty_factor']:6.3f} {r['hop_height_m']:8.3f}   {s[0]:6.3f} / {s[1]:6.3f} / {s[2]:6.3f}"
               f"           {r['energy_ratio']:.4f}")

@@ -22,16 +22,15 @@ import numpy as np
 from biobiped_bringup.closed_loop import run_closed_loop
 from biobiped_control.config import ControllerConfig
 from biobiped_control.controller import Controller
+from biobiped_model.config import load_plant_config
+from biobiped_model.motor import MotorModel
+from biobiped_model.params import override
+from biobiped_model.trajectory import MotorTrajectory
 from biobiped_planning.config import PlanningConfig
 from biobiped_planning.excitation import excitation
 from biobiped_planning.reference import JointReference
 from biobiped_planning.steps import motor_feedforward, step2
-from biobiped_model.trajectory import MotorTrajectory
-from biobiped_model.config import load_plant_config
-from biobiped_model.motor import MotorModel
-from biobiped_model.params import override
 from biobiped_sim.plant import Plant
-
 from calibrate import CYCLES, FREQUENCY
 
 

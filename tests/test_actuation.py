@@ -35,7 +35,7 @@ def test_analytic_torques_equal_simulator_forces(plant):
     actuation = Actuation(plant.config)
     q, theta = random_states(200, rng)
     taut = 0
-    for qi, ti in zip(q, theta):
+    for qi, ti in zip(q, theta, strict=True):
         plant.set_state(q=qi, theta=ti, q_dot=np.zeros(6), theta_dot=np.zeros(6), base_height=0.8)
         sim_joint = plant.elastic_joint_torques()
         sim_motor = plant.motor_loads()
@@ -56,7 +56,7 @@ def test_slack_usea_transmits_nothing_on_either_side(config, plant_factory):
     passive_only = np.concatenate([actuation.leg.passive_torques(q[:3])] * 2)
     np.testing.assert_allclose(plant.elastic_joint_torques()[[1, 2, 4, 5]], passive_only[[1, 2, 4, 5]],
                                rtol=1e-12, atol=1e-12)
-    slack = dict(zip(plant.tendon_states().name, plant.tendon_states().slack))
+    slack = dict(zip(plant.tendon_states().name, plant.tendon_states().slack, strict=True))
     assert slack["left_vas"] and slack["left_sol"] and slack["right_vas"] and slack["right_sol"]
 
 
@@ -109,7 +109,7 @@ def test_vectorized_equals_elementwise(config):
     actuation = Actuation(config)
     q, theta = random_states(50, rng)
     batch = actuation.elastic_torques(q, theta)
-    single = np.array([actuation.elastic_torques(a, b) for a, b in zip(q, theta)])
+    single = np.array([actuation.elastic_torques(a, b) for a, b in zip(q, theta, strict=True)])
     np.testing.assert_array_equal(batch, single)
 
 

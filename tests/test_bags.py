@@ -14,13 +14,12 @@ import yaml
 from rclpy.parameter import Parameter
 from rosbags.highlevel import AnyReader
 from sensor_msgs.msg import JointState
+from test_packages import ros2_run_path
 
 from biobiped_bringup.bags import TOPICS, BagError, bag_info, play
 from biobiped_bringup.recorder import Recorder, leading_stamp, qos_for
 from biobiped_ros.messages import msg_from_command, stamp_ns
 from biobiped_sim.sim_node import SimNode
-from test_packages import ros2_run_path
-
 
 
 def record_some_lockstep(ros, path: pathlib.Path, periods: int = 20) -> Recorder:

@@ -19,8 +19,8 @@ CYCLES, FREQUENCY = 10, 2.0
 @pytest.fixture(scope="module")
 def open_loop_bag(tmp_path_factory):
     from biobiped_bringup.study import controller_config, planning_config, run_in_process
-    from biobiped_planning.excitation import excitation
     from biobiped_model.config import load_plant_config
+    from biobiped_planning.excitation import excitation
     from biobiped_sim.plant import Plant
 
     plant_config = load_plant_config()
@@ -66,9 +66,9 @@ def model_based(tmp_path_factory, open_loop_bag):
     from biobiped_bringup.metrics import table2
     from biobiped_bringup.runs import load_run
     from biobiped_bringup.study import controller_config, planning_config, run_in_process
+    from biobiped_model.config import load_plant_config
     from biobiped_planning.reference import from_bag
     from biobiped_planning.steps import step2
-    from biobiped_model.config import load_plant_config
 
     plant_config = load_plant_config()
     planning = planning_config(None, [], FREQUENCY, CYCLES)

@@ -8,7 +8,7 @@ import sys
 import numpy as np
 import pytest
 
-from biobiped_control.core import ControllerStats, RunningStats, StatePairing, Staleness, StateSample
+from biobiped_control.core import ControllerStats, RunningStats, Staleness, StatePairing, StateSample
 
 
 def sample(ns: int) -> StateSample:

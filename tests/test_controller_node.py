@@ -7,27 +7,27 @@ import math
 
 import numpy as np
 import pytest
-from biobiped_msgs.msg import MotorCommands, MotorStates
-from biobiped_msgs.msg import MotorTrajectory as MotorTrajectoryMsg
 from lifecycle_msgs.msg import State
 from rclpy.lifecycle import TransitionCallbackReturn
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
+from biobiped_bringup.closed_loop import run_closed_loop
 from biobiped_control.config import ControllerConfig
 from biobiped_control.controller import Controller
-from biobiped_bringup.closed_loop import run_closed_loop
 from biobiped_control.controller_node import ControllerNode
-from biobiped_ros import qos
+from biobiped_model.config import joint_names, load_plant_config, motor_names
+from biobiped_model.motor import IMPEDANCE, VOLTAGE
+from biobiped_model.trajectory import MotorTrajectory
+from biobiped_msgs.msg import MotorCommands, MotorStates
+from biobiped_msgs.msg import MotorTrajectory as MotorTrajectoryMsg
 from biobiped_planning.config import PlanningConfig
-from biobiped_ros.trajectory_msgs import to_msg
 from biobiped_planning.reference import JointReference
 from biobiped_planning.steps import plan
-from biobiped_model.trajectory import MotorTrajectory
-from biobiped_model.config import joint_names, load_plant_config, motor_names
+from biobiped_ros import qos
 from biobiped_ros.messages import f64, msg_from_command, stamp, stamp_ns
-from biobiped_model.motor import IMPEDANCE, VOLTAGE
+from biobiped_ros.trajectory_msgs import to_msg
 from biobiped_sim.plant import Plant
 
 MS = 1_000_000
@@ -101,7 +101,7 @@ def run_ticks(ros, rig, ticks, **kwargs):
         before = len(rig.commands)
         rig.tick(ns, **kwargs)
         if kwargs.get("state", True):
-            ros.spin_until(lambda: len(rig.commands) > before, what=f"a command for {ns / MS:g} ms")
+            ros.spin_until(lambda before=before: len(rig.commands) > before, what=f"a command for {ns / MS:g} ms")
         else:
             ros.spin_for(0.02)
 

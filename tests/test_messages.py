@@ -5,15 +5,21 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from biobiped_msgs.msg import FootContacts, MotorCommands, MotorStates, TendonStates
 from nav_msgs.msg import Odometry
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from biobiped_ros.messages import (STATE_TOPICS, CommandDecoder, MessageError, StateMessages, command_from_msg,
-                                   msg_from_command)
 from biobiped_model.motor import MotorCommand
+from biobiped_msgs.msg import FootContacts, MotorCommands, MotorStates, TendonStates
+from biobiped_ros.messages import (
+    STATE_TOPICS,
+    CommandDecoder,
+    MessageError,
+    StateMessages,
+    command_from_msg,
+    msg_from_command,
+)
 
 
 def test_state_messages_carry_the_plant_read_outs(config, plant_factory):

@@ -7,7 +7,6 @@ import pathlib
 import subprocess
 import sys
 
-import pytest
 from ament_index_python.packages import get_package_prefix, get_package_share_directory, get_packages_with_prefixes
 
 PACKAGES = ("biobiped_msgs", "biobiped_sim", "biobiped_planning", "biobiped_control", "biobiped_bringup")
@@ -64,9 +63,8 @@ def test_custom_messages_build_and_carry_the_design_fields():
 
 
 def test_mode_constants_agree_with_the_plant():
-    from biobiped_msgs.msg import MotorCommands
-
     from biobiped_model import motor
+    from biobiped_msgs.msg import MotorCommands
 
     assert (motor.VOLTAGE, motor.IMPEDANCE) == (MotorCommands.VOLTAGE, MotorCommands.IMPEDANCE)
 

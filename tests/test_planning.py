@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 from scipy import signal
 
+from biobiped_model.config import joint_names
+from biobiped_model.trajectory import MotorTrajectory, TrajectoryError
 from biobiped_planning.config import PlanningConfig
 from biobiped_planning.excitation import excitation
 from biobiped_planning.filtering import FilterError, lowpass
 from biobiped_planning.reference import JointReference, ReferenceError, from_bag, from_csv, from_spec, sinusoid
 from biobiped_planning.steps import PlanningError, bridge_slack, plan, step1, step2
-from biobiped_model.trajectory import MotorTrajectory, TrajectoryError
-from biobiped_model.config import joint_names
 from biobiped_sim.plant import MotorCommand, Plant
 
 
@@ -200,7 +200,7 @@ def test_sinusoid_spec_csv_and_bag_references(config, tmp_path, excitation_run):
     path = tmp_path / "ref.csv"
     header = ["t"] + [f"{n}_deg" for n in reversed(joint_names())]
     rows = [",".join(header)] + [",".join(repr(float(v)) for v in [t, *np.degrees(q[::-1])]) for t, q in
-                                 zip(spec.time, spec.position)]
+                                 zip(spec.time, spec.position, strict=True)]
     path.write_text("\n".join(rows) + "\n")
     csv_ref = from_csv(path)
     np.testing.assert_allclose(csv_ref.position, spec.position, atol=1e-12)
@@ -223,7 +223,7 @@ def write_joint_states_bag(path, run):
     Time = store.types["builtin_interfaces/msg/Time"]
     with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
         conn = writer.add_connection("/joint_states", JointState.__msgtype__, typestore=store)
-        for t, q, tau in zip(run["time"], run["q"], run["tau"]):
+        for t, q, tau in zip(run["time"], run["q"], run["tau"], strict=True):
             ns = int(round(t * 1e9))
             msg = JointState(Header(Time(sec=ns // 10**9, nanosec=ns % 10**9), ""), list(joint_names()),
                              q, np.zeros(6), tau)

@@ -4,18 +4,17 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from biobiped_msgs.msg import MotorTrajectory as MotorTrajectoryMsg
-from biobiped_msgs.srv import Replan
 from rclpy.parameter import Parameter
 
+from biobiped_model.params import ConfigError
+from biobiped_msgs.msg import MotorTrajectory as MotorTrajectoryMsg
+from biobiped_msgs.srv import Replan
 from biobiped_planning.config import PlanningConfig
 from biobiped_planning.excitation import excitation
-from biobiped_ros.trajectory_msgs import from_msg
 from biobiped_planning.planning_node import PlanningNode
 from biobiped_ros import qos
-from biobiped_model.params import ConfigError
+from biobiped_ros.trajectory_msgs import from_msg
 from biobiped_sim.plant import Plant
-
 
 
 def test_publishes_the_plan_for_late_subscribers_and_replans(ros, config, tmp_path):

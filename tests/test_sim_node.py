@@ -9,8 +9,6 @@ import time
 
 import numpy as np
 import pytest
-from biobiped_msgs.msg import FootContacts, MotorCommands, MotorStates, TendonStates
-from biobiped_msgs.srv import ResetToKeyframe
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from nav_msgs.msg import Odometry
 from rclpy.parameter import Parameter
@@ -19,10 +17,12 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool
 
 from biobiped_model.config import load_plant_config
-from biobiped_ros.messages import msg_from_command, stamp_ns
 from biobiped_model.params import ConfigError
-from biobiped_sim.plant import MotorCommand, Plant
+from biobiped_msgs.msg import FootContacts, MotorCommands, MotorStates, TendonStates
+from biobiped_msgs.srv import ResetToKeyframe
 from biobiped_ros import qos
+from biobiped_ros.messages import msg_from_command, stamp_ns
+from biobiped_sim.plant import MotorCommand, Plant
 from biobiped_sim.sim_node import SimNode
 
 PERIOD_NS = 1_000_000

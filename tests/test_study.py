@@ -113,9 +113,9 @@ def test_the_study_reads_the_node_sections_of_its_config_file(tmp_path):
 
     from biobiped_bringup.study import controller_config, planning_config
     from biobiped_control.config import ControllerConfig
-    from biobiped_planning.config import PlanningConfig
     from biobiped_model.config import default_config_path
     from biobiped_model.params import ConfigError
+    from biobiped_planning.config import PlanningConfig
 
     assert planning_config(None, [], 2.0, 10) == PlanningConfig()
     assert controller_config(None, "feedforward_pd", []) == ControllerConfig()

@@ -16,7 +16,8 @@ setup(
     zip_safe=True,
     maintainer="BioBiped developers",
     maintainer_email="biobiped@example.com",
-    description="Paper Steps 1-2: excitation patterns, rigid-model forward dynamics with low-gain PD, analytic inverse of the elastic actuation; the planning node.",
+    description="Paper Steps 1-2: excitation patterns, rigid-model forward dynamics with low-gain PD, "
+                "analytic inverse of the elastic actuation; the planning node.",
     license="Apache-2.0",
     entry_points={"console_scripts": ["planning_node = biobiped_planning.planning_node:main"]},
 )

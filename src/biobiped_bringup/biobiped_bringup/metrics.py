@@ -24,11 +24,10 @@ Definitions (also written into report.md):
 from __future__ import annotations
 
 import dataclasses
-import pathlib
 
 import numpy as np
 
-from biobiped_model.config import joint_names, motor_names
+from biobiped_model.config import motor_names
 
 PAPER_TABLE2 = {
     "sigma_q_deg": {"hip": 0.8252, "knee": 1.7741, "ankle": 3.0559},

@@ -18,9 +18,8 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from std_srvs.srv import Trigger
 
-from biobiped_ros import qos
-
 from biobiped_bringup.bags import TOPICS, TRANSIENT_LOCAL, BagWriter, GapCounter, message_class, rosbags_qos
+from biobiped_ros import qos
 
 
 def qos_for(topic: str) -> QoSProfile:

@@ -42,7 +42,7 @@ def _plots(out: pathlib.Path, runs: dict, frequency: float) -> list[str]:
     series("motor_current.png", "Motor current, left leg", lambda r: r.current[:, :3], "[A]")
 
     fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharey=True)
-    for ax, (r, run) in zip(axes, runs.items()):
+    for ax, (r, run) in zip(axes, runs.items(), strict=True):
         for s in m.cycle_slices(run, frequency):
             t = run.time[s] - run.time[s.start]
             ax.plot(t, run.grf[s, 0], color="tab:green", lw=0.8, alpha=0.7)
@@ -57,7 +57,7 @@ def _plots(out: pathlib.Path, runs: dict, frequency: float) -> list[str]:
     names.append("grf_per_cycle.png")
 
     fig, axes = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
-    for ax, (r, run) in zip(axes, runs.items()):
+    for ax, (r, run) in zip(axes, runs.items(), strict=True):
         for s, name in enumerate(run.tendon_names):
             if name.startswith("left_") and name != "left_gl_ilio":
                 ax.plot(run.time, run.tendon_force[:, s], lw=0.8, label=name[5:].upper())

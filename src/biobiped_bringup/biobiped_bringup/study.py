@@ -20,15 +20,13 @@ import pathlib
 import random
 import signal
 import subprocess
-import sys
 import time
 
 import yaml
 
+from biobiped_bringup.bags import TOPICS, BagError
 from biobiped_model import params
 from biobiped_model.config import PlantConfig, default_config_path, load_plant_config
-
-from biobiped_bringup.bags import TOPICS, BagError
 
 RUNS = ("open_loop", "model_based")
 
@@ -266,14 +264,13 @@ def run_over_ros(plant_config: PlantConfig, planning_cfg, controller_cfg, period
 # ----------------------------------------------------------------------------- the study
 def run_study(cycles: int = 10, frequency: float = 2.0, config: str | None = None, overrides=(),
               out: str | None = None, in_process: bool = False, root: pathlib.Path | None = None) -> dict:
+    from biobiped_bringup import metrics as m  # noqa: PLC0415
+    from biobiped_bringup.report import write_report  # noqa: PLC0415
+    from biobiped_bringup.runs import load_run  # noqa: PLC0415
     from biobiped_planning.excitation import excitation  # noqa: PLC0415
     from biobiped_planning.reference import from_bag  # noqa: PLC0415
     from biobiped_planning.steps import step2  # noqa: PLC0415
     from biobiped_sim.plant import Plant  # noqa: PLC0415
-
-    from biobiped_bringup import metrics as m  # noqa: PLC0415
-    from biobiped_bringup.report import write_report  # noqa: PLC0415
-    from biobiped_bringup.runs import load_run  # noqa: PLC0415
 
     root = pathlib.Path(root or os.getcwd())
     if cycles < 2:

@@ -11,12 +11,11 @@ import math
 
 import numpy as np
 
-from biobiped_model.trajectory import MotorTrajectory
-from biobiped_model.config import PlantConfig, joint_names, motor_names
-from biobiped_model.motor import MotorCommand, MotorModel
-
 from biobiped_control.config import ControllerConfig
 from biobiped_control.law import check_voltage_mode_stability, control, safe_command, sample
+from biobiped_model.config import PlantConfig, joint_names, motor_names
+from biobiped_model.motor import MotorCommand, MotorModel
+from biobiped_model.trajectory import MotorTrajectory
 
 
 @dataclasses.dataclass

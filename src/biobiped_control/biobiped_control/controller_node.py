@@ -28,27 +28,25 @@ import time
 
 import numpy as np
 import rclpy
-from biobiped_msgs.msg import MotorCommands, MotorStates
-from biobiped_msgs.msg import MotorTrajectory as MotorTrajectoryMsg
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.duration import Duration
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 
-from biobiped_ros.trajectory_msgs import from_msg
-from biobiped_model.trajectory import MotorTrajectory
-from biobiped_model.config import PlantConfig, joint_names, motor_names
-from biobiped_ros.messages import msg_from_command, stamp, stamp_ns
-from biobiped_model.motor import MotorCommand
-from biobiped_ros import qos
-from biobiped_ros.ros_params import declare_config, spin_until, stop_on_signals
-
 from biobiped_control.config import ControllerConfig
 from biobiped_control.controller import Controller
-from biobiped_control.core import ControllerStats, StatePairing, Staleness, StateSample
+from biobiped_control.core import ControllerStats, Staleness, StatePairing, StateSample
 from biobiped_control.law import safe_command
-
+from biobiped_model.config import PlantConfig, joint_names, motor_names
+from biobiped_model.motor import MotorCommand
+from biobiped_model.trajectory import MotorTrajectory
+from biobiped_msgs.msg import MotorCommands, MotorStates
+from biobiped_msgs.msg import MotorTrajectory as MotorTrajectoryMsg
+from biobiped_ros import qos
+from biobiped_ros.messages import msg_from_command, stamp, stamp_ns
+from biobiped_ros.ros_params import declare_config, spin_until, stop_on_signals
+from biobiped_ros.trajectory_msgs import from_msg
 
 
 def _hold_still() -> MotorTrajectory:

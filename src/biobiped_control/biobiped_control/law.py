@@ -122,7 +122,7 @@ def voltage_mode_poles(motor: MotorModel, kp: float, kd: float, rate: float) -> 
 def check_voltage_mode_stability(names, motor: MotorModel, kp: np.ndarray, kd: np.ndarray, rate: float) -> None:
     """Raises ValueError naming each motor whose PD is unstable at ``rate`` in VOLTAGE mode."""
     problems = []
-    for name, p, d in zip(names, kp, kd):
+    for name, p, d in zip(names, kp, kd, strict=True):
         radius = float(np.max(np.abs(voltage_mode_poles(motor, p, d, rate))))
         if radius >= 1.0:
             needed = rate

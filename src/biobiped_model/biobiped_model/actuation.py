@@ -220,7 +220,7 @@ class Actuation:
         return x[..., :3], x[..., 3:]
 
     def _both(self, fn, *arrays: np.ndarray) -> np.ndarray:
-        lefts, rights = zip(*(self.split(a) for a in arrays))
+        lefts, rights = zip(*(self.split(a) for a in arrays), strict=True)
         return np.concatenate([fn(*lefts), fn(*rights)], axis=-1)
 
     def elastic_torques(self, q: np.ndarray, theta: np.ndarray) -> np.ndarray:

@@ -12,6 +12,7 @@ build it directly.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import pathlib
@@ -214,10 +215,8 @@ def parse_override(text: str) -> tuple[str, Any]:
         raise ConfigError(f"override {text!r}: value is not valid YAML: {err}") from err
     if isinstance(value, str):
         # YAML 1.1 reads 12.0e3 (no exponent sign) as a string; a number was meant.
-        try:
+        with contextlib.suppress(ValueError):
             value = float(value)
-        except ValueError:
-            pass
     return key.strip(), value
 
 

@@ -17,9 +17,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from biobiped_sim.plant import Plant
-
 from biobiped_model.trajectory import MotorTrajectory
+from biobiped_sim.plant import Plant
 
 
 def excitation(plant: Plant, frequency: float, cycles: int, phase: float = -np.pi / 2) -> MotorTrajectory:

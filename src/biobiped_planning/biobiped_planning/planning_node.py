@@ -22,23 +22,22 @@ import dataclasses
 import sys
 import time
 
-from biobiped_msgs.msg import MotorTrajectory as MotorTrajectoryMsg
-from biobiped_msgs.srv import Replan
 from rclpy.node import Node
 
 from biobiped_model import params
 from biobiped_model.config import PlantConfig
 from biobiped_model.params import ConfigError, param
-from biobiped_sim.plant import Plant
-from biobiped_ros import qos
-from biobiped_ros.ros_params import declare_config, run_node
-
+from biobiped_model.trajectory import MotorTrajectory
+from biobiped_msgs.msg import MotorTrajectory as MotorTrajectoryMsg
+from biobiped_msgs.srv import Replan
 from biobiped_planning.config import PlanningConfig
 from biobiped_planning.excitation import excitation
-from biobiped_ros.trajectory_msgs import to_msg
 from biobiped_planning.reference import from_bag, from_csv, sinusoid
 from biobiped_planning.steps import plan
-from biobiped_model.trajectory import MotorTrajectory
+from biobiped_ros import qos
+from biobiped_ros.ros_params import declare_config, run_node
+from biobiped_ros.trajectory_msgs import to_msg
+from biobiped_sim.plant import Plant
 
 SOURCES = ("excitation", "sinusoid", "csv", "bag", "file")
 

@@ -28,12 +28,11 @@ import numpy as np
 from biobiped_model.actuation import Actuation
 from biobiped_model.config import PlantConfig, joint_names, motor_names
 from biobiped_model.motor import MotorModel
-from biobiped_sim.plant import Plant
-
+from biobiped_model.trajectory import MotorTrajectory, Violation
 from biobiped_planning.config import PlanningConfig
 from biobiped_planning.filtering import derivative, lowpass
 from biobiped_planning.reference import JointReference, ReferenceError, resample
-from biobiped_model.trajectory import MotorTrajectory, Violation
+from biobiped_sim.plant import Plant
 
 
 class PlanningError(ValueError):
@@ -72,7 +71,7 @@ def _spans(mask: np.ndarray, time: np.ndarray, values: np.ndarray, kind: str, na
     out = []
     for j in range(mask.shape[1]):
         edges = np.diff(np.concatenate([[0], mask[:, j].astype(int), [0]]))
-        for start, stop in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)):
+        for start, stop in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True):
             out.append(Violation(kind, names[j], float(time[start]), float(time[stop - 1]),
                                  float(worst(values[start:stop, j]))))
     return out
@@ -93,7 +92,7 @@ def bridge_slack(theta: np.ndarray, slack: np.ndarray, period: float, edge: int 
     n = out.shape[0]
     for j in range(out.shape[1]):
         edges = np.diff(np.concatenate([[0], slack[:, j].astype(int), [0]]))
-        for start, stop in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)):
+        for start, stop in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True):
             if start == 0 or stop == n:
                 continue
             a, b = start - 1, stop                     # the taut samples either side

@@ -14,7 +14,6 @@ import array
 from typing import Protocol
 
 import numpy as np
-from biobiped_msgs.msg import FootContacts, MotorCommands, MotorStates, TendonStates
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Vector3
 from nav_msgs.msg import Odometry
@@ -22,6 +21,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from biobiped_model.motor import MotorCommand
+from biobiped_msgs.msg import FootContacts, MotorCommands, MotorStates, TendonStates
 
 
 class _Names(Protocol):

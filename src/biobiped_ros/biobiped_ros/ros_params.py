@@ -11,13 +11,12 @@ range in the message.
 from __future__ import annotations
 
 import dataclasses
-import typing
-from typing import Any
-
 import signal
 import sys
 import threading
+import typing
 from collections.abc import Callable
+from typing import Any
 
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor

@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
-from biobiped_msgs.msg import MotorTrajectory as MotorTrajectoryMsg
 from builtin_interfaces.msg import Duration
 
-from biobiped_ros.messages import f64
-
 from biobiped_model.trajectory import ARRAYS, MotorTrajectory, TrajectoryError
+from biobiped_msgs.msg import MotorTrajectory as MotorTrajectoryMsg
+from biobiped_ros.messages import f64
 
 
 def to_msg(trajectory: MotorTrajectory) -> MotorTrajectoryMsg:

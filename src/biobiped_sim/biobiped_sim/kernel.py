@@ -351,7 +351,7 @@ def healthy(qpos, qvel, warnings):
     for x in qvel:
         if not math.isfinite(x):
             return False
-    for n in warnings:
+    for n in warnings:  # noqa: SIM110  (numba compiles the loop; all() of a generator it does not)
         if n != 0:
             return False
     return True

@@ -62,7 +62,7 @@ def build_xml(config: PlantConfig, keyframes: Mapping[str, Sequence[float]] | No
 
     out: list[str] = []
     w = out.append
-    w(f'<mujoco model="biobiped1">')
+    w('<mujoco model="biobiped1">')
     w('  <compiler angle="radian" autolimits="true"/>')
     w(f'  <!-- physics step {sim.physics_step} s: {substeps} steps per control period of '
       f'{sim.control_period} s -->')
@@ -72,12 +72,12 @@ def build_xml(config: PlantConfig, keyframes: Mapping[str, Sequence[float]] | No
     w('  <default>')
     w('    <default class="leg">')
     w('      <joint type="hinge" axis="0 -1 0" damping="0" armature="0"/>')
-    w(f'      <geom type="capsule" size="0.02" contype="0" conaffinity="0" rgba="0.6 0.6 0.65 1"/>')
+    w('      <geom type="capsule" size="0.02" contype="0" conaffinity="0" rgba="0.6 0.6 0.65 1"/>')
     w('    </default>')
     w('    <default class="rotor">')
     w(f'      <joint type="hinge" axis="0 -1 0" damping="{motor.reflected_damping!r}" armature="0"/>')
-    w(f'      <geom type="cylinder" size="0.015 0.01" euler="1.5707963 0 0" contype="0" conaffinity="0" '
-      f'rgba="0.2 0.2 0.2 1" mass="0"/>')
+    w('      <geom type="cylinder" size="0.015 0.01" euler="1.5707963 0 0" contype="0" conaffinity="0" '
+      'rgba="0.2 0.2 0.2 1" mass="0"/>')
     w('    </default>')
     w(f'    <default class="contact"><geom type="sphere" size="{CONTACT_RADIUS}" contype="{contype}" '
       f'conaffinity="{contype}" condim="3" friction="{config.contact.mu_kinetic!r} 0.005 0.0001" '
@@ -97,7 +97,7 @@ def build_xml(config: PlantConfig, keyframes: Mapping[str, Sequence[float]] | No
     w(f'      <inertial pos="0 0 {trunk.com_height!r}" mass="{trunk.mass!r}" diaginertia="{_v(ti, ti, ti)}"/>')
     w(f'      <geom name="trunk" type="box" pos="0 0 {trunk.com_height!r}" size="0.06 {trunk.hip_width / 2 + 0.03!r} 0.12" '
       f'contype="0" conaffinity="0" mass="0" rgba="0.3 0.45 0.7 1"/>')
-    w(f'      <site name="base" pos="0 0 0" size="0.01"/>')
+    w('      <site name="base" pos="0 0 0" size="0.01"/>')
     for side in SIDES:
         y = trunk.hip_width / 2 * (1 if side == "left" else -1)
         for name, path in paths.items():

@@ -32,20 +32,21 @@ import sys
 import time
 
 import numpy as np
-from biobiped_msgs.msg import MotorCommands
-from biobiped_msgs.srv import ResetToKeyframe
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 from std_srvs.srv import SetBool
 
 from biobiped_model.config import PlantConfig
+from biobiped_model.params import param
+from biobiped_msgs.msg import MotorCommands
+from biobiped_msgs.srv import ResetToKeyframe
+from biobiped_ros import qos
 from biobiped_ros.messages import STATE_TOPICS, CommandDecoder, MessageError, StateMessages, stamp
-from biobiped_model.params import ConfigError, param
+from biobiped_ros.ros_params import declare_config, run_node
 from biobiped_sim.plant import CommandError, MotorCommand, Plant, PlantDiverged
 from biobiped_sim.sim_core import HOLD, STALE, SimLoop
-from biobiped_ros import qos
-from biobiped_ros.ros_params import declare_config, run_node
+
 
 @dataclasses.dataclass(frozen=True)
 class SimSettings:

@@ -121,7 +121,7 @@ def standing_pose(model: mujoco.MjModel, index, config: PlantConfig,
     t0 = (tau0 - passive)[usea] / arms[usea]
     dt = dtau[usea] / arms[usea]
     low, high = -np.inf, np.inf
-    for a0, a1 in zip(t0, dt):
+    for a0, a1 in zip(t0, dt, strict=True):
         if abs(a1) < 1e-12:
             if a0 < MIN_TENSION:
                 low, high = np.inf, -np.inf
