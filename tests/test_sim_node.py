@@ -338,3 +338,32 @@ def test_realtime_warns_when_the_loop_falls_behind_the_wall_clock(ros):
                 if s.name == "biobiped_sim: loop" and s.level == DiagnosticStatus.WARN)
     assert "behind the wall clock" in warn.message
     assert float({kv.key: kv.value for kv in warn.values}["real_time_factor"]) < 0.4
+
+
+def test_parameters_carry_their_ranges_and_only_the_live_ones_change(ros):
+    from rcl_interfaces.msg import ParameterType
+    from rclpy.parameter import Parameter
+
+    sim = make_sim(ros, **{"sim.mode": "realtime"})
+    gear = sim.describe_parameter("motor.gear_ratio")
+    assert gear.read_only and gear.floating_point_range[0].from_value == 1.0
+    assert gear.floating_point_range[0].to_value == 1000.0
+    attachment = sim.describe_parameter("structures.vas.attachment")
+    assert attachment.integer_range[0].from_value == 1 and attachment.integer_range[0].to_value == 4
+    mode = sim.describe_parameter("sim.mode")
+    assert mode.read_only and "one of 'lockstep', 'realtime', 'free'" in mode.additional_constraints
+    assert sim.get_parameter("motor.gear_ratio").type_ == Parameter.Type.DOUBLE
+    # a compiled-in parameter: refused, with the reason, and nothing changes
+    result = sim.set_parameters([Parameter("motor.gear_ratio", value=50.0)])[0]
+    assert not result.successful and "read-only" in result.reason
+    assert sim.plant_config.motor.gear_ratio != 50.0
+    # a live one: applied to the running loop
+    assert sim.set_parameters([Parameter("sim.watchdog_timeout", value=0.05)])[0].successful
+    assert sim.loop.watchdog.timeout == 0.05 and sim.settings.watchdog_timeout == 0.05
+    assert sim.set_parameters([Parameter("sim.diagnostics_period", value=0.5)])[0].successful
+    assert sim.loop.diagnostics_every == 500
+    # ... but only to a valid value
+    bad = sim.set_parameters([Parameter("sim.watchdog_timeout", value=-1.0)])[0]
+    assert not bad.successful and "out of range" in bad.reason
+    assert sim.loop.watchdog.timeout == 0.05
+    assert sim.describe_parameter("sim.watchdog_timeout").type == ParameterType.PARAMETER_DOUBLE

@@ -189,6 +189,35 @@ def field_meta(cls: type, dotted_key: str) -> Mapping[str, Any]:
     return {f.name: f for f in dataclasses.fields(cls)}[leaf].metadata
 
 
+def leaf(cls: type, dotted_key: str) -> tuple[Any, Mapping[str, Any]]:
+    """The type hint and :func:`param` metadata of a dotted key of ``cls``.
+
+    Raises:
+        ConfigError: no such key.
+    """
+    *parents, name = dotted_key.split(".")
+    for parent in parents:
+        hints = typing.get_type_hints(cls)
+        if parent not in hints or not dataclasses.is_dataclass(hints[parent]):
+            raise ConfigError(f"unknown key {dotted_key!r}")
+        cls = hints[parent]
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    if name not in fields:
+        raise ConfigError(f"unknown key {dotted_key!r}")
+    return typing.get_type_hints(cls)[name], fields[name].metadata
+
+
+def check_leaf(cls: type, dotted_key: str, value: Any, where: str = "") -> Any:
+    """``value`` for the leaf ``dotted_key`` of ``cls``, validated and converted as :func:`build`
+    would (a changed parameter of a running node is checked by this).
+
+    Raises:
+        ConfigError: naming the key, the value and what would be valid.
+    """
+    hint, meta = leaf(cls, dotted_key)
+    return _convert(list(value) if isinstance(value, tuple) else value, hint, where or dotted_key, meta)
+
+
 def unflatten(flat: Mapping[str, Any]) -> dict[str, Any]:
     """Inverse of :func:`flatten`: dotted keys to a nested mapping."""
     nested: dict[str, Any] = {}

@@ -22,7 +22,10 @@ Modes (parameter ``sim.mode``):
   0 V and ``/diagnostics`` goes ERROR, until a fresh valid command arrives.
 - ``free``: as fast as possible, holding the last command.
 
-Parameters: every plant key of ``config/biobiped1.yaml`` (section ``/**``) plus ``sim.*``.
+Parameters: every plant key of ``config/biobiped1.yaml`` (section ``/**``) plus ``sim.*``, each
+with its range in the descriptor. All are read-only (the plant is compiled from them at start-up)
+except ``sim.watchdog_timeout`` and ``sim.diagnostics_period``, which ``ros2 param set`` changes
+while the node runs (validated like the file's values).
 """
 
 from __future__ import annotations
@@ -43,9 +46,12 @@ from biobiped_msgs.msg import MotorCommands
 from biobiped_msgs.srv import ResetToKeyframe
 from biobiped_ros import qos
 from biobiped_ros.messages import STATE_TOPICS, CommandDecoder, MessageError, StateMessages, stamp
-from biobiped_ros.ros_params import declare_config, run_node
+from biobiped_ros.ros_params import declare_config, on_change, run_node
 from biobiped_sim.plant import CommandError, MotorCommand, Plant, PlantDiverged
 from biobiped_sim.sim_core import HOLD, STALE, SimLoop
+
+#: The sim's parameters that ``ros2 param set`` changes while it runs; every other one is read-only.
+DYNAMIC = ("watchdog_timeout", "diagnostics_period")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -68,7 +74,7 @@ class SimNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__("sim_node", **kwargs)
-        self.settings: SimSettings = declare_config(self, SimSettings, prefix="sim.")
+        self.settings: SimSettings = declare_config(self, SimSettings, prefix="sim.", dynamic=DYNAMIC)
         self.plant_config: PlantConfig = declare_config(self, PlantConfig)
         self.plant = Plant(self.plant_config)
         self.messages = StateMessages(self.plant)
@@ -76,6 +82,9 @@ class SimNode(Node):
         self.motor_names = self.plant.index.motor_names
         self.loop = SimLoop(self.settings.mode, period_ns, self.settings.watchdog_timeout,
                             int(round(self.settings.diagnostics_period * 1e9 / period_ns)), self.settings.start_paused)
+
+        on_change(self, SimSettings, "sim.", {"watchdog_timeout": self._set_watchdog_timeout,
+                                              "diagnostics_period": self._set_diagnostics_period})
 
         # Without rclpy's default QoS event handlers (a warning when a subscriber's QoS is
         # incompatible; the subscriber warns on its side too): rclpy's executor polls every handler
@@ -106,6 +115,16 @@ class SimNode(Node):
         self.get_logger().info(
             f"sim_node: {mode}, control period {period_ns / 1e6:g} ms = {self.plant.substeps} physics "
             f"steps, keyframe {self.settings.initial_keyframe}, contact {self.plant_config.contact.model}")
+
+    def _set_watchdog_timeout(self, seconds: float) -> None:
+        self.settings = dataclasses.replace(self.settings, watchdog_timeout=seconds)
+        self.loop.watchdog.timeout = seconds
+        self.get_logger().info(f"watchdog timeout now {seconds * 1e3:g} ms")
+
+    def _set_diagnostics_period(self, seconds: float) -> None:
+        self.settings = dataclasses.replace(self.settings, diagnostics_period=seconds)
+        self.loop.diagnostics_every = max(1, int(round(seconds * 1e9 / self.loop.period_ns)))
+        self.get_logger().info(f"diagnostics every {self.loop.diagnostics_every} periods")
 
     # ----------------------------------------------------------------- time and state
     @property
