@@ -7,9 +7,11 @@ import pathlib
 import subprocess
 import sys
 
+import pytest
 from ament_index_python.packages import get_package_prefix, get_package_share_directory, get_packages_with_prefixes
 
-PACKAGES = ("biobiped_msgs", "biobiped_sim", "biobiped_planning", "biobiped_control", "biobiped_bringup")
+PACKAGES = ("biobiped_msgs", "biobiped_model", "biobiped_ros", "biobiped_sim", "biobiped_planning", "biobiped_control",
+            "biobiped_bringup")
 
 
 def ros2_run_path(package: str, executable: str) -> pathlib.Path:
@@ -69,9 +71,27 @@ def test_mode_constants_agree_with_the_plant():
     assert (motor.VOLTAGE, motor.IMPEDANCE) == (MotorCommands.VOLTAGE, MotorCommands.IMPEDANCE)
 
 
-def test_environment_keeps_dds_on_loopback():
-    assert os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
-    assert 0 <= int(os.environ["ROS_DOMAIN_ID"]) <= 232
+REPO = pathlib.Path(__file__).resolve().parents[1]
+
+
+@pytest.mark.parametrize("given", ["", "SUBNET", "SYSTEM_DEFAULT"])
+def test_the_projects_scripts_keep_dds_on_loopback_whatever_the_caller_set(given):
+    """scripts/run.sh (which make, the CLI and CI go through) sets loopback discovery and a domain
+    of its own, even when the caller's environment asks for more."""
+    env = {"HOME": os.environ.get("HOME", "/root"), "PATH": "/usr/bin:/bin"}
+    if given:
+        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = given
+    code = "import os; print(os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'], os.environ['ROS_DOMAIN_ID'])"
+    out = subprocess.run(["bash", str(REPO / "scripts" / "run.sh"), "python", "-c", code], env=env,
+                         capture_output=True, text=True, timeout=60, check=True)
+    discovery, domain = out.stdout.split()
+    assert discovery == "LOCALHOST" and 0 <= int(domain) <= 232
+
+
+def test_ci_sets_loopback_before_the_tests():
+    text = (REPO / ".ci" / "run").read_text()
+    assert "export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST" in text
+    assert text.index("ROS_AUTOMATIC_DISCOVERY_RANGE") < text.index("make test")
 
 
 def test_pure_modules_import_without_mujoco():
