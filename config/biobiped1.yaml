@@ -1,4 +1,4 @@
-# BioBiped1 — plant parameters, in ROS 2 params-file form (DESIGN.md §4, §6).
+# BioBiped1 — plant parameters, in ROS 2 params-file form (docs/architecture.md: "Conventions", "The plant model").
 # Section /** is shared by every node (sim, planning, control); node sections add their own keys.
 # Units are SI (angles in rad) unless a key ends in _deg. Values marked "# fact" are the paper's
 # Table 1; "# estimate" values are not published anywhere we could read: each says its basis.

@@ -16,7 +16,7 @@ from collections.abc import Callable, Iterable, Sequence
 
 import numpy as np
 
-#: The §5 topics and their types: what ``biobiped record`` records by default.
+#: The stack's topics (docs/architecture.md, "Topics") and their types: what ``biobiped record`` records by default.
 TOPICS = {
     "/clock": "rosgraph_msgs/msg/Clock",
     "/joint_states": "sensor_msgs/msg/JointState",

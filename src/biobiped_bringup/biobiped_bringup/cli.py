@@ -142,7 +142,7 @@ def main(argv: list[str] | None = None) -> int:
     hop.add_argument("--in-process", action="store_true", help="run without DDS (same plant and controller code)")
     record = sub.add_parser("record", help="record the stack's topics into a rosbag2-MCAP bag")
     record.add_argument("--out", help="bag folder (default: bags/record-<UTC>/)")
-    record.add_argument("--topics", nargs="+", help="topics (default: all of DESIGN.md §5)")
+    record.add_argument("--topics", nargs="+", help="topics (default: all of the stack's, docs/architecture.md)")
     record.add_argument("--seconds", type=float, help="stop after this long (default: until Ctrl-C)")
     record.add_argument("--use-sim-time", action="store_true")
     play = sub.add_parser("play", help="replay a bag with its recorded timing")

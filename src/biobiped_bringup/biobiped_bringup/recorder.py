@@ -1,7 +1,7 @@
 """The recorder and player nodes behind ``biobiped record`` and ``biobiped play``.
 
 The recorder subscribes raw (serialized CDR, nothing deserialized) and writes each message with
-its log time: the stamp it carries (every §5 message starts with one: header.stamp, or the clock
+its log time: the stamp it carries (every stack message starts with one: header.stamp, or the clock
 value), else the receive time on the node's clock. Each topic's connection is added when its first
 message arrives, with the QoS its publisher offers; topics that never publish are still listed, with
 count 0. It counts messages per topic and the gaps in their stamps.

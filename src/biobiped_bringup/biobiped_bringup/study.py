@@ -1,4 +1,4 @@
-"""The paper's study (§4, Table 2): hopping in place, open-loop excitation vs model-based control.
+"""The paper's study (paper §4, Table 2): hopping in place, open-loop excitation vs model-based control.
 
 1. Run 1, open loop: the excitation pattern (sinusoidal motor positions between the
    gravity-compensating ones of q_flex and q_ex, at f0) tracked by the controller in PD-only mode.

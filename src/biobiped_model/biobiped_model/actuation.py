@@ -3,7 +3,7 @@
 The simulator applies these force laws while it steps; the planner inverts them. There is one
 implementation of each law, here.
 
-Structures per leg (DESIGN.md §6):
+Structures per leg (docs/architecture.md, "The plant model"):
 - hip b-SEA GL-ILIO: tau = k_e (theta_H - q_H), bidirectional;
 - knee u-SEA VAS and ankle u-SEA SOL: a cable wound on the gearhead output (radius r_M) pulls,
   through a linear spring, on a fixation point of the distal segment:

@@ -118,7 +118,7 @@ def cable_paths(config: PlantConfig, include_disabled: bool = False) -> dict[str
     """The cable structures of one leg (u-SEAs and passive springs), by leg-less name.
 
     The rest length L0 is the cable length at the structure's rest angle(s); for a u-SEA it is
-    taken with the motor at theta = 0 (DESIGN.md §6).
+    taken with the motor at theta = 0 (docs/architecture.md, "The plant model").
     """
     leg = LegGeometry.from_config(config)
     paths = {}

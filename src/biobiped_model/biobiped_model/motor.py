@@ -1,10 +1,10 @@
-"""Geared DC motor with quasi-static electrics, on the gearbox output side (DESIGN.md §6).
+"""Geared DC motor with quasi-static electrics, on the gearbox output side (docs/architecture.md, "The plant model").
 
     u = R_a i + k_v n_g theta_dot            (armature, no inductance)
     tau_motor = n_g k_t i                     (output-side motor torque)
     n_g^2 (I_r + I_g) theta_ddot = tau_motor - n_g^2 d_vg theta_dot - tau_e,M
 
-and the drive law a motor command asks for (DESIGN.md §7), saturated at the supply:
+and the drive law a motor command asks for (docs/architecture.md, "Drives"), saturated at the supply:
 
     VOLTAGE:   u = voltage
     IMPEDANCE: u = u_ff + kp (theta_d - theta) + kd (theta_dot_d - theta_dot)

@@ -7,7 +7,7 @@ What is in the model, and why:
 - One motor DOF per actuated structure, ``<side>_<joint>_motor``: a hinge on a massless-ish rotor
   body fixed to the trunk, with the reflected inertia n_g^2 (I_r + I_g) as its inertia and
   n_g^2 d_vg as joint damping. The trunk never rotates, so each motor DOF is exactly the 1-D motor
-  dynamics of DESIGN.md §6 (motor masses are lumped into the segments they sit on).
+  dynamics of docs/architecture.md ("The plant model") (motor masses are lumped into the segments they sit on).
 - Hip b-SEA ``<side>_gl_ilio``: a fixed tendon theta_H - q_H with stiffness k_e (exact, native).
 - Passive PL, TA (and RF, BF, GAS when enabled): spatial tendons guide -> fixation with a two-value
   ``springlength`` (0, L0): a tension-only linear spring (exact, native).
