@@ -185,45 +185,51 @@ def bind(function, *args):
 def prepare(m, d, mj, cables, law, state, pending, pd, forces):
     """mj_step1 and the explicit forces on the state it computed (into ``mj.qfrc_applied``); the
     contact law writes the state after this step into ``pending``."""
+    qpos, qvel, ten_length, ten_j, site_xpos, sensordata = (mj.qpos, mj.qvel, mj.ten_length, mj.ten_J, mj.site_xpos,
+                                                            mj.sensordata)
+    tension, usea_qfrc, contact_qfrc = forces.usea_tension, forces.usea_qfrc, forces.contact_qfrc
+    contact_force, joint_qfrc = forces.contact_force, forces.joint_qfrc
+    tendon, motor_qpos, motor_dof = cables.tendon, cables.motor_qpos, cables.motor_dof
+    rest, stiffness, spool = cables.rest_length, cables.stiffness, cables.spool_radius
+    entry, col, owner = cables.jac_entry, cables.jac_col, cables.jac_owner
     _mj_step1(m, d)
     # u-SEA cables: MuJoCo's path length and moment arms, the shared cable law; generalized
     # force -F dL/dq, and -r_M F on the motor
-    tension, usea_qfrc = forces.usea_tension, forces.usea_qfrc
-    spool = cables.spool_radius
-    for k in range(cables.tendon.size):
-        tension[k] = cable_tension(mj.ten_length[cables.tendon[k]], cables.rest_length[k], cables.stiffness[k],
-                                   spool * mj.qpos[cables.motor_qpos[k]])
+    for k in range(tendon.size):
+        tension[k] = cable_tension(ten_length[tendon[k]], rest[k], stiffness[k], spool * qpos[motor_qpos[k]])
         if cables.rigid:
             tension[k] = tension[k] * 0.0
     usea_qfrc[:] = 0.0
-    for e in range(cables.jac_entry.size):
-        usea_qfrc[cables.jac_col[e]] += tension[cables.jac_owner[e]] * mj.ten_J[cables.jac_entry[e]]
+    for e in range(entry.size):
+        usea_qfrc[col[e]] += tension[owner[e]] * ten_j[entry[e]]
     for v in range(usea_qfrc.size):
         usea_qfrc[v] = -usea_qfrc[v]
-    for k in range(cables.tendon.size):
-        usea_qfrc[cables.motor_dof[k]] -= spool * tension[k]
+    for k in range(tendon.size):
+        usea_qfrc[motor_dof[k]] -= spool * tension[k]
     # the paper's contact law, per point
-    contact_qfrc, contact_force, site_xpos = forces.contact_qfrc, forces.contact_force, mj.site_xpos
     contact_qfrc[:] = 0.0
     if law.on:
-        for i in range(law.site.size):
-            s, a = law.site[i], law.velocity_adr[i]
-            (ft, fn, pending.anchor[i], pending.sticking[i], pending.in_contact[i],
-             pending.slip_velocity[i]) = contact_point(
-                law.params, site_xpos[s, 0], site_xpos[s, 2], mj.sensordata[a], mj.sensordata[a + 2],
-                state.anchor[i], state.sticking[i], state.in_contact[i], state.slip_velocity[i])
+        sites, vel_adr, params = law.site, law.velocity_adr, law.params
+        anchor, sticking, in_contact, slip = state.anchor, state.sticking, state.in_contact, state.slip_velocity
+        p_anchor, p_sticking, p_in_contact, p_slip = (pending.anchor, pending.sticking, pending.in_contact,
+                                                      pending.slip_velocity)
+        for i in range(sites.size):
+            s, a = sites[i], vel_adr[i]
+            ft, fn, p_anchor[i], p_sticking[i], p_in_contact[i], p_slip[i] = contact_point(
+                params, site_xpos[s, 0], site_xpos[s, 2], sensordata[a], sensordata[a + 2],
+                anchor[i], sticking[i], in_contact[i], slip[i])
             contact_force[i, 0], contact_force[i, 1], contact_force[i, 2] = ft, 0.0, fn
         row = contact_force.shape[1] * 8
-        for i in range(law.site.size):
+        for i in range(sites.size):
             if contact_force[i, 2] != 0.0:
                 _mj_apply_ft(m, d, contact_force.ctypes.data + i * row, law.zero3.ctypes.data,
-                             site_xpos.ctypes.data + law.site[i] * site_xpos.shape[1] * 8, law.body[i],
+                             site_xpos.ctypes.data + sites[i] * site_xpos.shape[1] * 8, law.body[i],
                              contact_qfrc.ctypes.data)
-    joint_qfrc, sp = forces.joint_qfrc, pd.setpoint
     if pd.on:
-        for j in range(pd.dof.size):
-            v = pd.dof[j]
-            joint_qfrc[v] = sp[4, j] + sp[2, j] * (sp[0, j] - mj.qpos[pd.qpos[j]]) + sp[3, j] * (sp[1, j] - mj.qvel[v])
+        sp, joint_qpos, joint_dof = pd.setpoint, pd.qpos, pd.dof
+        for j in range(joint_dof.size):
+            v = joint_dof[j]
+            joint_qfrc[v] = sp[4, j] + sp[2, j] * (sp[0, j] - qpos[joint_qpos[j]]) + sp[3, j] * (sp[1, j] - qvel[v])
     qfrc_applied = mj.qfrc_applied
     for v in range(qfrc_applied.size):
         qfrc_applied[v] = usea_qfrc[v] + contact_qfrc[v] + joint_qfrc[v]
@@ -236,7 +242,9 @@ def advance(steps, finish, flags, m, d, mj, cables, law, state, pending, pd, for
     ``flags``: bool [prepared, contact state pending] (updated). The other arguments are
     :func:`prepare`'s, and the drives and their counters (updated).
     """
-    actuator_force = mj.actuator_force
+    actuator_force, drive_id, emf_id = mj.actuator_force, drives.drive_id, drives.emf_id
+    per_volt, per_amp, resistance, dt = drives.torque_per_volt, drives.torque_per_amp, drives.resistance, drives.dt
+    torque_sum, energy, copper, current = counters.torque_sum, counters.energy, counters.copper_loss, counters.current
     for _ in range(steps):
         if not flags[0]:
             prepare(m, d, mj, cables, law, state, pending, pd, forces)
@@ -250,14 +258,14 @@ def advance(steps, finish, flags, m, d, mj, cables, law, state, pending, pd, for
         _mj_step2(m, d)
         flags[0] = False
         # electrical energy of the step, from the drive torques MuJoCo applied over it
-        for j in range(drives.drive_id.size):
-            drive = actuator_force[drives.drive_id[j]]
-            voltage = drive / drives.torque_per_volt
-            torque = drive + actuator_force[drives.emf_id[j]]
-            counters.torque_sum[j] += torque
-            counters.current[j] = torque / drives.torque_per_amp
-            counters.energy[j] += voltage * counters.current[j] * drives.dt
-            counters.copper_loss[j] += drives.resistance * counters.current[j] * counters.current[j] * drives.dt
+        for j in range(drive_id.size):
+            drive = actuator_force[drive_id[j]]
+            voltage = drive / per_volt
+            torque = drive + actuator_force[emf_id[j]]
+            torque_sum[j] += torque
+            current[j] = torque / per_amp
+            energy[j] += voltage * current[j] * dt
+            copper[j] += resistance * current[j] * current[j] * dt
     if finish and not flags[0]:
         prepare(m, d, mj, cables, law, state, pending, pd, forces)
         flags[0], flags[1] = True, law.on
