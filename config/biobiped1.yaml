@@ -9,34 +9,37 @@
 # (duty factor 25.57 %, hopping height 0.26 m) and the model-based run reproduces it (Table 2).
 # With the first estimates (flat-footed stance, 150 N m/rad hip, 10 (i+1) mm levers, 4.4 kg trunk)
 # the robot only bobbed (duty factor 1.0, 0.094 m): a flat foot slaps down at every landing and
-# loses ~40 % of the hop's energy. Standing on the forefoot (sole pitch 17.3 deg), a shorter foot,
+# loses ~40 % of the hop's energy. Standing on the forefoot (sole pitch 16.8 deg), a shorter foot,
 # stiffer levers and the knee/ankle motors' mass on the thigh make a stable period-1 hop, and the
 # excitation's phase (planning_node: phase_deg) launches it from standing. The search
 # (scripts/calibrate.py, in-process: open loop, Step 2, model based) ranged over the "calibrated"
 # keys within the ranges given; `make hop` and tests/test_calibration.py measure the result.
+# Recalibrated (issue 12) with the robot's unmodelled physics on (section unmodelled) and Step 2
+# on the driver's tau_e,J estimate: `scripts/calibrate.py search --iterations 50 --seed 21` from
+# the first search's best point with the physics on; the values are its best, rounded.
 /**:
   ros__parameters:
     robot:
       trunk:
-        mass: 4.88           # kg        estimate, calibrated (4.0-6.0): 10 kg robot minus the legs; hip motors ride here
+        mass: 4.9676         # kg        estimate, calibrated (4.0-6.0): 10 kg robot minus the legs; hip motors ride here
         com_height: 0.15     # m         estimate: trunk CoM above the hip axis
         hip_width: 0.18      # m         estimate: lateral hip distance (no effect in the planar model)
       thigh:
-        mass: 2.01           # kg        estimate, calibrated: knee and ankle motors with gearboxes (~0.9 kg each) ride on it
+        mass: 1.9128         # kg        estimate, calibrated: knee and ankle motors with gearboxes (~0.9 kg each) ride on it
         length: 0.32         # m         estimate: 1.1 m tall; q_ex puts the ankle under the hip only with equal segments
         com_fraction: 0.45   # -         estimate: CoM 45 % down from the hip
       shank:
-        mass: 0.275          # kg        estimate, calibrated (shank 12-45 % of thigh + shank): tube, bearings, cable guides only
+        mass: 0.3338         # kg        estimate, calibrated (shank 12-45 % of thigh + shank): tube, bearings, cable guides only
         length: 0.32         # m         estimate: equal to the thigh (see above)
         com_fraction: 0.45   # -         estimate
       foot:
-        mass: 0.275          # kg        estimate, calibrated: 0.3 kg scaled with the legs' share of the mass
-        length: 0.143        # m         estimate, calibrated (0.13-0.17): heel to toe
+        mass: 0.2696         # kg        estimate, calibrated: 0.3 kg scaled with the legs' share of the mass
+        length: 0.1582       # m         estimate, calibrated (0.13-0.17): heel to toe
         ankle_height: 0.06   # m         estimate: ankle axis above the sole
-        heel_distance: 0.042 # m         estimate, calibrated (0.03-0.06): heel behind the ankle, along the sole
-        sole_pitch_at_zero_deg: 17.3  # deg  estimate, calibrated (12-20): the paper's postures have q_H+q_K+q_A =
-                                      # -24 deg (q_flex) and -26 deg (q_ex); 17.3 stands the robot on its
-                                      # forefoot, heel 6.7 deg up in q_flex, 8.7 deg in q_ex (24 would be flat)
+        heel_distance: 0.0475 # m        estimate, calibrated (0.03-0.06): heel behind the ankle, along the sole
+        sole_pitch_at_zero_deg: 16.76  # deg estimate, calibrated (12-20): the paper's postures have q_H+q_K+q_A =
+                                      # -24 deg (q_flex) and -26 deg (q_ex); 16.8 stands the robot on its
+                                      # forefoot, heel 7.2 deg up in q_flex, 9.2 deg in q_ex (24 would be flat)
     motor:                   # geared DC motor, the same in hip, knee and ankle
       torque_constant: 2.6e-2      # N m/A     fact (k_t)
       speed_constant: 2.6e-2       # V s/rad   fact (k_v, rotor side)
@@ -49,12 +52,12 @@
       spool_radius: 0.015          # m         estimate: r_M; ~350 N continuous cable force
     structures:
       gl_ilio:                     # hip b-SEA: tau = k_e (theta_H - q_H)
-        stiffness: 224.0           # N m/rad   estimate, calibrated (80-300; DESIGN 50-500)
+        stiffness: 208.1           # N m/rad   estimate, calibrated (80-300; first estimate 150)
       vas:                         # knee u-SEA, extensor
         stiffness: 15.5e+3          # N/m       fact (15.5 N/mm)
         attachment: 4              # -         fact
         rest_angle_deg: -70.0      # deg       fact
-        guide_point: [0.03, 0.15]  # m         estimate, calibrated (x 0.03-0.07): cable guide on the thigh, anterior, above the knee
+        guide_point: [0.0427, 0.15]  # m       estimate, calibrated (x 0.03-0.07): cable guide on the thigh, anterior, above the knee
         lever_angle_deg: 20.0      # deg       estimate, calibrated (20-75): lever direction on the shank
         enabled: true
       pl:                          # knee passive flexor
@@ -99,7 +102,7 @@
         guide_point: [-0.03, 0.05] # m         estimate: posterior thigh above the knee
         lever_angle_deg: 180.0     # deg       estimate: heel lever, as SOL
         enabled: false
-      attachment_levers: [0.025, 0.0375, 0.05, 0.0625]  # m  estimate, calibrated (x 0.8-1.25 of 10 (i + 1) mm): attachment i -> 12.5 (i + 1) mm
+      attachment_levers: [0.0246, 0.0369, 0.0492, 0.0615]  # m  estimate, calibrated (x 0.8-1.25 of 10 (i + 1) mm): attachment i -> 12.3 (i + 1) mm
     contact:                       # per contact point (heel, toe of each foot); paper Table 1, Ref. 14
       model: paper                 # 'paper' (the law below) or 'mujoco' (MuJoCo's own soft contact)
       stiffness: 8.0e+3             # N/m       fact (k_c)
@@ -125,6 +128,27 @@
     postures:                      # paper §4
       q_flex: {hip_deg: 26.0, knee_deg: -63.0, ankle_deg: 13.0}
       q_ex: {hip_deg: 13.0, knee_deg: -26.0, ankle_deg: -13.0}
+    # The robot's physics that the planner's inverse neglects (paper §3: damping is in the forward
+    # simulation only; the hip transmission torque has no friction). Only the simulated robot
+    # applies these (sim_node's robot.* section, or biobiped hop --plant-set); --ideal zeroes them.
+    # Values set from their physical basis before any run with them.
+    unmodelled:
+      joint_damping: 0.02          # N m s/rad estimate: sealed ball bearings of 10-20 mm shafts drag ~1e-2 N m at ~1 rad/s
+      cable_damping: 5.0           # N s/m     estimate: 2 zeta sqrt(k m), zeta 0.02 (steel spring + cable), k 15.5 N/mm, m 1 kg; while taut
+      bsea_damping: 0.2            # N m s/rad estimate: 2 zeta sqrt(k I), zeta 0.02, k 224 N m/rad, I 0.15 kg m^2 (leg about the hip)
+      gearbox_friction: 0.2        # N m       estimate: Coulomb, output side: ~0.1 A no-load current x k_t n_g = 0.17 N m, rounded up for the gearhead seals
+      hip_friction: 0.1            # N m       estimate: Coulomb of the hip transmission's bearings and coupling, on top of its gearbox
+      hip_damping: 0.05            # N m s/rad estimate: viscous part of the same
+    drive:                         # the motor drive's current loop, at the physics rate (the supply clamps u)
+      limit_current: true
+      current_limit: 30.0          # A         estimate: peak current of a 24 V servo amplifier for a motor of this class (e.g. 10 A continuous, 30 A peak)
+    sensors:                       # what the encoders deliver (0: exact); biobiped hop --sensors robot sets the robot's
+      joint_counts: 0              # counts/rev, 0: exact
+      motor_counts: 0              # counts/rev of the gearbox output, 0: exact
+      joint_noise_deg: 0.0         # deg, white noise std
+      motor_noise_deg: 0.0         # deg, white noise std
+      latency: 0.0                 # s, a whole number of control periods
+      seed: 0
 
 # The simulation node's own parameters (ros2 run biobiped_sim sim_node --ros-args --params-file config/biobiped1.yaml).
 sim_node:
@@ -164,8 +188,8 @@ planning_node:
       excitation:
         frequency: 2.0             # Hz  f0 (paper §4)
         cycles: 10
-        phase_deg: 156.5           # deg phi of y = A sin(w t + phi) + B; -90 would start at rest in q_flex's
-                                   #     motor angles, where the robot only bobs; 156.5 opens with a step towards
+        phase_deg: 145.9           # deg phi of y = A sin(w t + phi) + B; -90 would start at rest in q_flex's
+                                   #     motor angles, where the robot only bobs; 145.9 opens with a step towards
                                    #     q_ex that launches the first hop (calibrated with the plant)
 
 # The controller (ros2 run biobiped_control controller_node --ros-args --params-file config/biobiped1.yaml).

@@ -11,7 +11,8 @@ that produced the "calibrated" values of config/biobiped1.yaml: it perturbs the 
 within their ranges and keeps a candidate when the cost (distance to the paper's duty factor and
 hop height, cycle-to-cycle spread, sigma_q beyond 0.7 x the paper's, energy beyond 0.98 x the open
 loop's; the worse of the candidate and a slightly nudged copy) drops. ``neighbours`` evaluates
-the shipped point and seven close to it (phase, mass split, sole pitch, physics step). Plant keys
+the shipped point and seven close to it (phase, mass split, sole pitch, physics step). ``filters``
+runs Step 2's filter settings on the robot's sensors (``biobiped hop --sensors robot``). Plant keys
 are given as --set overrides, planning keys as --set planning.KEY.
 """
 
@@ -29,13 +30,14 @@ from biobiped_bringup.closed_loop import run_closed_loop
 from biobiped_bringup.metrics import run_metrics, table2
 from biobiped_control.config import ControllerConfig
 from biobiped_control.controller import Controller
-from biobiped_model.config import load_plant_config
+from biobiped_model.config import ROBOT_SENSORS, load_plant_config
 from biobiped_model.params import override
 from biobiped_planning.config import PlanningConfig
 from biobiped_planning.excitation import excitation
 from biobiped_planning.reference import JointReference
 from biobiped_planning.steps import step2
 from biobiped_sim.plant import Plant
+from biobiped_sim.sensors import Sensors
 
 PAPER_DUTY, PAPER_HOP = 0.2557, 0.26
 PAPER_SIGMA_Q = np.array([0.8252, 1.7741, 3.0559])
@@ -64,22 +66,27 @@ def overrides_of(x) -> list[str]:
                   f"robot.foot.mass={foot:.6g}", f"structures.attachment_levers={levers}"]
 
 
-def evaluate(sets: list[str]) -> dict:
+def evaluate(sets: list[str], robot_sets: tuple[str, ...] = ()) -> dict:
+    """The study in process: ``sets`` change the robot and the model, ``robot_sets`` the simulated
+    robot only (e.g. its sensors)."""
     plant_sets = [s for s in sets if not s.startswith("planning.")]
     planning = override(PlanningConfig(), [s[len("planning."):] for s in sets if s.startswith("planning.")])
     config = load_plant_config(None, plant_sets)
+    robot = override(config, robot_sets, "robot:")
     periods = int(round(CYCLES / FREQUENCY / config.simulation.control_period))
     runs = {}
     for mode in ("pd", "feedforward_pd"):
-        plant = Plant(config)
+        plant = Plant(robot)
         plant.reset("q_flex")
         if mode == "pd":
             trajectory = excitation(plant, FREQUENCY, CYCLES, planning.excitation.phase)
         else:
             t = np.arange(periods + 1) * config.simulation.control_period
-            trajectory = step2(JointReference(t, runs["pd"].q, runs["pd"].effort, "open loop"), config, planning)
+            trajectory = step2(JointReference(t, runs["pd"].measured_q, runs["pd"].measured_effort, "open loop"),
+                               config, planning)
         controller = Controller(dataclasses.replace(ControllerConfig(), mode=mode), config, trajectory)
-        runs[mode] = run_closed_loop(plant, controller, periods)
+        runs[mode] = run_closed_loop(plant, controller, periods,
+                                     sensors=Sensors(robot, config, plant.readout_layout()))
     # the study's metrics (biobiped_bringup.metrics), on the runs' arrays instead of their bags
     open_loop = run_metrics(runs["pd"], FREQUENCY, CYCLES)
     model_based = run_metrics(runs["feedforward_pd"], FREQUENCY, CYCLES)
@@ -133,7 +140,7 @@ def search(x0, iterations: int, seed: int, sets: list[str]) -> None:
         print(f"done: best cost {best:.3f}", flush=True)
 
 
-START = "[17.3, 0.143, 0.042, 20.0, 0.03, 4.88, 224.0, 1.25, 0.12, 156.5]"
+START = "[16.76, 0.1582, 0.0475, 20.0, 0.0427, 4.9676, 208.1, 1.23, 0.14858, 145.9]"
 
 
 def neighbours(x0, sets: list[str]) -> None:
@@ -159,9 +166,37 @@ def neighbours(x0, sets: list[str]) -> None:
               f"           {r['energy_ratio']:.4f}")
 
 
+def _filtered(args):
+    (cutoff_in, cutoff_out, order), sets = args
+    grid = [f"planning.filtering.input_cutoff={cutoff_in}", f"planning.filtering.output_cutoff={cutoff_out}",
+            f"planning.filtering.order={order}"]
+    robot = tuple(f"{k}={v}" for k, v in ROBOT_SENSORS.items())
+    try:
+        return (cutoff_in, cutoff_out, order), evaluate(sets + grid, robot)
+    except Exception as err:  # noqa: BLE001  (a filter that breaks the plan is a result too)
+        return (cutoff_in, cutoff_out, order), {"error": str(err)[:120]}
+
+
+def filters(sets: list[str]) -> None:
+    """Step 2 on the robot's sensors (biobiped hop --sensors robot): the input filter's cutoff (on
+    q and the tau_e,J estimate, before the inverse and the fourfold derivative), the output
+    filter's (on theta_d, before its derivatives), and the Butterworth order, against sigma_q and
+    the energy ratio."""
+    grid = [(i, o, n) for n in (2, 4) for o in (150.0, 75.0) for i in (0.0, 300.0, 100.0, 50.0)]
+    with multiprocessing.Pool(2) as pool:
+        results = pool.map(_filtered, [(g, sets) for g in grid])
+    print(f"{'input [Hz]':>10s} {'output [Hz]':>11s} {'order':>5s}   sigma_q hip / knee / ankle [deg]   energy vs open loop")
+    for (i, o, n), r in results:
+        if "error" in r:
+            print(f"{i or 'off':>10} {o:>11g} {n:>5d}   {r['error']}")
+            continue
+        q = r["sigma_q_deg"]
+        print(f"{i or 'off':>10} {o:>11g} {n:>5d}   {q[0]:6.3f} / {q[1]:6.3f} / {q[2]:6.3f}           {r['energy_ratio']:.4f}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("command", choices=("evaluate", "search", "neighbours"))
+    parser.add_argument("command", choices=("evaluate", "search", "neighbours", "filters"))
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     parser.add_argument("--iterations", type=int, default=150)
     parser.add_argument("--seed", type=int, default=1)
@@ -170,6 +205,8 @@ def main() -> None:
     args = parser.parse_args()
     if args.command == "evaluate":
         print(json.dumps(evaluate(args.set), indent=1))
+    elif args.command == "filters":
+        filters(args.set)
     elif args.command == "neighbours":
         neighbours(json.loads(args.start), args.set)
     else:

@@ -31,6 +31,7 @@ from biobiped_planning.excitation import excitation
 from biobiped_planning.reference import JointReference
 from biobiped_planning.steps import motor_feedforward, step2
 from biobiped_sim.plant import Plant
+from biobiped_sim.sensors import Sensors
 from calibrate import CYCLES, FREQUENCY
 
 
@@ -60,14 +61,15 @@ def main() -> None:
         if name == "open loop":
             mode, trajectory = "pd", excitation(plant, FREQUENCY, CYCLES, planning.excitation.phase)
         elif name == "model based":
-            q, tau = runs["open loop"]["q"], runs["open loop"]["tau"]
+            q, tau = runs["open loop"]["measured_q"], runs["open loop"]["measured_effort"]
             mode, trajectory = "feedforward_pd", step2(JointReference(time, q, tau, "open loop"), config, planning)
         else:
             mode = "feedforward_pd"
             trajectory = replay_plan(time, runs["open loop"]["theta"], runs["open loop"]["q"], config)
         controller = Controller(dataclasses.replace(ControllerConfig(), mode=mode), config, trajectory)
-        run = run_closed_loop(plant, controller, periods)
-        runs[name] = dict(q=run.q, tau=run.effort, theta=run.theta, total=plant.motor_energy.copy(), copper=plant.copper_loss.copy(),
+        run = run_closed_loop(plant, controller, periods, sensors=Sensors(config, config, plant.readout_layout()))
+        runs[name] = dict(q=run.q, tau=run.effort, theta=run.theta, measured_q=run.measured_q,
+                          measured_effort=run.measured_effort, total=plant.motor_energy.copy(), copper=plant.copper_loss.copy(),
                           mechanical=plant.motor_energy - plant.copper_loss)
         print(f"[energy] {name}: {plant.electrical_energy:.1f} J", flush=True)
 

@@ -101,7 +101,7 @@ def test_inverse_reports_a_usea_that_would_have_to_push(config):
     inv = actuation.inverse(q, tau)
     assert inv.push.tolist() == [False, True, False, False, False, True]
     assert inv.tension[1] < 0.0 and inv.tension[5] < 0.0       # the push that would be needed
-    assert inv.motor_load[1] == 0.0 and inv.motor_load[5] == 0.0   # theta leaves the cable just taut
+    assert abs(inv.motor_load[1]) < 1e-9 and abs(inv.motor_load[5]) < 1e-9   # theta leaves the cable just taut (to rounding)
 
 
 def test_vectorized_equals_elementwise(config):

@@ -14,6 +14,7 @@ from biobiped_bringup.study import controller_config, run_in_process
 from biobiped_control.controller import Controller
 from biobiped_planning.excitation import excitation
 from biobiped_sim.plant import Plant
+from biobiped_sim.sensors import Sensors
 
 PERIODS = 1200        # 1.2 s: two and a bit cycles at 2 Hz, landing included
 
@@ -25,7 +26,8 @@ def runs(config, tmp_path_factory):
     written = run_in_process(config, pattern, controller_config(None, "pd", []), PERIODS, bag, "test")
     plant = Plant(config)
     plant.reset("q_flex")
-    direct = run_closed_loop(plant, Controller(controller_config(None, "pd", []), config, pattern), PERIODS)
+    direct = run_closed_loop(plant, Controller(controller_config(None, "pd", []), config, pattern), PERIODS,
+                             sensors=Sensors(config, config, plant.readout_layout()))
     return written, direct, load_run(bag, PERIODS * config.simulation.control_period), plant
 
 
@@ -34,7 +36,7 @@ def test_the_runner_gives_what_the_bag_of_the_same_run_holds_to_the_bit(runs):
     assert from_bag.stamps.size == PERIODS + 1
     for field in dataclasses.fields(from_bag):
         a, b, c = (getattr(r, field.name) for r in (written, direct, from_bag))
-        if field.name == "tendon_names":
+        if field.name in ("tendon_names", "source"):
             assert a == b == c
             continue
         assert np.array_equal(a, c), f"{field.name}: the runner's samples differ from the bag's"

@@ -31,7 +31,7 @@ def test_every_value_line_says_fact_or_estimate():
     for line in text.splitlines():
         if re.match(r"^ {4}[a-z]", line):
             section = line.strip().rstrip(":")
-        if section not in ("robot", "motor", "structures", "contact", "gains"):
+        if section not in ("robot", "motor", "structures", "contact", "gains", "unmodelled", "drive"):
             continue
         m = re.match(r"^\s+([a-z_]+):\s*([-\d.\[{][^#]*)(#.*)?$", line)
         if m:
@@ -58,7 +58,7 @@ def test_bad_values_name_file_key_and_valid_range(override, pattern):
 def test_unknown_top_level_key_in_a_file(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("/**:\n  ros__parameters:\n    motr: {gear_ratio: 10}\n")
-    with pytest.raises(ConfigError, match=r"bad\.yaml: unknown key 'motr'; valid keys here: contact, gains, motor"):
+    with pytest.raises(ConfigError, match=r"bad\.yaml: unknown key 'motr'; valid keys here: contact, drive, gains, motor"):
         load_plant_config(bad)
 
 

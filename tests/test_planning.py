@@ -26,8 +26,9 @@ def with_filter(planning: PlanningConfig, cutoff: float) -> PlanningConfig:
 @pytest.fixture(scope="module")
 def excitation_run(config):
     """Two cycles of the open-loop excitation on the elastic plant, PD only, with ground contact:
-    per control period q, tau_e,J, theta (at the sample) and the mean motor torque over the period."""
-    plant = Plant(config)
+    per control period q, tau_e,J, theta (at the sample) and the mean motor torque over the period.
+    The ideal robot: the round trip inverts the model exactly, so the plant must be the model."""
+    plant = Plant(config.ideal())
     plant.reset("q_flex")
     pattern = excitation(plant, 2.0, 2)
     kp, kd = plant.gains()

@@ -85,6 +85,7 @@ def test_keyframes_are_equilibria(config, plant_factory, keyframe):
 
 
 def test_motor_reaches_no_load_speed_and_stall_torque(config, plant_factory):
+    config = config.ideal()     # the motor's own electrics: no gearbox friction, no current limit
     """Knee motor with its cable paid out (slack, so unloaded): speed and torque of the electrics."""
     plant = plant_factory(config.replace(**{"simulation.base": "fixed"}))
     motor = MotorModel(config.motor)
@@ -141,6 +142,7 @@ def test_reported_drive_voltage_and_current_are_what_mujoco_applies(config, plan
 
 
 def test_drive_saturates_at_the_supply(config, plant_factory):
+    config = config.ideal()     # the motor's own electrics: no gearbox friction, no current limit
     plant = plant_factory(config)
     plant.reset("q_flex")
     names = plant.index.motor_names
@@ -155,7 +157,7 @@ def test_drive_saturates_at_the_supply(config, plant_factory):
 
 
 def passive_swing_energy_drift(config, plant_factory, step):
-    cfg = config.replace(**{"simulation.base": "fixed", "motor.viscous_damping": 0.0,
+    cfg = config.ideal().replace(**{"simulation.base": "fixed", "motor.viscous_damping": 0.0,
                             "simulation.physics_step": step, "simulation.control_period": 1e-3})
     plant = plant_factory(cfg)
     plant.reset("q_flex")
@@ -322,6 +324,20 @@ def test_compiled_step_agrees_with_single_steps_and_the_python_contact_law(confi
     assert np.any(a.contact_forces()[:, 2] > 0.0) and a.copper_loss.sum() > 0.0
 
 
+def current_window(config, theta_dot):
+    """The voltages a drive with a current loop can apply, worked out here: |u - k_v n_g theta_dot|
+    <= R_a I_max, within the supply."""
+    supply = config.motor.supply_voltage
+    if not config.drive.limit_current:
+        return np.full_like(theta_dot, -supply), np.full_like(theta_dot, supply)
+    emf = config.motor.speed_constant * config.motor.gear_ratio * theta_dot
+    drop = config.motor.armature_resistance * config.drive.current_limit
+    lo, hi = np.maximum(emf - drop, -supply), np.minimum(emf + drop, supply)
+    edge = np.where(emf > 0, supply, -supply)
+    empty = lo > hi
+    return np.where(empty, edge, lo), np.where(empty, edge, hi)
+
+
 def plain_readout(plant, config) -> dict:
     """The read-out computed the plain way, from MuJoCo's state, the commands in force and the
     laws (what the compiled read-out must equal)."""
@@ -329,6 +345,8 @@ def plain_readout(plant, config) -> dict:
     theta, theta_dot = d.qpos[idx.motor_qpos], d.qvel[idx.motor_dof]
     c = plant._commands.values
     u = drive_voltage(plant._commands.mode, *c, theta, theta_dot, config.motor.supply_voltage)
+    lo, hi = current_window(config, theta_dot)
+    u = np.clip(u, lo, hi)
     i = MotorModel(config.motor).current(u, theta_dot)
     elongation, force = np.zeros(len(idx.structure_names)), np.zeros(len(idx.structure_names))
     slack = np.zeros(len(idx.structure_names), bool)
@@ -351,7 +369,8 @@ def plain_readout(plant, config) -> dict:
     dof = idx.joint_dof
     return {
         "joint_position": d.qpos[idx.joint_qpos], "joint_velocity": d.qvel[dof],
-        "joint_effort": d.qfrc_passive[dof] + plant._forces.usea_qfrc[dof] + plant._forces.joint_qfrc[dof],
+        "joint_effort": (d.qfrc_passive[dof] + config.unmodelled.joint_damping * d.qvel[dof]) + plant._forces.usea_qfrc[dof]
+        + plant._forces.joint_qfrc[dof],
         "motor_position": theta, "motor_velocity": theta_dot, "motor_voltage": u, "motor_current": i,
         "motor_torque": MotorModel(config.motor).torque_per_amp * i, "motor_energy": plant.motor_energy,
         "tendon_elongation": elongation, "tendon_force": force, "tendon_slack": slack,
@@ -395,7 +414,8 @@ def test_readout_equals_the_laws_on_the_mujoco_state(config, plant_factory, cont
         seen["taut"] |= bool((~state.slack).any())
         seen["flight"] |= not in_contact.any()
         seen["stance"] |= bool(in_contact.all())
-        seen["saturated"] |= bool(np.any(np.abs(plant.motor_voltages()) == config.motor.supply_voltage))
+        lo, hi = current_window(config, plant.motor_velocities())
+        seen["saturated"] |= bool(np.any((plant.motor_voltages() == lo) | (plant.motor_voltages() == hi)))
     assert all(seen.values()), seen
 
 

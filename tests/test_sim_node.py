@@ -23,6 +23,7 @@ from biobiped_msgs.srv import ResetToKeyframe
 from biobiped_ros import qos
 from biobiped_ros.messages import msg_from_command, stamp_ns
 from biobiped_sim.plant import MotorCommand, Plant
+from biobiped_sim.sensors import Sensors
 from biobiped_sim.sim_node import SimNode
 
 PERIOD_NS = 1_000_000
@@ -262,14 +263,26 @@ def test_lockstep_is_deterministic_and_equals_the_plant_in_process(ros):
     first, sent = run_lockstep(ros, periods)
     second, _ = run_lockstep(ros, periods)
     assert np.array_equal(first, second), "two lockstep runs differ"
-    plant = Plant(load_plant_config())
+    config = load_plant_config()
+    plant = Plant(config)
     plant.reset("q_flex")
-    direct = [np.concatenate([plant.joint_positions(), plant.joint_velocities(), plant.elastic_joint_torques()])]
+    sensors = Sensors(config, config, plant.readout_layout())       # /joint_states: what the sensors deliver
+    layout = plant.readout_layout()
+
+    def sample():
+        r = sensors.measure(plant.readout())
+        return np.concatenate([r[layout["joint_position"]], r[layout["joint_velocity"]], r[layout["joint_effort"]]])
+
+    direct = [sample()]
     for command in sent:
         plant.set_command(command)
         plant.advance()
-        direct.append(np.concatenate([plant.joint_positions(), plant.joint_velocities(), plant.elastic_joint_torques()]))
+        direct.append(sample())
     assert np.array_equal(first, np.array(direct)), "the ROS path differs from the in-process plant"
+    # ideal sensors: the driver's effort estimate is the structures' torque up to what the model
+    # does not know (the cables' damping), within a few N m
+    truth = plant.elastic_joint_torques()
+    assert np.max(np.abs(first[-1, 12:] - truth)) < 5.0
     assert np.ptp(first[:, 1]) > 0.01, "the knee must actually move"
 
 

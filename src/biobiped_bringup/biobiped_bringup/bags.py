@@ -26,6 +26,8 @@ TOPICS = {
     "/biobiped/contacts": "biobiped_msgs/msg/FootContacts",
     "/biobiped/trajectory": "biobiped_msgs/msg/MotorTrajectory",
     "/biobiped/base_odometry": "nav_msgs/msg/Odometry",
+    "/biobiped/ground_truth/joint_states": "sensor_msgs/msg/JointState",
+    "/biobiped/ground_truth/motor_states": "biobiped_msgs/msg/MotorStates",
     "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
 }
 TRANSIENT_LOCAL = {"/biobiped/trajectory"}

@@ -1,6 +1,7 @@
 """The ``biobiped`` command line.
 
-    biobiped hop [--cycles N] [--frequency HZ] [--config FILE] [--set KEY=VALUE ...] [--out DIR] [--in-process]
+    biobiped hop [--cycles N] [--frequency HZ] [--config FILE] [--set KEY=VALUE ...] [--plant-set KEY=VALUE ...]
+                 [--model-set KEY=VALUE ...] [--sensors ideal|robot] [--ideal] [--out DIR] [--in-process]
     biobiped record [--out DIR] [--topics T ...] [--seconds S]
     biobiped play BAG [--rate R] [--loop] [--topics T ...] [--clock]
     biobiped bag-info BAG
@@ -121,7 +122,8 @@ def cmd_hop(args) -> int:
     _loopback()
     try:
         run_study(cycles=args.cycles, frequency=args.frequency, config=args.config, overrides=args.set,
-                  out=args.out, in_process=args.in_process, root=repo_root())
+                  out=args.out, in_process=args.in_process, root=repo_root(), plant_overrides=args.plant_set,
+                  model_overrides=args.model_set, ideal=args.ideal, sensors=args.sensors)
     except StudyError as err:
         print(f"biobiped hop: {err}", file=sys.stderr)
         return 2
@@ -138,6 +140,15 @@ def main(argv: list[str] | None = None) -> int:
     hop.add_argument("--config", help="ROS params file (default: config/biobiped1.yaml)")
     hop.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                      help="override a config value by its dotted key, e.g. structures.vas.stiffness=12.0e3")
+    hop.add_argument("--plant-set", action="append", default=[], metavar="KEY=VALUE",
+                     help="override a value of the simulated robot only (the planner and controller keep the model's)")
+    hop.add_argument("--model-set", action="append", default=[], metavar="KEY=VALUE",
+                     help="override a value of the planner's and controller's model only")
+    hop.add_argument("--sensors", choices=("ideal", "robot"), default="ideal",
+                     help="ideal: exact sensors (default, as the paper's simulation); robot: the robot's encoders "
+                          "(grid, noise, one period of latency)")
+    hop.add_argument("--ideal", action="store_true",
+                     help="the robot is the model: no unmodelled physics, no drive current limit")
     hop.add_argument("--out", help="output folder (default: runs/hop-<UTC>/, bags in bags/hop-<UTC>/)")
     hop.add_argument("--in-process", action="store_true", help="run without DDS (same plant and controller code)")
     record = sub.add_parser("record", help="record the stack's topics into a rosbag2-MCAP bag")

@@ -19,37 +19,46 @@ from biobiped_bringup.metrics import Run
 from biobiped_control.controller import Controller
 from biobiped_model.motor import IMPEDANCE, MotorCommand
 from biobiped_sim.plant import Plant
+from biobiped_sim.sensors import Sensors
 
 
-def run_closed_loop(plant: Plant, controller: Controller, periods: int, *,
-                    on_state: Callable[[int], None] | None = None,
+def run_closed_loop(plant: Plant, controller: Controller, periods: int, *, sensors: Sensors | None = None,
+                    on_state: Callable[[int, np.ndarray], None] | None = None,
                     on_command: Callable[[int, MotorCommand, str], None] | None = None,
                     progress: Callable[[int], None] | None = None) -> Run:
     """Closes the loop for ``periods`` control periods from the plant's current state.
 
     Args:
         plant: The simulated robot, reset where the run starts (its time is the run's t = 0).
-        controller: Computes the command for each state.
+        controller: Computes the command for each state, from what the sensors deliver.
         periods: Control periods to run; the run has ``periods + 1`` samples (the last state too).
-        on_state: Called with the stamp [ns] of each state before its command (e.g. to record it).
+        sensors: The robot's sensors and driver (:class:`biobiped_sim.sensors.Sensors`, reset here);
+            None: the controller sees the exact read-out.
+        on_state: Called with the stamp [ns] of each state and the measured read-out, before its
+            command (e.g. to record it).
         on_command: Called with the stamp, the command computed for it, and the controller's fault
             ("" when none; the command is then the safe one).
         progress: Called with k after each period.
 
     Returns:
-        The samples of every period, as a bag of the run would give them.
+        The samples of every period, as a bag of the run would give them: the exact state, and in
+        ``measured_q`` / ``measured_effort`` what the sensors delivered.
     """
     layout = plant.readout_layout()
     period_ns = int(round(plant.control_period * 1e9))
     rows = np.zeros((periods + 1, layout["base_velocity"].stop))
+    measured = rows if sensors is None else np.zeros_like(rows)
+    if sensors is not None:
+        sensors.reset()
     feedforward = np.zeros((periods + 1, len(plant.index.motor_names)))
     q, q_dot = layout["joint_position"], layout["joint_velocity"]
     theta, theta_dot = layout["motor_position"], layout["motor_velocity"]
     for k in range(periods + 1):
         ns = k * period_ns
-        r = plant.readout(rows[k])
+        plant.readout(rows[k])
+        r = rows[k] if sensors is None else sensors.measure(rows[k], measured[k])
         if on_state is not None:
-            on_state(ns)
+            on_state(ns, r)
         if k == periods:
             break
         command, fault = controller.command(ns, r[q].copy(), r[q_dot].copy(), r[theta].copy(), r[theta_dot].copy())
@@ -60,16 +69,19 @@ def run_closed_loop(plant: Plant, controller: Controller, periods: int, *,
         plant.advance()
         if progress is not None:
             progress(k)
-    return run_from_readouts(plant, rows, feedforward, period_ns)
+    return run_from_readouts(plant, rows, feedforward, period_ns, measured)
 
 
-def run_from_readouts(plant: Plant, rows: np.ndarray, feedforward: np.ndarray, period_ns: int) -> Run:
-    """A :class:`Run` from per-period plant read-outs (``rows``, :meth:`Plant.readout_layout`)."""
+def run_from_readouts(plant: Plant, rows: np.ndarray, feedforward: np.ndarray, period_ns: int,
+                      measured: np.ndarray | None = None) -> Run:
+    """A :class:`Run` from per-period plant read-outs (``rows``, :meth:`Plant.readout_layout`) and
+    what the sensors delivered (``measured``, the same layout; None: the exact read-out)."""
     L = plant.readout_layout()
     n = rows.shape[0]
+    measured = rows if measured is None else measured
 
-    def take(name):
-        return rows[:, L[name]].copy()
+    def take(name, source=rows):
+        return source[:, L[name]].copy()
 
     force = take("foot_force").reshape(n, 2, 3)
     return Run(stamps=np.arange(n, dtype=np.int64) * period_ns, q=take("joint_position"),
@@ -77,4 +89,6 @@ def run_from_readouts(plant: Plant, rows: np.ndarray, feedforward: np.ndarray, p
                theta_dot=take("motor_velocity"), voltage=take("motor_voltage"), current=take("motor_current"),
                energy=take("motor_energy"), in_contact=take("foot_in_contact") != 0.0, grf=force[:, :, 2].copy(),
                height=rows[:, L["base_height"].start].copy(), tendon_names=tuple(plant.index.structure_names),
-               tendon_force=take("tendon_force"), slack=take("tendon_slack") != 0.0, feedforward=feedforward)
+               tendon_force=take("tendon_force"), slack=take("tendon_slack") != 0.0, feedforward=feedforward,
+               measured_q=take("joint_position", measured), measured_effort=take("joint_effort", measured),
+               source="ground_truth")

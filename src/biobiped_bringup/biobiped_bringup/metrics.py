@@ -60,6 +60,9 @@ class Run:
     tendon_force: np.ndarray    # (N, S) [N] (b-SEA: N m)
     slack: np.ndarray           # (N, S) bool
     feedforward: np.ndarray     # (N, 6) commanded u_ff [V] (0 where no impedance command)
+    measured_q: np.ndarray      # (N, 6) what the joint encoders delivered (/joint_states) [rad]
+    measured_effort: np.ndarray  # (N, 6) the driver's tau_e,J estimate from measured angles (/joint_states) [N m]
+    source: str = "ground_truth"  # where q, theta, voltage, current, energy came from: "ground_truth" or "measured"
 
     @property
     def time(self) -> np.ndarray:

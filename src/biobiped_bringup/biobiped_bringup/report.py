@@ -85,6 +85,15 @@ def _plots(out: pathlib.Path, runs: dict, frequency: float) -> list[str]:
     return names
 
 
+def _differences(result: dict) -> list[str]:
+    diff = result.get("robot_differs_from_model", {})
+    if not diff:
+        return ["The simulated robot and the model are the same.", ""]
+    lines = ["Where the simulated robot differs from the model:", "", "| key | robot | model |", "|---|---|---|"]
+    lines += [f"| `{k}` | {v['robot']} | {v['model']} |" for k, v in diff.items()]
+    return lines + [""]
+
+
 def write_report(out: pathlib.Path, result: dict, runs: dict, frequency: float) -> pathlib.Path:
     plots = _plots(out, runs, frequency)
     r = result["runs"]
@@ -92,7 +101,10 @@ def write_report(out: pathlib.Path, result: dict, runs: dict, frequency: float) 
              f"{r['open_loop']['cycles']} cycles at {frequency:g} Hz, "
              f"{'in process' if result['execution'] == 'in_process' else 'over ROS 2 (lockstep, separate processes)'}; "
              f"bags: `{r['open_loop']['bag']}`, `{r['model_based']['bag']}`.", "",
-             "## Hopping", "", "| | open loop | model based | paper |", "|---|---|---|---|",
+             f"**Conditions**: {result['conditions']['text']}. The planner and controller use the model; "
+             f"Step 2 ran on the open loop's /joint_states (measured angles, the driver's τ_e,J estimate); "
+             f"the metrics below are from the {result['conditions']['metrics_from'].replace('_', ' ')} topics.", "",
+             *_differences(result), "## Hopping", "", "| | open loop | model based | paper |", "|---|---|---|---|",
              f"| duty factor | {r['open_loop']['duty_factor']:.3f} | {r['model_based']['duty_factor']:.3f} | "
              f"{result['paper']['duty_factor']:.4f} |",
              f"| hop height [m] | {r['open_loop']['hop_height_m']:.3f} | {r['model_based']['hop_height_m']:.3f} | "

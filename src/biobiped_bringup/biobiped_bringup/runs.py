@@ -17,14 +17,21 @@ def _stamp(msg) -> int:
 
 def load_run(bag: str | pathlib.Path, duration: float | None = None) -> Run:
     """The aligned samples of a bag, up to ``duration`` [s] after the first (the run's planned
-    length: a controller stopped a period late must not change the metrics). Raises BagError when
-    streams are missing."""
+    length: a controller stopped a period late must not change the metrics). The robot's state
+    comes from the ground-truth topics where the bag has them (a simulated run), else from what the
+    sensors published (a robot's bag); ``Run.source`` says which. ``measured_q`` and
+    ``measured_effort`` are always /joint_states. Raises BagError when streams are missing."""
+    truth_topics = ("/biobiped/ground_truth/joint_states", "/biobiped/ground_truth/motor_states")
     streams = {"/joint_states": {}, "/biobiped/motor_states": {}, "/biobiped/contacts": {},
-               "/biobiped/base_odometry": {}, "/biobiped/tendon_states": {}, "/biobiped/motor_commands": {}}
+               "/biobiped/base_odometry": {}, "/biobiped/tendon_states": {}, "/biobiped/motor_commands": {},
+               **{t: {} for t in truth_topics}}
     for topic, _, msg in read_messages(bag, list(streams)):
         streams[topic].setdefault(_stamp(msg), msg)
+    ground_truth = all(streams[t] for t in truth_topics)
+    joint_topic, motor_topic = truth_topics if ground_truth else ("/joint_states", "/biobiped/motor_states")
     common = set(streams["/joint_states"])
-    for topic in ("/biobiped/motor_states", "/biobiped/contacts", "/biobiped/base_odometry", "/biobiped/tendon_states"):
+    for topic in ("/biobiped/motor_states", "/biobiped/contacts", "/biobiped/base_odometry", "/biobiped/tendon_states",
+                  joint_topic, motor_topic):
         common &= set(streams[topic])
     if len(common) < 2:
         raise BagError(f"{bag}: fewer than 2 control periods have every state stream")
@@ -38,8 +45,9 @@ def load_run(bag: str | pathlib.Path, duration: float | None = None) -> Run:
         values = np.asarray(getattr(msg, field), float)
         return values[[index[n] for n in names]]
 
-    js = [streams["/joint_states"][s] for s in stamps]
-    ms = [streams["/biobiped/motor_states"][s] for s in stamps]
+    measured = [streams["/joint_states"][s] for s in stamps]
+    js = [streams[joint_topic][s] for s in stamps]
+    ms = [streams[motor_topic][s] for s in stamps]
     cs = [streams["/biobiped/contacts"][s] for s in stamps]
     od = [streams["/biobiped/base_odometry"][s] for s in stamps]
     ts = [streams["/biobiped/tendon_states"][s] for s in stamps]
@@ -68,4 +76,7 @@ def load_run(bag: str | pathlib.Path, duration: float | None = None) -> Run:
         tendon_force=np.array([np.asarray(m.force, float) for m in ts]),
         slack=np.array([np.asarray(m.slack, bool) for m in ts]),
         feedforward=ff,
+        measured_q=np.array([ordered(m, joints, "position") for m in measured]),
+        measured_effort=np.array([ordered(m, joints, "effort") for m in measured]),
+        source="ground_truth" if ground_truth else "measured",
     )

@@ -26,7 +26,7 @@ import yaml
 
 from biobiped_bringup.bags import TOPICS, BagError
 from biobiped_model import params
-from biobiped_model.config import PlantConfig, default_config_path, load_plant_config
+from biobiped_model.config import ROBOT_ONLY, ROBOT_SENSORS, PlantConfig, default_config_path, load_plant_config
 
 RUNS = ("open_loop", "model_based")
 
@@ -44,6 +44,59 @@ def split_overrides(overrides) -> tuple[list[str], list[str]]:
     plant = [o for o in overrides if not o.startswith(("planning.", "controller."))]
     rest = [o for o in overrides if o.startswith(("planning.", "controller."))]
     return plant, rest
+
+
+@dataclasses.dataclass(frozen=True)
+class Configs:
+    """The simulated robot (truth) and the model the planner and controller use: one schema."""
+
+    robot: PlantConfig
+    model: PlantConfig
+    physics: str          # "paper": the robot's unmodelled physics on; "ideal": the robot is the model
+    sensors: str          # "ideal": exact; "robot": the robot's encoders (ROBOT_SENSORS)
+
+    def differences(self) -> dict[str, dict]:
+        """Every dotted key where the robot differs from the model: {key: {robot, model}}."""
+        robot, model = params.flatten(self.robot), params.flatten(self.model)
+        return {k: {"robot": robot[k], "model": model[k]} for k in robot if robot[k] != model[k]}
+
+
+def robot_and_model(config: str | None, both=(), robot_only=(), model_only=(), ideal: bool = False,
+                    sensors: str = "ideal") -> Configs:
+    """The robot and the model from the params file (section ``/**``), ``--set`` on both,
+    ``--plant-set`` on the robot only and ``--model-set`` on the model only; ``ideal``: the robot
+    without unmodelled physics or current limit; ``sensors`` ``robot``: the robot's encoders.
+
+    Raises:
+        ConfigError: a bad key or value, or a robot-only key (unmodelled, drive, sensors) given to the model.
+    """
+    if sensors not in ("ideal", "robot"):
+        raise params.ConfigError(f"--sensors {sensors!r}; valid: ideal, robot")
+    for text in model_only:
+        key = params.parse_override(text)[0]
+        if key.split(".")[0] in ROBOT_ONLY:
+            raise params.ConfigError(f"--model-set {text}: {key} is the simulated robot's only (the model has no "
+                                     f"{key.split('.')[0]}); use --plant-set")
+    base = load_plant_config(config, both)
+    model = params.override(base, model_only, "--model-set:")
+    robot = base.ideal() if ideal else base
+    if sensors == "robot":
+        robot = robot.replace(**ROBOT_SENSORS)
+    robot = params.override(robot, robot_only, "--plant-set:")
+    return Configs(robot, model, "ideal" if ideal else "paper", sensors)
+
+
+def conditions_text(configs: Configs) -> str:
+    """One line naming the conditions a study ran under."""
+    physics = {"paper": "the robot's unmodelled physics on (joint and cable damping, gearbox and hip friction, "
+                        "drive current limit), which the planner's inverse neglects, as in the paper",
+               "ideal": "the robot is the model (no unmodelled physics, no drive current limit)"}.get(
+        configs.physics, configs.physics)
+    sensors = {"ideal": "exact sensors", "robot": "the robot's encoders (grid, noise, latency)"}.get(
+        configs.sensors, configs.sensors)
+    other = [k for k in configs.differences() if k.split(".")[0] not in ROBOT_ONLY]
+    errors = f"; parameter errors in {', '.join(other)}" if other else ""
+    return f"{physics}; {sensors}{errors}"
 
 
 def node_config(cls, config: str | None, node: str, key: str, overrides):
@@ -75,10 +128,11 @@ def controller_config(config: str | None, mode: str, overrides):
 
 
 # ----------------------------------------------------------------------------- in-process runs
-def run_in_process(plant_config: PlantConfig, trajectory, controller_cfg, periods: int, bag: pathlib.Path,
+def run_in_process(configs: Configs | PlantConfig, trajectory, controller_cfg, periods: int, bag: pathlib.Path,
                    label: str):
-    """Closes the loop plant <-> controller here (:func:`run_closed_loop`), writing the bag the ROS
-    path's recorder writes; returns the run's samples."""
+    """Closes the loop robot <-> controller here (:func:`run_closed_loop`, the robot's sensors in
+    between), writing the bag the ROS path's recorder writes; returns the run's samples. A single
+    PlantConfig is the robot and the model at once."""
     from rclpy.serialization import serialize_message  # noqa: PLC0415
 
     from biobiped_bringup.bags import BagWriter, rosbags_qos  # noqa: PLC0415
@@ -88,18 +142,22 @@ def run_in_process(plant_config: PlantConfig, trajectory, controller_cfg, period
     from biobiped_ros.messages import STATE_TOPICS, StateMessages, msg_from_command  # noqa: PLC0415
     from biobiped_ros.trajectory_msgs import to_msg  # noqa: PLC0415
     from biobiped_sim.plant import Plant  # noqa: PLC0415
+    from biobiped_sim.sensors import Sensors  # noqa: PLC0415
 
-    plant = Plant(plant_config)
+    if isinstance(configs, PlantConfig):
+        configs = Configs(configs, configs, "as given", "as given")
+    plant = Plant(configs.robot)
     plant.reset("q_flex")
     messages = StateMessages(plant)
-    controller = Controller(controller_cfg, plant_config, trajectory)
+    sensors = Sensors(configs.robot, configs.model, plant.readout_layout())
+    controller = Controller(controller_cfg, configs.model, trajectory)
     topics = {t: ty for t, ty in TOPICS.items() if t != "/diagnostics"}
     writer = BagWriter(bag, topics, {t: rosbags_qos(qos_for(t)) for t in topics})
-    period = plant_config.simulation.control_period
+    period = configs.robot.simulation.control_period
     every = max(1, periods // 10)
 
-    def on_state(ns: int) -> None:
-        for name, data in messages.serialize(ns).items():       # serialized, in the sim's order
+    def on_state(ns: int, measured) -> None:
+        for name, data in messages.serialize(ns, measured).items():       # serialized, in the sim's order
             writer.write(STATE_TOPICS[name][0], ns, data)
 
     def on_command(ns: int, command, fault: str) -> None:
@@ -111,8 +169,8 @@ def run_in_process(plant_config: PlantConfig, trajectory, controller_cfg, period
 
     try:
         writer.write("/biobiped/trajectory", 0, serialize_message(to_msg(trajectory)))
-        return run_closed_loop(plant, controller, periods, on_state=on_state, on_command=on_command,
-                               progress=progress)
+        return run_closed_loop(plant, controller, periods, sensors=sensors, on_state=on_state,
+                               on_command=on_command, progress=progress)
     finally:
         writer.close()
 
@@ -153,16 +211,16 @@ class Processes:
             self.stop(name, signal.SIGINT, timeout=15.0)
 
 
-def params_file(path: pathlib.Path, plant_config: PlantConfig, sections: dict) -> pathlib.Path:
-    """A ROS params file with the plant section (every key, resolved) and node sections."""
-    doc = {"/**": {"ros__parameters": params.unflatten(params.flatten(plant_config))}}
+def params_file(path: pathlib.Path, model: PlantConfig, sections: dict) -> pathlib.Path:
+    """A ROS params file with the model in ``/**`` (every key, resolved) and node sections."""
+    doc = {"/**": {"ros__parameters": params.unflatten(params.flatten(model))}}
     for node, values in sections.items():
         doc[node] = {"ros__parameters": values}
     path.write_text(yaml.safe_dump(doc, sort_keys=False))
     return path
 
 
-def run_over_ros(plant_config: PlantConfig, planning_cfg, controller_cfg, periods: int, bag: pathlib.Path,
+def run_over_ros(configs: Configs, planning_cfg, controller_cfg, periods: int, bag: pathlib.Path,
                  label: str, work: pathlib.Path, source: str, source_path: str = "", plan_out: str = "") -> None:
     import rclpy  # noqa: PLC0415
     from nav_msgs.msg import Odometry  # noqa: PLC0415
@@ -176,15 +234,17 @@ def run_over_ros(plant_config: PlantConfig, planning_cfg, controller_cfg, period
     logs = work / f"logs-{label}"
     logs.mkdir(parents=True, exist_ok=True)
     flat_controller = params.unflatten(params.flatten(controller_cfg))
-    file = params_file(work / f"params-{label}.yaml", plant_config, {
-        "sim_node": {"sim": {"mode": "lockstep", "initial_keyframe": "q_flex", "start_paused": True}},
+    # The model in /** (planner, controller); the robot in the sim's own robot.* section.
+    file = params_file(work / f"params-{label}.yaml", configs.model, {
+        "sim_node": {"sim": {"mode": "lockstep", "initial_keyframe": "q_flex", "start_paused": True},
+                     "robot": params.unflatten(params.flatten(configs.robot))},
         "planning_node": {"reference": {"source": source, "path": source_path, "output": plan_out},
                           "planning": params.unflatten(params.flatten(planning_cfg))},
         "controller_node": {"use_sim_time": True, "controller": flat_controller},
     })
     ros_args = ["--ros-args", "--params-file", str(file)]
     procs = Processes(logs, env)
-    period = plant_config.simulation.control_period
+    period = configs.robot.simulation.control_period
     target_ns = int(round(periods * period * 1e9))
     rclpy.init(args=["--ros-args", "-p", "use_sim_time:=false"])
     monitor = rclpy.create_node("biobiped_hop_monitor")
@@ -263,7 +323,12 @@ def run_over_ros(plant_config: PlantConfig, planning_cfg, controller_cfg, period
 
 # ----------------------------------------------------------------------------- the study
 def run_study(cycles: int = 10, frequency: float = 2.0, config: str | None = None, overrides=(),
-              out: str | None = None, in_process: bool = False, root: pathlib.Path | None = None) -> dict:
+              out: str | None = None, in_process: bool = False, root: pathlib.Path | None = None,
+              plant_overrides=(), model_overrides=(), ideal: bool = False, sensors: str = "ideal") -> dict:
+    """The study. ``overrides`` (``--set``) change the robot and the model, ``plant_overrides``
+    (``--plant-set``) the simulated robot only, ``model_overrides`` (``--model-set``) the planner's
+    and controller's model only; ``ideal``: the robot is the model (no unmodelled physics, no drive
+    current limit); ``sensors``: ``ideal`` (exact) or ``robot`` (the robot's encoders)."""
     from biobiped_bringup import metrics as m  # noqa: PLC0415
     from biobiped_bringup.report import write_report  # noqa: PLC0415
     from biobiped_bringup.runs import load_run  # noqa: PLC0415
@@ -278,9 +343,14 @@ def run_study(cycles: int = 10, frequency: float = 2.0, config: str | None = Non
     if not frequency > 0:
         raise StudyError("--frequency must be positive")
     os.environ.setdefault("ROS_DOMAIN_ID", str(random.randint(120, 199)))
-    plant_overrides, node_overrides = split_overrides(overrides)
+    both, node_overrides = split_overrides(overrides)
     try:
-        plant_config = load_plant_config(config, plant_overrides)
+        for flag, given in (("--plant-set", plant_overrides), ("--model-set", model_overrides)):
+            nodes = [o for o in given if o.startswith(("planning.", "controller."))]
+            if nodes:
+                raise params.ConfigError(f"{flag} {nodes[0]}: planning.* and controller.* keys go with --set")
+        configs = robot_and_model(config, both, plant_overrides, model_overrides, ideal, sensors)
+        plant_config = configs.model
         planning_cfg = planning_config(config, node_overrides, frequency, cycles)
         open_cfg = controller_config(config, "pd", node_overrides)
         model_cfg = controller_config(config, "feedforward_pd", node_overrides)
@@ -303,16 +373,17 @@ def run_study(cycles: int = 10, frequency: float = 2.0, config: str | None = Non
     periods = int(round(cycles / frequency / period))
     say(f"{cycles} cycles at {frequency:g} Hz ({periods} control periods), "
         f"{'in process' if in_process else 'over ROS 2 (lockstep, separate processes)'}; output {out_dir}")
+    say(f"conditions: {conditions_text(configs)}")
 
     t0 = time.monotonic()
     pattern = excitation(Plant(plant_config), frequency, cycles, planning_cfg.excitation.phase)
     say("run 1/2: open-loop excitation (PD tracking of sinusoidal motor positions)")
     if in_process:
-        run_in_process(plant_config, pattern, open_cfg, periods, bags["open_loop"], "open loop")
+        run_in_process(configs, pattern, open_cfg, periods, bags["open_loop"], "open loop")
     else:
-        run_over_ros(plant_config, planning_cfg, open_cfg, periods, bags["open_loop"], "open_loop", out_dir,
+        run_over_ros(configs, planning_cfg, open_cfg, periods, bags["open_loop"], "open_loop", out_dir,
                      "excitation")
-    say("Step 2 on run 1's bag (its joint positions and elastic torques)")
+    say("Step 2 on run 1's bag (its measured joint angles and the driver's tau_e,J estimate, /joint_states)")
     plan_path = out_dir / "model_based_plan.npz"
     try:
         # Exactly the planned run: a controller stopped a period late leaves one more state in the
@@ -325,9 +396,9 @@ def run_study(cycles: int = 10, frequency: float = 2.0, config: str | None = Non
         say(f"  plan clamped: {violation}")
     say("run 2/2: model-based feedforward + PD")
     if in_process:
-        run_in_process(plant_config, plan, model_cfg, periods, bags["model_based"], "model based")
+        run_in_process(configs, plan, model_cfg, periods, bags["model_based"], "model based")
     else:
-        run_over_ros(plant_config, planning_cfg, model_cfg, periods, bags["model_based"], "model_based", out_dir,
+        run_over_ros(configs, planning_cfg, model_cfg, periods, bags["model_based"], "model_based", out_dir,
                      "file", str(plan_path))
 
     say("metrics from the bags")
@@ -349,6 +420,11 @@ def run_study(cycles: int = 10, frequency: float = 2.0, config: str | None = Non
                    "current_limit_A": model_cfg.limits.current},
         "plan_violations": [str(v) for v in plan.violations],
         "execution": "in_process" if in_process else "ros",
+        "conditions": {"physics": configs.physics, "sensors": configs.sensors, "text": conditions_text(configs),
+                       "metrics_from": runs["open_loop"].source},
+        "robot_differs_from_model": configs.differences(),
+        "robot": params.flatten(configs.robot),
+        "model": params.flatten(configs.model),
         "wall_time_s": round(time.monotonic() - t0, 1),
     }
     (out_dir / "metrics.json").write_text(json.dumps(result, indent=2) + "\n")

@@ -211,6 +211,16 @@ class Actuation:
 
     def __init__(self, config: PlantConfig):
         self.leg = LegActuation.from_config(config)
+        leg = self.leg
+        rows = []
+        for name, path in leg.paths.items():
+            spans = [1.0 if j in path.joints else 0.0 for j in range(3)]
+            motor = {"vas": 1, "sol": 2}.get(name, -1)
+            rows.append([path.guide_segment, *path.guide, path.fixation_segment, *path.fixation, path.stiffness,
+                         path.rest_length, motor, *spans])
+        self._cables = np.array(rows, dtype=np.float64).reshape(-1, 12)
+        self._constants = (float(leg.geometry.thigh_length), float(leg.geometry.shank_length),
+                           float(leg.hip_stiffness), float(leg.spool_radius))
 
     @staticmethod
     def split(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -224,8 +234,22 @@ class Actuation:
         return np.concatenate([fn(*lefts), fn(*rights)], axis=-1)
 
     def elastic_torques(self, q: np.ndarray, theta: np.ndarray) -> np.ndarray:
-        """tau_e,J of all six joints (eqs. 1-3)."""
-        return self._both(self.leg.elastic_torques, q, theta)
+        """tau_e,J of all six joints (eqs. 1-3, 9-10), compiled (:func:`biobiped_model.laws.leg_elastic_torques`):
+        a few microseconds per sample, so a robot's driver can estimate it from measured angles
+        every control period. Equal to :meth:`LegActuation.elastic_torques` per leg (tested)."""
+        q, theta = np.broadcast_arrays(np.asarray(q, float), np.asarray(theta, float))
+        if q.shape[-1] != 6:
+            raise ValueError(f"expected 6 values per sample (left hip..right ankle), got shape {q.shape}")
+        batch = q.shape[:-1]
+        flat_q = np.ascontiguousarray(q.reshape(-1, 6))
+        flat_t = np.ascontiguousarray(theta.reshape(-1, 6))
+        out = np.empty(flat_q.shape)
+        for side in (slice(0, 3), slice(3, 6)):
+            part = np.empty((flat_q.shape[0], 3))
+            laws.leg_elastic_torques(np.ascontiguousarray(flat_q[:, side]), np.ascontiguousarray(flat_t[:, side]),
+                                     *self._constants, self._cables, part)
+            out[:, side] = part
+        return out.reshape(batch + (6,))
 
     def motor_load_torques(self, q: np.ndarray, theta: np.ndarray) -> np.ndarray:
         """tau_e,M of all six motors (eq. 11)."""

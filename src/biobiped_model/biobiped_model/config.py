@@ -46,12 +46,12 @@ class Segment:
 
 @dataclasses.dataclass(frozen=True)
 class Foot:
-    mass: float = param(0.275, unit="kg", low=0.01, high=10.0)
-    length: float = param(0.143, unit="m", low=0.05, high=0.5, doc="heel to toe")
+    mass: float = param(0.2696, unit="kg", low=0.01, high=10.0)
+    length: float = param(0.1582, unit="m", low=0.05, high=0.5, doc="heel to toe")
     ankle_height: float = param(0.06, unit="m", low=0.0, high=0.3, doc="ankle above the sole")
-    heel_distance: float = param(0.042, unit="m", low=0.0, high=0.3,
+    heel_distance: float = param(0.0475, unit="m", low=0.0, high=0.3,
                                  doc="heel behind the ankle, along the sole")
-    sole_pitch_at_zero_deg: float = param(17.3, unit="deg", low=-60.0, high=60.0,
+    sole_pitch_at_zero_deg: float = param(16.76, unit="deg", low=-60.0, high=60.0,
                                           doc="toe-up pitch of the sole at q = 0")
 
     @property
@@ -61,7 +61,7 @@ class Foot:
 
 @dataclasses.dataclass(frozen=True)
 class Trunk:
-    mass: float = param(4.88, unit="kg", low=0.1, high=100.0)
+    mass: float = param(4.9676, unit="kg", low=0.1, high=100.0)
     com_height: float = param(0.15, unit="m", low=-0.5, high=1.0, doc="centre of mass above the hips")
     hip_width: float = param(0.18, unit="m", low=0.05, high=0.6, doc="lateral hip-to-hip distance")
 
@@ -69,8 +69,8 @@ class Trunk:
 @dataclasses.dataclass(frozen=True)
 class Robot:
     trunk: Trunk = param(Trunk())
-    thigh: Segment = param(Segment(mass=2.01, length=0.32))
-    shank: Segment = param(Segment(mass=0.275, length=0.32))
+    thigh: Segment = param(Segment(mass=1.9128, length=0.32))
+    shank: Segment = param(Segment(mass=0.3338, length=0.32))
     foot: Foot = param(Foot())
 
 
@@ -110,7 +110,7 @@ class Motor:
 class TorsionalSEA:
     """Bidirectional SEA (hip GL-ILIO): tau = k_e (theta - q)."""
 
-    stiffness: float = param(224.0, unit="N m/rad", low=1.0, high=1e4, doc="k_e")
+    stiffness: float = param(208.1, unit="N m/rad", low=1.0, high=1e4, doc="k_e")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -167,7 +167,7 @@ class BiStructure:
 class Structures:
     gl_ilio: TorsionalSEA = param(TorsionalSEA())
     vas: MonoStructure = param(MonoStructure(stiffness=15.5e3, attachment=4, rest_angle_deg=-70.0,
-                                             guide_point=(0.03, 0.15), lever_angle_deg=20.0))
+                                             guide_point=(0.0427, 0.15), lever_angle_deg=20.0))
     pl: MonoStructure = param(MonoStructure(stiffness=6.7e3, attachment=1, rest_angle_deg=-70.0,
                                             guide_point=(-0.04, 0.15), lever_angle_deg=225.0))
     sol: MonoStructure = param(MonoStructure(stiffness=13.3e3, attachment=4, rest_angle_deg=15.0,
@@ -181,7 +181,7 @@ class Structures:
     gas: BiStructure = param(BiStructure(stiffness=10e3, attachment=3, rest_angles_deg=(-26.0, 13.0),
                                          guide_point=(-0.03, 0.05), lever_angle_deg=180.0))
     attachment_levers: tuple[float, ...] = param(
-        (0.025, 0.0375, 0.05, 0.0625), unit="m", low=0.001, high=0.2, length=4,
+        (0.0246, 0.0369, 0.0492, 0.0615), unit="m", low=0.001, high=0.2, length=4,
         doc="lever distance of attachment numbers 1..4")
 
     def lever(self, attachment: int) -> float:
@@ -202,6 +202,74 @@ class Contact:
     mu_static: float = param(0.8, low=0.0, high=5.0, doc="mu_fs, maximum stiction coefficient")
     tangential_stiffness: float = param(1e4, unit="N/m", low=0.0, high=1e8, doc="k_fs")
     tangential_damping: float = param(40.0, unit="N s/m", low=0.0, high=1e6, doc="d_fs")
+
+
+@dataclasses.dataclass(frozen=True)
+class Unmodelled:
+    """The robot's physics that the planner's inverse neglects, as the paper's does ("we neglect
+    damping terms in the computation of the inverse models. However, damping is incorporated in the
+    dynamics equations of the motor, transmission and joint for the forward dynamics simulation";
+    "the computation of the hip transmission torque does not consider any friction"). Only the
+    simulated robot applies these; the bases of the values are in config/biobiped1.yaml."""
+
+    joint_damping: float = param(0.02, unit="N m s/rad", low=0.0, high=10.0,
+                                 doc="viscous damping in every leg joint (bearings)")
+    cable_damping: float = param(5.0, unit="N s/m", low=0.0, high=1e4,
+                                 doc="viscous damping along every cable spring (u-SEAs and passive), while taut")
+    bsea_damping: float = param(0.2, unit="N m s/rad", low=0.0, high=100.0,
+                                doc="viscous damping across the hip b-SEA's spring")
+    gearbox_friction: float = param(0.2, unit="N m", low=0.0, high=100.0,
+                                    doc="Coulomb friction of every motor's gearbox, output side")
+    hip_friction: float = param(0.1, unit="N m", low=0.0, high=100.0,
+                                doc="Coulomb friction of the hip transmission, on top of its gearbox's")
+    hip_damping: float = param(0.05, unit="N m s/rad", low=0.0, high=100.0,
+                               doc="viscous friction of the hip transmission, output side")
+
+
+@dataclasses.dataclass(frozen=True)
+class Drive:
+    """The motor drive's own current loop: it clamps |i| at the physics rate (the supply clamps u)."""
+
+    limit_current: bool = param(True, doc="enforce current_limit inside the drive")
+    current_limit: float = param(30.0, unit="A", low=0.1, high=1e4, doc="|i| the current loop allows")
+
+
+@dataclasses.dataclass(frozen=True)
+class Sensors:
+    """What the robot's encoders deliver (section ``sensors``; all zero: exact). The simulated
+    robot's published joint and motor states go through these; the exact state goes on the
+    ground-truth topics."""
+
+    joint_counts: int = param(0, low=0, high=2**31 - 1,
+                              doc="joint encoder counts per revolution (0: not quantized)")
+    motor_counts: int = param(0, low=0, high=2**31 - 1,
+                              doc="motor encoder counts per revolution of the gearbox output (0: not quantized)")
+    joint_noise_deg: float = param(0.0, unit="deg", low=0.0, high=10.0, doc="white noise on measured joint angles (std)")
+    motor_noise_deg: float = param(0.0, unit="deg", low=0.0, high=10.0, doc="white noise on measured motor angles (std)")
+    latency: float = param(0.0, unit="s", low=0.0, high=1.0,
+                           doc="measurement age when published: a whole number of control periods")
+    seed: int = param(0, low=0, high=2**31 - 1, doc="of the noise")
+
+    @property
+    def ideal(self) -> bool:
+        return (self.joint_counts == 0 and self.motor_counts == 0 and self.joint_noise_deg == 0.0
+                and self.motor_noise_deg == 0.0 and self.latency == 0.0)
+
+
+#: The sensors of ``biobiped hop --sensors robot`` (the bases are estimates, as in the config file):
+#: joints: a 14-bit absolute magnetic encoder (16384 counts/rev) with 0.01 deg of noise (half its
+#: step); motors: a 500-line incremental encoder on the rotor read in quadrature (2000 counts per
+#: rotor revolution, times the 66:1 gearbox: 132000 per output revolution), noise-free; one control
+#: period of latency (the bus cycle that delivers the measurement).
+ROBOT_SENSORS = {"sensors.joint_counts": 16384, "sensors.motor_counts": 132000, "sensors.joint_noise_deg": 0.01,
+                 "sensors.motor_noise_deg": 0.0, "sensors.latency": 1e-3}
+#: ``--ideal``: the robot is the model (no unmodelled physics, no current limit, exact sensors).
+IDEAL_ROBOT = {"unmodelled.joint_damping": 0.0, "unmodelled.cable_damping": 0.0, "unmodelled.bsea_damping": 0.0,
+               "unmodelled.gearbox_friction": 0.0, "unmodelled.hip_friction": 0.0, "unmodelled.hip_damping": 0.0,
+               "drive.limit_current": False, "sensors.joint_counts": 0, "sensors.motor_counts": 0,
+               "sensors.joint_noise_deg": 0.0, "sensors.motor_noise_deg": 0.0, "sensors.latency": 0.0}
+#: Groups only the simulated robot has: giving one to the model (planner, controller) is an error.
+ROBOT_ONLY = ("unmodelled", "drive", "sensors")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -275,9 +343,29 @@ class PlantConfig:
     gains: Gains = param(Gains())
     simulation: Simulation = param(Simulation())
     postures: Postures = param(Postures())
+    unmodelled: Unmodelled = param(Unmodelled())
+    drive: Drive = param(Drive())
+    sensors: Sensors = param(Sensors())
 
     def __post_init__(self) -> None:
         self.simulation.substeps  # noqa: B018  (validates the step ratio at construction)
+        self.latency_periods  # noqa: B018  (validates the latency)
+
+    @property
+    def latency_periods(self) -> int:
+        """``sensors.latency`` in control periods (checked to be a whole number)."""
+        ratio = self.sensors.latency / self.simulation.control_period
+        n = round(ratio)
+        if abs(ratio - n) > 1e-9 * max(1.0, ratio):
+            raise params.ConfigError(
+                f"sensors.latency ({self.sensors.latency} s) must be a whole number of control periods "
+                f"(simulation.control_period = {self.simulation.control_period} s); it is {ratio:.6g} periods")
+        return n
+
+    def ideal(self) -> PlantConfig:
+        """This robot without what the model does not know: no unmodelled physics, no drive current
+        limit, exact sensors (``biobiped hop --ideal``)."""
+        return self.replace(**IDEAL_ROBOT)
 
     def structure(self, name: str) -> TorsionalSEA | MonoStructure | BiStructure:
         """The config of a structure by its leg-less name (``vas``, ``gl_ilio``, ...)."""

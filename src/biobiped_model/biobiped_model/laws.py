@@ -2,10 +2,17 @@
 
 - :func:`cable_tension`, a ufunc: the tension-only linear spring cable (the planner's inverse uses
   it on arrays, the plant's compiled step on scalars);
+- :func:`leg_elastic_torques`: eqs. 1-3 with 9-10 for a batch of leg states, compiled: the
+  torques of the b-SEA and of every cable structure, from the leg's chain kinematics
+  (:class:`biobiped_model.actuation.Actuation.elastic_torques` calls it for every caller, so the
+  robot's driver can estimate tau_e,J from measured angles every control period);
 - :func:`contact_point`: the paper's contact law at one point (documented in
   :mod:`biobiped_model.contact`), with its stick-slip state in and out;
+- :func:`damped_cable_tension`: the same cable with viscous damping along it while taut (the
+  simulated robot's; the planner's inverse neglects it, as the paper's does);
 - :func:`drive_voltage` and :func:`armature_current`, ufuncs: the drive law a motor command asks
-  for, saturated at the supply, and the armature's quasi-static electrics
+  for, saturated at the supply, and the armature's quasi-static electrics; :func:`current_window`,
+  the voltages a drive whose current loop clamps |i| can apply
   (:mod:`biobiped_model.motor` documents both; the plant's read-outs and messages use them).
 
 No MuJoCo or rclpy import: the planner and the controller use these on their own. Compiled
@@ -32,6 +39,33 @@ def cable_tension(length, rest_length, stiffness, winding):
     """
     elongation = length - rest_length + winding
     return stiffness * (0.0 if elongation < 0.0 else elongation)   # NaN stays NaN, like np.maximum
+
+
+@numba.njit(cache=True)
+def damped_cable_tension(length, rest_length, stiffness, winding, rate, damping):
+    """Tension of the cable spring with viscous damping along it [N]: k_e e + c e_dot while taut
+    (e = ||l|| - L0 + r_M theta > 0), never negative; 0 while slack. ``rate``: e_dot [m/s],
+    ``damping``: c [N s/m]. Equal to :func:`cable_tension` when c = 0."""
+    tension = cable_tension(length, rest_length, stiffness, winding)
+    if damping != 0.0 and length - rest_length + winding > 0.0:
+        tension = tension + damping * rate
+        if tension < 0.0:
+            tension = 0.0
+    return tension
+
+
+@numba.njit(cache=True)
+def current_window(theta_dot, back_emf_constant, resistance, current_limit, supply):
+    """The voltages [lo, hi] a drive applies when its current loop keeps |i| <= current_limit and
+    the supply bounds |u| (i = (u - k_v n_g theta_dot) / R_a). Where the back-EMF alone is beyond
+    the supply plus the allowed drop, the window is the supply's edge on that side."""
+    emf = back_emf_constant * theta_dot
+    drop = resistance * current_limit
+    lo = emf - drop if emf - drop > -supply else -supply
+    hi = emf + drop if emf + drop < supply else supply
+    if lo > hi:                      # emf - R I > supply (or the mirror): as near as the supply gets
+        lo = hi = supply if emf > 0.0 else -supply
+    return lo, hi
 
 
 @numba.njit(cache=True)
@@ -97,3 +131,48 @@ def drive_voltage(mode, voltage, position, velocity, kp, kd, feedforward, theta,
 def armature_current(voltage, velocity, back_emf_constant, resistance):
     """Armature current i = (u - k_v n_g theta_dot) / R_a [A] (no inductance). A ufunc."""
     return (voltage - back_emf_constant * velocity) / resistance
+
+
+@numba.njit(cache=True)
+def _segment_point(q, seg, px, pz, thigh, shank):
+    """Position (x, z) from the hip of a point (px, pz) in segment ``seg``'s frame (0 trunk,
+    1 thigh, 2 shank, 3 foot), the leg at joint angles ``q`` (hip, knee, ankle)."""
+    x, z, a = 0.0, 0.0, 0.0
+    offsets = (0.0, -thigh, -shank)
+    for j in range(seg):
+        c, s = math.cos(a), math.sin(a)
+        x, z = x - s * offsets[j], z + c * offsets[j]    # the joint's position: R(a) (0, offset)
+        a += q[j]
+    c, s = math.cos(a), math.sin(a)
+    return x + c * px - s * pz, z + s * px + c * pz
+
+
+@numba.njit(cache=True)
+def leg_elastic_torques(q, theta, thigh, shank, hip_stiffness, spool, cables, out):
+    """tau_e,J of one leg per sample (eqs. 1-3, 9-10) into ``out`` (n, 3).
+
+    ``q``, ``theta``: (n, 3) joint and motor angles [rad]. ``cables``: one row per cable structure:
+    guide segment, guide x, z, fixation segment, fixation x, z, stiffness, rest length, winding
+    motor (-1 passive, else the leg-local motor index), and the spanned joints as three 0/1 flags.
+    """
+    for i in range(q.shape[0]):
+        qi = q[i]
+        out[i, 0] = hip_stiffness * (theta[i, 0] - qi[0])
+        out[i, 1] = 0.0
+        out[i, 2] = 0.0
+        for c in range(cables.shape[0]):
+            row = cables[c]
+            gx, gz = _segment_point(qi, int(row[0]), row[1], row[2], thigh, shank)
+            fx, fz = _segment_point(qi, int(row[3]), row[4], row[5], thigh, shank)
+            vx, vz = gx - fx, gz - fz
+            length = math.sqrt(vx * vx + vz * vz)
+            motor = int(row[8])
+            winding = spool * theta[i, motor] if motor >= 0 else 0.0
+            tension = cable_tension(length, row[7], row[6], winding)
+            if tension == 0.0:
+                continue
+            dx, dz = vx / length, vz / length
+            for j in range(3):
+                if row[9 + j] != 0.0:
+                    ox, oz = _segment_point(qi, j, 0.0, (0.0, -thigh, -shank)[j], thigh, shank)
+                    out[i, j] += tension * ((fx - ox) * dz - (fz - oz) * dx)

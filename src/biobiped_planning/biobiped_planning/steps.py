@@ -48,7 +48,7 @@ def _uniform(reference: JointReference, period: float) -> JointReference:
 
 def step1(reference: JointReference, plant_config: PlantConfig, planning: PlanningConfig) -> JointReference:
     """Rigid forward dynamics with low-gain joint PD: q_hat(t) and tau_hat_e,J(t) at the control rate."""
-    plant = Plant(plant_config, rigid=True)
+    plant = Plant(plant_config.ideal(), rigid=True)     # the paper's model: no damping, no friction
     reference = _uniform(reference, plant.control_period)
     plant.reset(planning.step1.keyframe)
     plant.set_state(q=reference.position[0], q_dot=np.zeros(6))

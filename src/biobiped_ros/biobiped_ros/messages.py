@@ -47,7 +47,12 @@ STATE_TOPICS = {"motor_states": ("/biobiped/motor_states", MotorStates),
                 "clock": ("/clock", Clock),
                 "tendon_states": ("/biobiped/tendon_states", TendonStates),
                 "contacts": ("/biobiped/contacts", FootContacts),
-                "base_odometry": ("/biobiped/base_odometry", Odometry)}
+                "base_odometry": ("/biobiped/base_odometry", Odometry),
+                # the exact state (simulation only): what the metrics use; controllers never subscribe
+                "ground_truth_motor_states": ("/biobiped/ground_truth/motor_states", MotorStates),
+                "ground_truth_joint_states": ("/biobiped/ground_truth/joint_states", JointState)}
+#: The state messages that carry what the sensors deliver (the rest carry the exact read-out).
+MEASURED = ("motor_states", "joint_states")
 
 
 def f64(values: np.ndarray) -> array.array:
@@ -139,8 +144,9 @@ class StateMessages:
     """The state messages of one control period from a plant, serialized (CDR bytes, as publishers
     with ``publish(bytes)`` and bag writers take them).
 
-    Each message is a :class:`CdrTemplate`; all six sit in one buffer, and :meth:`serialize` fills
-    their numbers from one :meth:`Plant.readout` with a few array operations."""
+    Each message is a :class:`CdrTemplate`; all sit in one buffer, and :meth:`serialize` fills
+    their numbers from one :meth:`Plant.readout` (and, for the joint and motor states, from what
+    the sensors made of it) with a few array operations."""
 
     def __init__(self, plant: ReadoutSource):
         idx = plant.index
@@ -166,14 +172,20 @@ class StateMessages:
             return [Vector3(x=float(v[i]), y=float(v[i + 1]), z=float(v[i + 2])) for i in range(0, len(v), 3)]
 
         # message -> (template, {field: the plant read-out it carries})
-        templates = {
-            "motor_states": (CdrTemplate(MotorStates(name=list(idx.motor_names)), {
+        def motor_states():
+            return (CdrTemplate(MotorStates(name=list(idx.motor_names)), {
                 **STAMP_FIELDS, **{f: (n_motor, f8, _set(f)) for f in ("position", "velocity", "current", "voltage",
                                                                        "torque", "energy")}}),
-                {f: f"motor_{f}" for f in ("position", "velocity", "current", "voltage", "torque", "energy")}),
-            "joint_states": (CdrTemplate(JointState(name=list(idx.joint_names)), {
+                {f: f"motor_{f}" for f in ("position", "velocity", "current", "voltage", "torque", "energy")})
+
+        def joint_states():
+            return (CdrTemplate(JointState(name=list(idx.joint_names)), {
                 **STAMP_FIELDS, **{f: (n_joint, f8, _set(f)) for f in ("position", "velocity", "effort")}}),
-                {f: f"joint_{f}" for f in ("position", "velocity", "effort")}),
+                {f: f"joint_{f}" for f in ("position", "velocity", "effort")})
+
+        templates = {
+            "motor_states": motor_states(),
+            "joint_states": joint_states(),
             "clock": (CdrTemplate(Clock(), dict(STAMP_FIELDS)), {}),
             "tendon_states": (CdrTemplate(TendonStates(name=list(idx.structure_names)), {
                 **STAMP_FIELDS, "elongation": (n_tendon, f8, _set("elongation")), "force": (n_tendon, f8, _set("force")),
@@ -185,11 +197,17 @@ class StateMessages:
                 {"in_contact": "foot_in_contact", "force": "foot_force"}),
             "base_odometry": (CdrTemplate(odometry, {**STAMP_FIELDS, "z": (1, f8, set_z), "vz": (1, f8, set_vz)}),
                               {"z": "base_height", "vz": "base_velocity"}),
+            "ground_truth_motor_states": motor_states(),
+            "ground_truth_joint_states": joint_states(),
         }
         assert tuple(templates) == tuple(STATE_TOPICS)
         # One buffer, each message starting 4 bytes past a multiple of 8: then every float64 of
         # every message (8-aligned after the 4-byte CDR header) is an element of one float64 view.
         layout = plant.readout_layout()
+        size = layout["base_velocity"].stop
+        # The numbers come from one array: [what the sensors deliver | the exact read-out].
+        self._source = np.zeros(2 * size)
+        self._measured, self._truth = self._source[:size], self._source[size:]
         buffer, spans = bytearray(), []
         where = {"f8": ([], []), "bool": ([], []), "sec": ([], []), "nanosec": ([], [])}
         for name, (template, carries) in templates.items():
@@ -203,6 +221,8 @@ class StateMessages:
                     where[field][0].append(at // 4)
                     continue
                 source = layout[carries[field]]
+                if name not in MEASURED:
+                    source = slice(source.start + size, source.stop + size)
                 assert source.stop - source.start == count, (name, field)
                 kind = "f8" if dtype == np.float64 else "bool"
                 if kind == "f8" and at % 8:
@@ -217,12 +237,19 @@ class StateMessages:
         self._f8_to, self._f8_from = (np.array(a, dtype=np.int64) for a in where["f8"])
         self._bool_to, self._bool_from = (np.array(a, dtype=np.int64) for a in where["bool"])
         self._sec_to, self._nanosec_to = (np.array(where[k][0], dtype=np.int64) for k in ("sec", "nanosec"))
-        self._readout = plant.readout()
 
-    def serialize(self, ns: int) -> dict[str, bytes]:
+    def serialize(self, ns: int, measured: np.ndarray | None = None) -> dict[str, bytes]:
         """Every state message of the plant's current state, stamped ``ns`` [ns of sim time]:
-        name (as in :data:`STATE_TOPICS`, publishing order) -> serialized bytes."""
-        r = self.plant.readout(self._readout)
+        name (as in :data:`STATE_TOPICS`, publishing order) -> serialized bytes.
+
+        Args:
+            ns: The stamp.
+            measured: The read-out as the sensors deliver it (:class:`biobiped_sim.sensors.Sensors`),
+                for the joint and motor states; None: they carry the exact read-out too.
+        """
+        truth = self.plant.readout(self._truth)
+        self._measured[:] = truth if measured is None else measured
+        r = self._source
         self._f8[self._f8_to] = r[self._f8_from]
         self._buffer[self._bool_to] = r[self._bool_from] != 0.0
         self._i4[self._sec_to] = ns // 1_000_000_000

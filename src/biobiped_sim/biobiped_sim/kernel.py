@@ -32,7 +32,16 @@ import mujoco
 import numba
 import numpy as np
 
-from biobiped_model.laws import IMPEDANCE, VOLTAGE, armature_current, cable_tension, contact_point, drive_voltage
+from biobiped_model.laws import (
+    IMPEDANCE,
+    VOLTAGE,
+    armature_current,
+    cable_tension,
+    contact_point,
+    current_window,
+    damped_cable_tension,
+    drive_voltage,
+)
 
 _LIBRARY = sorted(glob.glob(os.path.join(os.path.dirname(mujoco.__file__), "libmujoco.so*")))
 if not _LIBRARY:
@@ -55,6 +64,7 @@ class MjViews(NamedTuple):
     qpos: np.ndarray            # (nq,)
     qvel: np.ndarray            # (nv,)
     ten_length: np.ndarray      # (ntendon,)
+    ten_velocity: np.ndarray    # (ntendon,)
     ten_J: np.ndarray           # sparse tendon Jacobian entries, flat
     site_xpos: np.ndarray       # (nsite, 3)
     sensordata: np.ndarray      # (nsensordata,): the contact points' linear velocities
@@ -73,6 +83,7 @@ class Cables(NamedTuple):
     rest_length: np.ndarray     # float64 (n,): L0 [m]
     stiffness: np.ndarray       # float64 (n,): k_e [N/m]
     spool_radius: float         # r_M [m]
+    damping: float              # c along the cable while taut [N s/m] (the robot's; 0 in the model)
     rigid: bool                 # the rigid model (Step 1): no cable force
     jac_entry: np.ndarray       # int64: where each cable's Jacobian entries sit in MjData.ten_J
     jac_col: np.ndarray         # int64: the dof of each entry
@@ -119,7 +130,7 @@ class Forces(NamedTuple):
 
 
 class Drives(NamedTuple):
-    """The motors' MuJoCo actuators and the constants of their energy counters."""
+    """The motors' MuJoCo actuators, the drives' current loop, and the constants of their energy counters."""
 
     drive_id: np.ndarray        # int64 (motors,): the drive actuator (u_ff + PD, as a torque)
     emf_id: np.ndarray          # int64 (motors,): the back-EMF actuator
@@ -127,6 +138,12 @@ class Drives(NamedTuple):
     torque_per_amp: float       # n_g k_t [N m/A]
     resistance: float           # R_a [Ohm]
     dt: float                   # physics step [s]
+    limit_current: bool         # the current loop clamps |i| (the drive actuator's force range, set every step)
+    current_limit: float        # [A]
+    back_emf: float             # k_v n_g [V s/rad]
+    supply: float               # [V]
+    motor_dof: np.ndarray       # int64 (motors,)
+    forcerange: np.ndarray      # MjModel.actuator_forcerange (nu, 2), updated in place
 
 
 class Counters(NamedTuple):
@@ -168,6 +185,9 @@ class ReadoutIndex(NamedTuple):
     torque_per_amp: float       # n_g k_t [N m/A]
     hip_stiffness: float        # the b-SEA's [N m/rad]
     spool_radius: float         # r_M [m]
+    joint_damping: float        # the joints' own viscous damping, not a structure's: left out of tau_e,J [N m s/rad]
+    limit_current: bool         # the drives clamp |i| at current_limit
+    current_limit: float        # [A]
 
 
 def bind(function, *args):
@@ -182,21 +202,27 @@ def bind(function, *args):
 
 # ----------------------------------------------------------------------------- the step
 @numba.njit(cache=True)
-def prepare(m, d, mj, cables, law, state, pending, pd, forces):
+def prepare(m, d, mj, cables, law, state, pending, pd, forces, drives):
     """mj_step1 and the explicit forces on the state it computed (into ``mj.qfrc_applied``); the
-    contact law writes the state after this step into ``pending``."""
+    contact law writes the state after this step into ``pending``; with a current limit, the drives'
+    force range for this step (the voltages that keep |i| within it at this state's velocity)."""
     qpos, qvel, ten_length, ten_j, site_xpos, sensordata = (mj.qpos, mj.qvel, mj.ten_length, mj.ten_J, mj.site_xpos,
                                                             mj.sensordata)
     tension, usea_qfrc, contact_qfrc = forces.usea_tension, forces.usea_qfrc, forces.contact_qfrc
     contact_force, joint_qfrc = forces.contact_force, forces.joint_qfrc
     tendon, motor_qpos, motor_dof = cables.tendon, cables.motor_qpos, cables.motor_dof
-    rest, stiffness, spool = cables.rest_length, cables.stiffness, cables.spool_radius
+    rest, stiffness, spool, cable_damping = cables.rest_length, cables.stiffness, cables.spool_radius, cables.damping
     entry, col, owner = cables.jac_entry, cables.jac_col, cables.jac_owner
     _mj_step1(m, d)
     # u-SEA cables: MuJoCo's path length and moment arms, the shared cable law; generalized
     # force -F dL/dq, and -r_M F on the motor
     for k in range(tendon.size):
-        tension[k] = cable_tension(ten_length[tendon[k]], rest[k], stiffness[k], spool * qpos[motor_qpos[k]])
+        if cable_damping == 0.0:
+            tension[k] = cable_tension(ten_length[tendon[k]], rest[k], stiffness[k], spool * qpos[motor_qpos[k]])
+        else:
+            rate = mj.ten_velocity[tendon[k]] + spool * qvel[motor_dof[k]]
+            tension[k] = damped_cable_tension(ten_length[tendon[k]], rest[k], stiffness[k], spool * qpos[motor_qpos[k]],
+                                              rate, cable_damping)
         if cables.rigid:
             tension[k] = tension[k] * 0.0
     usea_qfrc[:] = 0.0
@@ -233,6 +259,12 @@ def prepare(m, d, mj, cables, law, state, pending, pd, forces):
     qfrc_applied = mj.qfrc_applied
     for v in range(qfrc_applied.size):
         qfrc_applied[v] = usea_qfrc[v] + contact_qfrc[v] + joint_qfrc[v]
+    if drives.limit_current:
+        for j in range(drives.drive_id.size):
+            lo, hi = current_window(qvel[drives.motor_dof[j]], drives.back_emf, drives.resistance,
+                                    drives.current_limit, drives.supply)
+            drives.forcerange[drives.drive_id[j], 0] = drives.torque_per_volt * lo
+            drives.forcerange[drives.drive_id[j], 1] = drives.torque_per_volt * hi
 
 
 @numba.njit(cache=True)
@@ -247,7 +279,7 @@ def advance(steps, finish, flags, m, d, mj, cables, law, state, pending, pd, for
     torque_sum, energy, copper, current = counters.torque_sum, counters.energy, counters.copper_loss, counters.current
     for _ in range(steps):
         if not flags[0]:
-            prepare(m, d, mj, cables, law, state, pending, pd, forces)
+            prepare(m, d, mj, cables, law, state, pending, pd, forces, drives)
             flags[0], flags[1] = True, law.on
         if flags[1]:
             state.anchor[:] = pending.anchor
@@ -267,7 +299,7 @@ def advance(steps, finish, flags, m, d, mj, cables, law, state, pending, pd, for
             energy[j] += voltage * current[j] * dt
             copper[j] += resistance * current[j] * current[j] * dt
     if finish and not flags[0]:
-        prepare(m, d, mj, cables, law, state, pending, pd, forces)
+        prepare(m, d, mj, cables, law, state, pending, pd, forces, drives)
         flags[0], flags[1] = True, law.on
 
 
@@ -285,13 +317,17 @@ def readout(mj, forces, commands, counters, index, out):
         v = index.joint_dof[j]
         out[o + j] = qpos[index.joint_qpos[j]]
         out[o + n_j + j] = qvel[v]
-        out[o + 2 * n_j + j] = mj.qfrc_passive[v] + forces.usea_qfrc[v] + forces.joint_qfrc[v]
+        out[o + 2 * n_j + j] = (mj.qfrc_passive[v] + index.joint_damping * qvel[v]) + forces.usea_qfrc[v] \
+            + forces.joint_qfrc[v]
     o += 3 * n_j
     command = commands.values
     for k in range(n_m):
         theta, theta_dot = qpos[index.motor_qpos[k]], qvel[index.motor_dof[k]]
         u = drive_voltage(commands.mode[k], command[0, k], command[1, k], command[2, k], command[3, k], command[4, k],
                           command[5, k], theta, theta_dot, index.supply)
+        if index.limit_current:
+            lo, hi = current_window(theta_dot, index.back_emf, index.resistance, index.current_limit, index.supply)
+            u = lo if u < lo else (hi if u > hi else u)
         i = armature_current(u, theta_dot, index.back_emf, index.resistance)
         out[o + k] = theta
         out[o + n_m + k] = theta_dot

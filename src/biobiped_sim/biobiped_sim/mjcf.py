@@ -49,7 +49,14 @@ def build_xml(config: PlantConfig, keyframes: Mapping[str, Sequence[float]] | No
         config: Plant configuration.
         keyframes: Named full qpos vectors (the order of the compiled model) to add as ``<key>``.
     """
-    robot, motor, sim = config.robot, config.motor, config.simulation
+    robot, motor, sim, unmodelled = config.robot, config.motor, config.simulation, config.unmodelled
+
+    def friction(torque: float) -> str:
+        """Coulomb friction of a dof: a MuJoCo friction-loss constraint, made as stiff as the step
+        allows (time constant 4 physics steps, MuJoCo's default 0.02 s lets a held dof creep)."""
+        return (f' frictionloss="{torque!r}" solreffriction="{4 * sim.physics_step!r} 1"'
+                if torque > 0.0 else "")
+
     leg = LegGeometry.from_config(config)
     paths = cable_paths(config)
     native_contact = config.contact.model == "mujoco"
@@ -71,11 +78,12 @@ def build_xml(config: PlantConfig, keyframes: Mapping[str, Sequence[float]] | No
     w('  <visual><global offwidth="1280" offheight="720"/></visual>')
     w('  <default>')
     w('    <default class="leg">')
-    w('      <joint type="hinge" axis="0 -1 0" damping="0" armature="0"/>')
+    w(f'      <joint type="hinge" axis="0 -1 0" damping="{unmodelled.joint_damping!r}" armature="0"/>')
     w('      <geom type="capsule" size="0.02" contype="0" conaffinity="0" rgba="0.6 0.6 0.65 1"/>')
     w('    </default>')
     w('    <default class="rotor">')
-    w(f'      <joint type="hinge" axis="0 -1 0" damping="{motor.reflected_damping!r}" armature="0"/>')
+    w(f'      <joint type="hinge" axis="0 -1 0" damping="{motor.reflected_damping!r}" armature="0"'
+      f'{friction(unmodelled.gearbox_friction)}/>')
     w('      <geom type="cylinder" size="0.015 0.01" euler="1.5707963 0 0" contype="0" conaffinity="0" '
       'rgba="0.2 0.2 0.2 1" mass="0"/>')
     w('    </default>')
@@ -106,7 +114,13 @@ def build_xml(config: PlantConfig, keyframes: Mapping[str, Sequence[float]] | No
         for k, joint in enumerate(("hip", "knee", "ankle")):
             pos = _v(-0.04 + 0.04 * k, y * 0.6, 0.12)
             w(f'      <body name="{side}_{joint}_rotor" pos="{pos}">')
-            w(f'        <joint name="{side}_{joint}_motor" class="rotor"/>')
+            if joint == "hip" and (unmodelled.hip_friction > 0.0 or unmodelled.hip_damping > 0.0):
+                # the hip transmission's friction, on top of the gearbox's
+                w(f'        <joint name="{side}_{joint}_motor" class="rotor" '
+                  f'damping="{motor.reflected_damping + unmodelled.hip_damping!r}"'
+                  f'{friction(unmodelled.gearbox_friction + unmodelled.hip_friction)}/>')
+            else:
+                w(f'        <joint name="{side}_{joint}_motor" class="rotor"/>')
             w(f'        <inertial pos="0 0 0" mass="{ROTOR_MASS!r}" diaginertia="{_v(rotor_inertia, rotor_inertia, rotor_inertia)}"/>')
             w(f'        <geom name="{side}_{joint}_rotor" class="rotor"/>')
             w('      </body>')
@@ -116,17 +130,22 @@ def build_xml(config: PlantConfig, keyframes: Mapping[str, Sequence[float]] | No
     w('    </body>')
     w('  </worldbody>')
 
+    def damping(value: float) -> str:
+        return f' damping="{value!r}"' if value > 0.0 else ""
+
     w('  <tendon>')
     for side in SIDES:
-        w(f'    <fixed name="{side}_gl_ilio" stiffness="{config.structures.gl_ilio.stiffness!r}" springlength="0">')
+        w(f'    <fixed name="{side}_gl_ilio" stiffness="{config.structures.gl_ilio.stiffness!r}" springlength="0"'
+          f'{damping(unmodelled.bsea_damping)}>')
         w(f'      <joint joint="{side}_hip_motor" coef="1"/>')
         w(f'      <joint joint="{side}_hip" coef="-1"/>')
         w('    </fixed>')
         for name, path in paths.items():
-            if name in USEAS:
+            if name in USEAS:       # force and damping from the plant's compiled step
                 spring = 'stiffness="0"'
-            else:
-                spring = f'stiffness="{path.stiffness!r}" springlength="0 {path.rest_length!r}"'
+            else:                   # MuJoCo's tendon damping acts when slack too (see docs/architecture.md)
+                spring = (f'stiffness="{path.stiffness!r}" springlength="0 {path.rest_length!r}"'
+                          f'{damping(unmodelled.cable_damping)}')
             w(f'    <spatial name="{side}_{name}" {spring} width="0.003" rgba="0.9 0.6 0.1 1">')
             w(f'      <site site="{side}_{name}_guide"/>')
             w(f'      <site site="{side}_{name}_fixation"/>')

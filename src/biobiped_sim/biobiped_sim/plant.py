@@ -93,7 +93,7 @@ class Plant:
         self._flags = np.zeros(2, dtype=np.bool_)    # [prepared, contact state pending]
 
         # What the compiled step works on (biobiped_sim.kernel's records), all updated in place.
-        self._mj = kernel.MjViews(d.qpos, d.qvel, d.ten_length, d.ten_J.reshape(-1), d.site_xpos, d.sensordata,
+        self._mj = kernel.MjViews(d.qpos, d.qvel, d.ten_length, d.ten_velocity, d.ten_J.reshape(-1), d.site_xpos, d.sensordata,
                                   d.qfrc_applied, d.qfrc_passive, d.xpos, d.actuator_force)
         # MuJoCo keeps tendon Jacobians sparse (row pattern in the model): where each u-SEA's
         # entries sit in data.ten_J, which dof each is, and which u-SEA it belongs to.
@@ -105,7 +105,7 @@ class Plant:
             motor_dof=idx.motor_dof[idx.usea_motor].astype(np.int64),
             rest_length=np.array([paths[n].rest_length for n in leg_name]),
             stiffness=np.array([paths[n].stiffness for n in leg_name]), spool_radius=float(config.motor.spool_radius),
-            rigid=bool(rigid), jac_entry=jac_entry.astype(np.int64),
+            damping=0.0 if rigid else float(config.unmodelled.cable_damping), rigid=bool(rigid), jac_entry=jac_entry.astype(np.int64),
             jac_col=(m.ten_J_colind[jac_entry] if entries else np.zeros(0, int)).astype(np.int64),
             jac_owner=np.concatenate([np.full(len(e), k) for k, e in enumerate(entries)]).astype(np.int64)
             if entries else np.zeros(0, np.int64))
@@ -124,7 +124,10 @@ class Plant:
                                      np.zeros((n_point, 3)), np.zeros(m.nv))
         self._drives = kernel.Drives(idx.drive_actuator.astype(np.int64), idx.emf_actuator.astype(np.int64),
                                      float(config.motor.torque_per_volt), float(self.motor.torque_per_amp),
-                                     float(config.motor.armature_resistance), float(self.dt))
+                                     float(config.motor.armature_resistance), float(self.dt),
+                                     bool(config.drive.limit_current), float(config.drive.current_limit),
+                                     float(self.motor.back_emf_constant), float(config.motor.supply_voltage),
+                                     idx.motor_dof.astype(np.int64), m.actuator_forcerange)
         self._counters = kernel.Counters(np.zeros(n_motor), self.motor_energy, self.copper_loss, self.step_current)
         # the commands in force: mode, and the rows voltage, position, velocity, kp, kd, u_ff
         self._commands = kernel.Commands(np.full(n_motor, VOLTAGE, dtype=np.uint8), np.zeros((len(FIELDS), n_motor)))
@@ -257,7 +260,7 @@ class Plant:
             return
         self._contact_state()
         kernel.prepare(self.model._address, self.data._address, self._mj, self._cables, self._law, self._state,
-                       self._pending, self._pd, self._forces)
+                       self._pending, self._pd, self._forces, self._drives)
         self._flags[0], self._flags[1] = True, self._paper_contact
 
     def _run(self, steps: int, finish: bool) -> None:

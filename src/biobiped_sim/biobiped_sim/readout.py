@@ -71,4 +71,6 @@ def readout_index(index: ModelIndex, config: PlantConfig, paths: dict[str, Cable
         base_dof=-1 if index.base_dof is None else int(index.base_dof),
         supply=float(config.motor.supply_voltage), back_emf=float(motor.back_emf_constant),
         resistance=float(config.motor.armature_resistance), torque_per_amp=float(motor.torque_per_amp),
-        hip_stiffness=float(config.structures.gl_ilio.stiffness), spool_radius=float(config.motor.spool_radius))
+        hip_stiffness=float(config.structures.gl_ilio.stiffness), spool_radius=float(config.motor.spool_radius),
+        joint_damping=float(config.unmodelled.joint_damping), limit_current=bool(config.drive.limit_current),
+        current_limit=float(config.drive.current_limit))

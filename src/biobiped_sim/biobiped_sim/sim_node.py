@@ -22,7 +22,15 @@ Modes (parameter ``sim.mode``):
   0 V and ``/diagnostics`` goes ERROR, until a fresh valid command arrives.
 - ``free``: as fast as possible, holding the last command.
 
-Parameters: every plant key of ``config/biobiped1.yaml`` (section ``/**``) plus ``sim.*``, each
+Publishes what the robot's sensors deliver on ``/joint_states`` and ``/biobiped/motor_states``
+(:mod:`biobiped_sim.sensors`: encoder grid, noise, latency; the joint effort is the driver's
+estimate of tau_e,J from the measured angles with the nominal model) and the exact state on
+``/biobiped/ground_truth/joint_states`` and ``/biobiped/ground_truth/motor_states`` (what the
+metrics use; a controller never subscribes to them).
+
+Parameters: every plant key of ``config/biobiped1.yaml`` (section ``/**``: the nominal model)
+plus ``robot.*``, the simulated robot (defaults: the model; the node's section sets what differs:
+unmodelled physics, drive, sensors, parameter errors), plus ``sim.*``, each
 with its range in the descriptor. All are read-only (the plant is compiled from them at start-up)
 except ``sim.watchdog_timeout`` and ``sim.diagnostics_period``, which ``ros2 param set`` changes
 while the node runs (validated like the file's values).
@@ -48,6 +56,7 @@ from biobiped_ros import qos
 from biobiped_ros.messages import STATE_TOPICS, CommandDecoder, MessageError, StateMessages, stamp
 from biobiped_ros.ros_params import declare_config, on_change, run_node
 from biobiped_sim.plant import CommandError, MotorCommand, Plant, PlantDiverged
+from biobiped_sim.sensors import Sensors
 from biobiped_sim.sim_core import HOLD, STALE, SimLoop
 
 #: The sim's parameters that ``ros2 param set`` changes while it runs; every other one is read-only.
@@ -75,9 +84,17 @@ class SimNode(Node):
     def __init__(self, **kwargs):
         super().__init__("sim_node", **kwargs)
         self.settings: SimSettings = declare_config(self, SimSettings, prefix="sim.", dynamic=DYNAMIC)
-        self.plant_config: PlantConfig = declare_config(self, PlantConfig)
+        # The nominal model (section /**, what the planner and controller use too) is what the
+        # robot's driver estimates tau_e,J with; the simulated robot itself is robot.* (defaults:
+        # the model; the node's own section overrides what differs). No other node reads robot.*.
+        self.model_config: PlantConfig = declare_config(self, PlantConfig)
+        self.plant_config: PlantConfig = declare_config(self, PlantConfig, defaults=self.model_config, prefix="robot.")
         self.plant = Plant(self.plant_config)
         self.messages = StateMessages(self.plant)
+        self.sensors = Sensors(self.plant_config, self.model_config, self.plant.readout_layout())
+        self._truth = self.plant.readout()
+        self._measured = self._truth.copy()
+        self._measured_at = -1          # the period the measurement is of (republishing does not measure again)
         period_ns = int(round(self.plant_config.simulation.control_period * 1e9))
         self.motor_names = self.plant.index.motor_names
         self.loop = SimLoop(self.settings.mode, period_ns, self.settings.watchdog_timeout,
@@ -134,6 +151,8 @@ class SimNode(Node):
     def _reset(self, keyframe: str) -> None:
         self.plant.reset(keyframe)
         self.loop.reset()
+        self.sensors.reset()
+        self._measured_at = -1
         self.pending = None
         self.publish_state()
         self.publish_diagnostics()
@@ -141,7 +160,10 @@ class SimNode(Node):
     def publish_state(self) -> None:
         # In STATE_TOPICS order: what a controller acts on (a lockstep controller steps once it has
         # motor and joint states), then /clock and what only recorders read, while it computes.
-        m = self.messages.serialize(self.now_ns)
+        if self._measured_at != self.loop.period_index:
+            self.sensors.measure(self.plant.readout(self._truth), self._measured)
+            self._measured_at = self.loop.period_index
+        m = self.messages.serialize(self.now_ns, self._measured)
         for name, publisher in self.state_publishers:
             publisher.publish(m[name])
         self.last_idle_publish = time.monotonic()
