@@ -154,7 +154,7 @@ def neighbours(x0, sets: list[str]) -> None:
     cases = {"as shipped": [], "phase +0.3 deg": moved(9, 0.3), "phase -0.3 deg": moved(9, -0.3),
              "trunk +3 g (legs -3 g)": moved(5, 0.003), "trunk -3 g (legs +3 g)": moved(5, -0.003),
              "sole pitch +0.1 deg": moved(0, 0.1),
-             "legs' mass split as the search's start": ["robot.thigh.mass=2.01143", "robot.shank.mass=0.274286",
+             "the previous calibration's mass split": ["robot.thigh.mass=2.01143", "robot.shank.mass=0.274286",
                                                         "robot.foot.mass=0.274286"],
              "half the physics step": ["simulation.physics_step=6.25e-5"]}
     with multiprocessing.Pool(2) as pool:
