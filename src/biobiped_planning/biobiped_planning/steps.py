@@ -67,6 +67,91 @@ def step1(reference: JointReference, plant_config: PlantConfig, planning: Planni
     return JointReference(reference.time.copy(), q_hat, tau_hat, f"step 1 of {reference.source}")
 
 
+def smooth_derivatives(reference: JointReference, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """q, q_dot, q_ddot of a reference at ``times`` from its own smooth form: the quintic spline
+    through its samples (not differences of samples)."""
+    from scipy.interpolate import make_interp_spline  # noqa: PLC0415
+
+    spline = make_interp_spline(reference.time, reference.position, k=5)
+    return spline(times), spline(times, 1), spline(times, 2)
+
+
+def step1_prescribed(reference: JointReference, plant_config: PlantConfig,
+                     planning: PlanningConfig) -> JointReference:
+    """Step 1 with the joints on the reference exactly (hybrid dynamics on the partitioned mass
+    matrix, the alternative to the PD the paper names): the joints follow q_d(t), q_dot_d, q_ddot_d
+    from the reference's smooth form; what it does not prescribe — the trunk's slide — follows
+    from the rigid robot's dynamics, with the paper's contact law at the feet. Per physics step:
+
+        M_uu q_ddot_u = f_u - c_u - M_up q_ddot_p          (the slide's row: u)
+        tau_hat_p     = M_p. q_ddot + c_p - f_p             (the joints' rows: tau_hat_e,J)
+
+    with M the mass matrix, c gravity and velocity terms (MuJoCo's qfrc_bias), f the contact
+    forces' generalized force. The motors of the rigid model stay still. Same MuJoCo model as the
+    plant, without its elastic structures and the robot's unmodelled physics.
+
+    Returns:
+        q_hat (= q_d at the control rate) and tau_hat_e,J.
+    """
+    import mujoco  # noqa: PLC0415
+
+    from biobiped_model.laws import contact_point  # noqa: PLC0415
+
+    plant = Plant(plant_config.ideal(), rigid=True)
+    reference = _uniform(reference, plant.control_period)
+    m, d, idx = plant.model, plant.data, plant.index
+    if idx.base_dof is None:
+        raise PlanningError("step1 method 'prescribed' needs the trunk on its slide (simulation.base: slide)")
+    plant.reset(planning.step1.keyframe)
+    dt, sub = plant.dt, plant.substeps
+    n = reference.time.size
+    fine = reference.time[0] + np.arange((n - 1) * sub + 1) * dt
+    q_d, qd_d, qdd_d = smooth_derivatives(reference, np.minimum(fine, reference.time[-1]))
+    jq, jv, b = idx.joint_qpos, idx.joint_dof, idx.base_dof
+    rotors = idx.motor_dof
+    c = plant_config.contact
+    params = np.array([c.stiffness, c.damping, c.tangential_stiffness, c.tangential_damping, c.mu_static,
+                       c.mu_kinetic, c.stiction_velocity])
+    state = [plant.contact.anchor.astype(float), plant.contact.sticking.astype(bool),
+             plant.contact.in_contact.astype(bool), plant.contact.slip_velocity.astype(float)]
+    sites, vel_adr, bodies = idx.contact_site, idx.contact_velocity_adr, idx.contact_body
+    z, z_dot = float(d.qpos[idx.base_qpos]), 0.0
+    acc, full, force, zero3 = np.zeros(m.nv), np.zeros(m.nv), np.zeros(m.nv), np.zeros(3)
+    unit, column = np.zeros(m.nv), np.zeros(m.nv)
+    unit[b] = 1.0
+    tau_hat = np.zeros((n, 6))
+    for i in range(fine.size):
+        d.qpos[jq], d.qvel[jv] = q_d[i], qd_d[i]
+        d.qpos[idx.base_qpos], d.qvel[b] = z, z_dot
+        d.qvel[rotors] = 0.0
+        mujoco.mj_fwdPosition(m, d)
+        mujoco.mj_fwdVelocity(m, d)
+        mujoco.mj_sensorVel(m, d)
+        force[:] = 0.0
+        pending = [a.copy() for a in state]
+        for p in range(sites.size):
+            s, a = sites[p], vel_adr[p]
+            ft, fn, pending[0][p], pending[1][p], pending[2][p], pending[3][p] = contact_point(
+                params, d.site_xpos[s, 0], d.site_xpos[s, 2], d.sensordata[a], d.sensordata[a + 2],
+                state[0][p], state[1][p], state[2][p], state[3][p])
+            if fn != 0.0:
+                mujoco.mj_applyFT(m, d, np.array([ft, 0.0, fn]), zero3, d.site_xpos[s].copy(), int(bodies[p]), force)
+        acc[:] = 0.0
+        acc[jv] = qdd_d[i]
+        mujoco.mj_mulM(m, d, full, acc)
+        mujoco.mj_mulM(m, d, column, unit)            # M_uu: the slide's diagonal entry
+        z_ddot = (force[b] - d.qfrc_bias[b] - full[b]) / column[b]
+        acc[b] = z_ddot
+        if i % sub == 0:
+            mujoco.mj_mulM(m, d, full, acc)
+            tau_hat[i // sub] = full[jv] + d.qfrc_bias[jv] - force[jv]
+        z_dot += z_ddot * dt          # semi-implicit Euler, as the plant's integrator
+        z += z_dot * dt
+        state = pending
+    return JointReference(reference.time.copy(), reference.position.copy(), tau_hat,
+                          f"step 1 (prescribed) of {reference.source}")
+
+
 def _spans(mask: np.ndarray, time: np.ndarray, values: np.ndarray, kind: str, names, worst) -> list[Violation]:
     out = []
     for j in range(mask.shape[1]):
