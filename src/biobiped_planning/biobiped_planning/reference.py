@@ -30,6 +30,9 @@ class JointReference:
     position: np.ndarray              # (N, 6) [rad]
     torque: np.ndarray | None = None  # (N, 6) [N m], tau_e,J where known (bags)
     source: str = ""
+    #: The reference's own smooth form where it has one (designed references): ``smooth(t, nu)``
+    #: is the nu-th time derivative of q at times t, shape (len(t), 6). None: only the samples.
+    smooth: object = dataclasses.field(default=None, compare=False, repr=False)
 
     def __post_init__(self) -> None:
         validate(self.time, self.position, self.torque, self.source or "reference")
@@ -46,7 +49,7 @@ class JointReference:
         """The samples up to ``duration`` [s] after the first."""
         keep = self.time - self.time[0] <= duration + 1e-9
         return JointReference(self.time[keep], self.position[keep],
-                              None if self.torque is None else self.torque[keep], self.source)
+                              None if self.torque is None else self.torque[keep], self.source, self.smooth)
 
 
 def validate(time: np.ndarray, position: np.ndarray, torque: np.ndarray | None, where: str) -> None:
@@ -74,6 +77,81 @@ def validate(time: np.ndarray, position: np.ndarray, torque: np.ndarray | None, 
             k, j = (int(x[0]) for x in np.nonzero(bad))
             raise ReferenceError(f"{where}: {name} of joint {joint_names()[j]} is {float(values[k, j])!r} "
                                  f"at sample {k} (t = {time[k]:.6f} s)")
+
+
+def keyframes(times: Sequence[float], postures_deg: Sequence[Sequence[float]], period: float,
+              periodic: bool = False, repeat: int = 1) -> JointReference:
+    """A reference through postures at given times, smoothly interpolated (a cubic spline per joint:
+    periodic, so position, velocity and acceleration join at the wrap, or with zero velocity at
+    both ends), sampled every ``period`` [s]. Velocities and accelerations come from the spline
+    (``JointReference.smooth``), not from the samples.
+
+    Args:
+        times: Increasing times [s] of the postures, from 0; periodic: the last is the period and
+            its posture must equal the first.
+        postures_deg: One posture per time: 3 angles (hip, knee, ankle; both legs alike) or 6 [deg].
+        period: Sample period [s].
+        periodic: The motion repeats with period ``times[-1]``.
+        repeat: How many periods to sample (periodic only).
+    """
+    from scipy.interpolate import CubicSpline  # noqa: PLC0415
+
+    t = np.asarray(times, float)
+    try:
+        q = np.radians(np.asarray(postures_deg, float))
+    except ValueError:
+        raise ReferenceError("keyframes: expected one posture of 3 or 6 angles per time, the same for all") from None
+    if q.ndim != 2 or q.shape[0] != t.size or q.shape[1] not in (3, 6):
+        raise ReferenceError(f"keyframes: expected one posture of 3 or 6 angles per time ({t.size}), "
+                             f"got shape {q.shape}")
+    if q.shape[1] == 3:
+        q = np.tile(q, (1, 2))
+    if t.size < 2 or t[0] != 0.0 or np.any(np.diff(t) <= 0):
+        raise ReferenceError(f"keyframes: times must start at 0 and increase, got {t.tolist()}")
+    if periodic and not np.allclose(q[0], q[-1]):
+        raise ReferenceError("keyframes: a periodic reference must end in the posture it starts in")
+    if repeat < 1 or (repeat > 1 and not periodic):
+        raise ReferenceError(f"keyframes: repeat {repeat} needs a periodic reference and must be >= 1")
+    if periodic:
+        q[-1] = q[0]
+    spline = CubicSpline(t, q, bc_type="periodic" if periodic else "clamped", extrapolate="periodic" if periodic else False)
+    total = t[-1] * repeat
+    samples = np.arange(int(np.floor(total / period + 1e-9)) + 1) * period
+
+    def smooth(at, nu=0):
+        return spline(np.asarray(at, float), nu)
+
+    return JointReference(samples, smooth(samples), None,
+                          f"keyframes ({t.size}{', periodic' if periodic else ''})", smooth)
+
+
+def mean_cycle(reference: JointReference, frequency: float, cycles: int, skip: int = 1) -> JointReference:
+    """A strictly periodic reference from a recording: its per-cycle joint trajectories (after the
+    first ``skip`` cycles) averaged into one cycle, made periodic by a periodic smoothing of the
+    wrap (a periodic cubic spline through the mean cycle's samples), repeated ``cycles`` times.
+    Positions only (a recording's torques belong to its own cycles)."""
+    from scipy.interpolate import CubicSpline  # noqa: PLC0415
+
+    dt = reference.sample_period
+    per = int(round(1.0 / frequency / dt))
+    whole = (reference.time.size - 1) // per
+    if whole - skip < 1:
+        raise ReferenceError(f"mean_cycle: {reference.source} holds {whole} whole cycles at {frequency:g} Hz; "
+                             f"needs more than the {skip} skipped")
+    stack = np.stack([reference.position[c * per:(c + 1) * per] for c in range(skip, whole)])
+    mean = stack.mean(axis=0)
+    t = np.arange(per + 1) * dt
+    samples = np.vstack([mean, mean[:1]])
+    spline = CubicSpline(t, samples, bc_type="periodic", extrapolate="periodic")
+    period = per * dt
+    out = np.arange(per * cycles + 1) * dt
+
+    def smooth(at, nu=0):
+        return spline(np.asarray(at, float), nu)
+
+    return JointReference(out, smooth(out), None,
+                          f"mean cycle of {whole - skip} cycles of {reference.source or 'a recording'} "
+                          f"({period:g} s)", smooth)
 
 
 def resample(reference: JointReference, period: float) -> JointReference:

@@ -68,8 +68,10 @@ def step1(reference: JointReference, plant_config: PlantConfig, planning: Planni
 
 
 def smooth_derivatives(reference: JointReference, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """q, q_dot, q_ddot of a reference at ``times`` from its own smooth form: the quintic spline
-    through its samples (not differences of samples)."""
+    """q, q_dot, q_ddot of a reference at ``times`` from its own smooth form (a designed
+    reference's spline), or else the quintic spline through its samples (not differences of samples)."""
+    if reference.smooth is not None:
+        return reference.smooth(times, 0), reference.smooth(times, 1), reference.smooth(times, 2)
     from scipy.interpolate import make_interp_spline  # noqa: PLC0415
 
     spline = make_interp_spline(reference.time, reference.position, k=5)
