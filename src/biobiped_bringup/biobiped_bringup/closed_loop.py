@@ -23,7 +23,7 @@ from biobiped_sim.sensors import Sensors
 
 
 def run_closed_loop(plant: Plant, controller: Controller, periods: int, *, sensors: Sensors | None = None,
-                    on_state: Callable[[int, np.ndarray], None] | None = None,
+                    on_state: Callable[[int, np.ndarray, np.ndarray], None] | None = None,
                     on_command: Callable[[int, MotorCommand, str], None] | None = None,
                     progress: Callable[[int], None] | None = None) -> Run:
     """Closes the loop for ``periods`` control periods from the plant's current state.
@@ -34,8 +34,8 @@ def run_closed_loop(plant: Plant, controller: Controller, periods: int, *, senso
         periods: Control periods to run; the run has ``periods + 1`` samples (the last state too).
         sensors: The robot's sensors and driver (:class:`biobiped_sim.sensors.Sensors`, reset here);
             None: the controller sees the exact read-out.
-        on_state: Called with the stamp [ns] of each state and the measured read-out, before its
-            command (e.g. to record it).
+        on_state: Called with the stamp [ns] of each state, its exact read-out and the measured one,
+            before its command (e.g. to record it).
         on_command: Called with the stamp, the command computed for it, and the controller's fault
             ("" when none; the command is then the safe one).
         progress: Called with k after each period.
@@ -58,7 +58,7 @@ def run_closed_loop(plant: Plant, controller: Controller, periods: int, *, senso
         plant.readout(rows[k])
         r = rows[k] if sensors is None else sensors.measure(rows[k], measured[k])
         if on_state is not None:
-            on_state(ns, r)
+            on_state(ns, rows[k], r)
         if k == periods:
             break
         command, fault = controller.command(ns, r[q].copy(), r[q_dot].copy(), r[theta].copy(), r[theta_dot].copy())

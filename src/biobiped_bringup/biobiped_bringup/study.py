@@ -156,8 +156,8 @@ def run_in_process(configs: Configs | PlantConfig, trajectory, controller_cfg, p
     period = configs.robot.simulation.control_period
     every = max(1, periods // 10)
 
-    def on_state(ns: int, measured) -> None:
-        for name, data in messages.serialize(ns, measured).items():       # serialized, in the sim's order
+    def on_state(ns: int, truth, measured) -> None:
+        for name, data in messages.serialize(ns, measured, truth).items():       # serialized, in the sim's order
             writer.write(STATE_TOPICS[name][0], ns, data)
 
     def on_command(ns: int, command, fault: str) -> None:

@@ -121,21 +121,6 @@ class LegActuation:
                 out = out + self.structure_torques(name, q_leg)
         return out
 
-    def elastic_torques(self, q_leg: np.ndarray, theta_leg: np.ndarray) -> np.ndarray:
-        """Total elastic joint torques tau_e,J (eqs. 1-3), shape (..., 3).
-
-        Args:
-            q_leg: Joint angles (hip, knee, ankle) [rad].
-            theta_leg: Motor angles (hip, knee, ankle motors), output side [rad].
-        """
-        theta_leg = np.asarray(theta_leg, float)
-        out = self.passive_torques(q_leg)
-        out = out + self.structure_torques("gl_ilio", q_leg, theta_leg[..., 0])
-        for joint, name in ((1, "vas"), (2, "sol")):
-            if name in self.paths:
-                out = out + self.structure_torques(name, q_leg, theta_leg[..., joint])
-        return out
-
     def motor_load_torques(self, q_leg: np.ndarray, theta_leg: np.ndarray) -> np.ndarray:
         """Transmission torques on the motors tau_e,M (eq. 11, sign as in the module doc), (..., 3)."""
         q_leg = np.asarray(q_leg, float)
@@ -236,7 +221,8 @@ class Actuation:
     def elastic_torques(self, q: np.ndarray, theta: np.ndarray) -> np.ndarray:
         """tau_e,J of all six joints (eqs. 1-3, 9-10), compiled (:func:`biobiped_model.laws.leg_elastic_torques`):
         a few microseconds per sample, so a robot's driver can estimate it from measured angles
-        every control period. Equal to :meth:`LegActuation.elastic_torques` per leg (tested)."""
+        every control period. tests/test_actuation.py holds it equal to MuJoCo's forces of the same
+        structures to 1e-9."""
         q, theta = np.broadcast_arrays(np.asarray(q, float), np.asarray(theta, float))
         if q.shape[-1] != 6:
             raise ValueError(f"expected 6 values per sample (left hip..right ankle), got shape {q.shape}")

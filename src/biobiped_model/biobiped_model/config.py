@@ -252,8 +252,8 @@ class Sensors:
 
     @property
     def ideal(self) -> bool:
-        return (self.joint_counts == 0 and self.motor_counts == 0 and self.joint_noise_deg == 0.0
-                and self.motor_noise_deg == 0.0 and self.latency == 0.0)
+        """Exact sensors: every setting at its default (none), whatever the noise seed."""
+        return dataclasses.replace(self, seed=0) == Sensors()
 
 
 #: The sensors of ``biobiped hop --sensors robot`` (the bases are estimates, as in the config file):
@@ -263,11 +263,10 @@ class Sensors:
 #: period of latency (the bus cycle that delivers the measurement).
 ROBOT_SENSORS = {"sensors.joint_counts": 16384, "sensors.motor_counts": 132000, "sensors.joint_noise_deg": 0.01,
                  "sensors.motor_noise_deg": 0.0, "sensors.latency": 1e-3}
-#: ``--ideal``: the robot is the model (no unmodelled physics, no current limit, exact sensors).
-IDEAL_ROBOT = {"unmodelled.joint_damping": 0.0, "unmodelled.cable_damping": 0.0, "unmodelled.bsea_damping": 0.0,
-               "unmodelled.gearbox_friction": 0.0, "unmodelled.hip_friction": 0.0, "unmodelled.hip_damping": 0.0,
-               "drive.limit_current": False, "sensors.joint_counts": 0, "sensors.motor_counts": 0,
-               "sensors.joint_noise_deg": 0.0, "sensors.motor_noise_deg": 0.0, "sensors.latency": 0.0}
+#: ``--ideal``: the robot is the model (no unmodelled physics, no current limit, exact sensors):
+#: every field of Unmodelled at zero, every field of Sensors at its default.
+IDEAL_ROBOT = {**{f"unmodelled.{f.name}": 0.0 for f in dataclasses.fields(Unmodelled)}, "drive.limit_current": False,
+               **{f"sensors.{f.name}": getattr(Sensors(), f.name) for f in dataclasses.fields(Sensors) if f.name != "seed"}}
 #: Groups only the simulated robot has: giving one to the model (planner, controller) is an error.
 ROBOT_ONLY = ("unmodelled", "drive", "sensors")
 

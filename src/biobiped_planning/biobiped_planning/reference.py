@@ -117,12 +117,16 @@ def keyframes(times: Sequence[float], postures_deg: Sequence[Sequence[float]], p
     spline = CubicSpline(t, q, bc_type="periodic" if periodic else "clamped", extrapolate="periodic" if periodic else False)
     total = t[-1] * repeat
     samples = np.arange(int(np.floor(total / period + 1e-9)) + 1) * period
+    return _from_spline(spline, samples, f"keyframes ({t.size}{', periodic' if periodic else ''})")
+
+
+def _from_spline(spline, samples: np.ndarray, source: str) -> JointReference:
+    """The reference sampled from a spline of q(t), which it keeps as its smooth form."""
 
     def smooth(at, nu=0):
         return spline(np.asarray(at, float), nu)
 
-    return JointReference(samples, smooth(samples), None,
-                          f"keyframes ({t.size}{', periodic' if periodic else ''})", smooth)
+    return JointReference(samples, smooth(samples), None, source, smooth)
 
 
 def mean_cycle(reference: JointReference, frequency: float, cycles: int, skip: int = 1) -> JointReference:
@@ -144,14 +148,8 @@ def mean_cycle(reference: JointReference, frequency: float, cycles: int, skip: i
     samples = np.vstack([mean, mean[:1]])
     spline = CubicSpline(t, samples, bc_type="periodic", extrapolate="periodic")
     period = per * dt
-    out = np.arange(per * cycles + 1) * dt
-
-    def smooth(at, nu=0):
-        return spline(np.asarray(at, float), nu)
-
-    return JointReference(out, smooth(out), None,
-                          f"mean cycle of {whole - skip} cycles of {reference.source or 'a recording'} "
-                          f"({period:g} s)", smooth)
+    return _from_spline(spline, np.arange(per * cycles + 1) * dt,
+                        f"mean cycle of {whole - skip} cycles of {reference.source or 'a recording'} ({period:g} s)")
 
 
 def resample(reference: JointReference, period: float) -> JointReference:

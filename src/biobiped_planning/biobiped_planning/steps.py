@@ -97,8 +97,6 @@ def step1_prescribed(reference: JointReference, plant_config: PlantConfig,
     """
     import mujoco  # noqa: PLC0415
 
-    from biobiped_model.laws import contact_point  # noqa: PLC0415
-
     plant = Plant(plant_config.ideal(), rigid=True)
     reference = _uniform(reference, plant.control_period)
     m, d, idx = plant.model, plant.data, plant.index
@@ -111,12 +109,9 @@ def step1_prescribed(reference: JointReference, plant_config: PlantConfig,
     q_d, qd_d, qdd_d = smooth_derivatives(reference, np.minimum(fine, reference.time[-1]))
     jq, jv, b = idx.joint_qpos, idx.joint_dof, idx.base_dof
     rotors = idx.motor_dof
-    c = plant_config.contact
-    params = np.array([c.stiffness, c.damping, c.tangential_stiffness, c.tangential_damping, c.mu_static,
-                       c.mu_kinetic, c.stiction_velocity])
-    state = [plant.contact.anchor.astype(float), plant.contact.sticking.astype(bool),
-             plant.contact.in_contact.astype(bool), plant.contact.slip_velocity.astype(float)]
-    sites, vel_adr, bodies = idx.contact_site, idx.contact_velocity_adr, idx.contact_body
+    contact = plant.contact                          # the paper's law, its state as the keyframe left it
+    sites, bodies = idx.contact_site, idx.contact_body
+    velocity = idx.contact_velocity_adr[:, None] + np.arange(3)     # each point's linear velocity in sensordata
     z, z_dot = float(d.qpos[idx.base_qpos]), 0.0
     acc, full, force, zero3 = np.zeros(m.nv), np.zeros(m.nv), np.zeros(m.nv), np.zeros(3)
     unit, column = np.zeros(m.nv), np.zeros(m.nv)
@@ -130,14 +125,10 @@ def step1_prescribed(reference: JointReference, plant_config: PlantConfig,
         mujoco.mj_fwdVelocity(m, d)
         mujoco.mj_sensorVel(m, d)
         force[:] = 0.0
-        pending = [a.copy() for a in state]
-        for p in range(sites.size):
-            s, a = sites[p], vel_adr[p]
-            ft, fn, pending[0][p], pending[1][p], pending[2][p], pending[3][p] = contact_point(
-                params, d.site_xpos[s, 0], d.site_xpos[s, 2], d.sensordata[a], d.sensordata[a + 2],
-                state[0][p], state[1][p], state[2][p], state[3][p])
-            if fn != 0.0:
-                mujoco.mj_applyFT(m, d, np.array([ft, 0.0, fn]), zero3, d.site_xpos[s].copy(), int(bodies[p]), force)
+        points = d.site_xpos[sites]
+        forces, pending = contact.evaluate(points, d.sensordata[velocity])
+        for p in np.flatnonzero(forces[:, 2] != 0.0):
+            mujoco.mj_applyFT(m, d, forces[p], zero3, points[p], int(bodies[p]), force)
         acc[:] = 0.0
         acc[jv] = qdd_d[i]
         mujoco.mj_mulM(m, d, full, acc)
@@ -149,7 +140,7 @@ def step1_prescribed(reference: JointReference, plant_config: PlantConfig,
             tau_hat[i // sub] = full[jv] + d.qfrc_bias[jv] - force[jv]
         z_dot += z_ddot * dt          # semi-implicit Euler, as the plant's integrator
         z += z_dot * dt
-        state = pending
+        contact.commit(pending)
     return JointReference(reference.time.copy(), reference.position.copy(), tau_hat,
                           f"step 1 (prescribed) of {reference.source}")
 

@@ -238,7 +238,7 @@ class StateMessages:
         self._bool_to, self._bool_from = (np.array(a, dtype=np.int64) for a in where["bool"])
         self._sec_to, self._nanosec_to = (np.array(where[k][0], dtype=np.int64) for k in ("sec", "nanosec"))
 
-    def serialize(self, ns: int, measured: np.ndarray | None = None) -> dict[str, bytes]:
+    def serialize(self, ns: int, measured: np.ndarray | None = None, truth: np.ndarray | None = None) -> dict[str, bytes]:
         """Every state message of the plant's current state, stamped ``ns`` [ns of sim time]:
         name (as in :data:`STATE_TOPICS`, publishing order) -> serialized bytes.
 
@@ -246,8 +246,13 @@ class StateMessages:
             ns: The stamp.
             measured: The read-out as the sensors deliver it (:class:`biobiped_sim.sensors.Sensors`),
                 for the joint and motor states; None: they carry the exact read-out too.
+            truth: The plant's exact read-out of this state, where the caller read it already;
+                None: read here.
         """
-        truth = self.plant.readout(self._truth)
+        if truth is None:
+            truth = self.plant.readout(self._truth)
+        else:
+            self._truth[:] = truth
         self._measured[:] = truth if measured is None else measured
         r = self._source
         self._f8[self._f8_to] = r[self._f8_from]

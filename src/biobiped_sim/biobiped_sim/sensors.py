@@ -55,7 +55,6 @@ class Sensors:
         self.ideal = s.ideal
         self.period = robot.simulation.control_period
         self.latency = robot.latency_periods
-        self.layout = layout
         self.actuation = Actuation(model)
         self._q, self._qd, self._tau = (layout[f] for f in JOINT_FIELDS)
         self._th, self._thd = layout["motor_position"], layout["motor_velocity"]

@@ -163,7 +163,7 @@ class SimNode(Node):
         if self._measured_at != self.loop.period_index:
             self.sensors.measure(self.plant.readout(self._truth), self._measured)
             self._measured_at = self.loop.period_index
-        m = self.messages.serialize(self.now_ns, self._measured)
+        m = self.messages.serialize(self.now_ns, self._measured, self._truth)
         for name, publisher in self.state_publishers:
             publisher.publish(m[name])
         self.last_idle_publish = time.monotonic()
