@@ -2,8 +2,10 @@
 
     scripts/run.sh python bench/planning.py [--cycles N] [--repeats R]
 
-Step 1 is itself a (rigid) rollout, so it costs about what the elastic rollout costs; Step 2 is
-array work on the whole trajectory at once. Best of R repeats, all measured in this run.
+Step 1 is itself a (rigid) rollout, so it costs about what the elastic rollout costs — the PD
+(the paper's first option) a rollout of the rigid plant, the prescribed one (the default) the
+compiled hybrid dynamics of biobiped_sim.prescribed; Step 2 is array work on the whole trajectory
+at once. Best of R repeats, all measured in this run.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ import time
 from biobiped_model.config import load_plant_config
 from biobiped_planning.config import PlanningConfig
 from biobiped_planning.reference import sinusoid
-from biobiped_planning.steps import step1, step2
+from biobiped_planning.steps import step1, step1_prescribed, step2
 from biobiped_sim.plant import MotorCommand, Plant
 
 
@@ -28,11 +30,15 @@ def main() -> None:
     postures = config.postures
     reference = sinusoid(postures.q_flex.radians, postures.q_ex.radians, args.frequency,
                          args.cycles / args.frequency, config.simulation.control_period)
-    best = {"step1": float("inf"), "step2": float("inf"), "rollout": float("inf")}
+    best = {"step1": float("inf"), "prescribed": float("inf"), "step2": float("inf"), "rollout": float("inf")}
+    step1_prescribed(reference.until(0.01), config, planning)       # compiled (or loaded from the cache) outside the timing
     for _ in range(args.repeats):
         start = time.perf_counter()
         rigid = step1(reference, config, planning)
         best["step1"] = min(best["step1"], time.perf_counter() - start)
+        start = time.perf_counter()
+        step1_prescribed(reference, config, planning)
+        best["prescribed"] = min(best["prescribed"], time.perf_counter() - start)
         start = time.perf_counter()
         trajectory = step2(rigid, config, planning)
         best["step2"] = min(best["step2"], time.perf_counter() - start)
@@ -51,6 +57,8 @@ def main() -> None:
           f"best of {args.repeats}")
     print(f"plant rollout (elastic, FF + PD) : {best['rollout']:7.3f} s")
     print(f"Step 1 (rigid rollout, joint PD) : {best['step1']:7.3f} s  = {best['step1'] / best['rollout']:.2f} x rollout")
+    print(f"Step 1 (joints prescribed)       : {best['prescribed']:7.3f} s  = "
+          f"{best['prescribed'] / best['rollout']:.2f} x rollout (issue 13's aim: <= 1.5)")
     print(f"Step 2 (inverse, filters, eq. 4) : {best['step2']:7.3f} s  = {best['step2'] / best['rollout']:.3f} x rollout")
 
 

@@ -165,15 +165,17 @@ sim_node:
 planning_node:
   ros__parameters:
     reference:
-      source: excitation           # excitation | sinusoid | csv | bag | file
-      path: ""                     # the csv, bag or .npz for those sources
+      source: excitation           # excitation | sinusoid | csv | keyframes | bag | positions | mean_cycle | file
+      path: ""                     # the csv, keyframes .yaml, bag or .npz for those sources
       output: ""                   # save the plan here (.npz); empty: do not
     planning:
       slack_tension: 10.0          # N   a u-SEA asked for less counts as slack: Step 2 bridges its motor angle
                                    #     smoothly (in flight the cable snaps between 0 and ~80 N; see steps.py).
                                    #     10 N puts the bridge ends next to each snap (see input_cutoff)
       on_violation: clamp          # clamp (and report) | fail
-      step1:                       # the rigid model's low-gain joint PD (paper Step 1); estimates
+      step1:                       # Step 1 on the rigid model
+        method: prescribed         # prescribed (joints on q_d exactly, slide and contact from the dynamics) | pd
+                                   # (the paper's first option: low-gain joint PD with the gains below; estimates)
         hip: {kp: 200.0, kd: 4.0}       # N m/rad, N m s/rad (tracking within 6 deg of a 2 Hz flex-ex sinusoid)
         knee: {kp: 200.0, kd: 4.0}
         ankle: {kp: 100.0, kd: 2.0}

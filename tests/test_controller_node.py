@@ -17,6 +17,7 @@ from biobiped_bringup.closed_loop import run_closed_loop
 from biobiped_control.config import ControllerConfig
 from biobiped_control.controller import Controller
 from biobiped_control.controller_node import ControllerNode
+from biobiped_model import params
 from biobiped_model.config import joint_names, load_plant_config, motor_names
 from biobiped_model.motor import IMPEDANCE, VOLTAGE
 from biobiped_model.trajectory import MotorTrajectory
@@ -244,13 +245,18 @@ def test_a_malformed_trajectory_is_ignored(ros, config):
 
 # ------------------------------------------------------------------ closed loop with sim_node
 def standing_to_q_ex_plan(config) -> MotorTrajectory:
-    """Planned (Steps 1-2) motion: q_flex to q_ex with a cosine ramp over 1 s, then hold 0.5 s."""
+    """Planned (Steps 1-2) motion: q_flex to q_ex with a cosine ramp over 1 s, then hold 0.5 s.
+
+    Step 1 is the paper's PD here: this is a test of the controller node, written on that plan. With
+    the prescribed Step 1 (the default) the robot ended this motion 2.5 deg from q_ex at the hip
+    and knee (10.5 / -28.4 deg against 13 / -26): the rigid model's feet end it with a friction
+    state (stretched stick anchors) the robot's need not share (docs/planning.md)."""
     t = np.arange(1501) * 1e-3
     s = np.clip(t / 1.0, 0, 1)
     blend = (1 - np.cos(np.pi * s)) / 2
     flex, ex = np.tile(config.postures.q_flex.radians, 2), np.tile(config.postures.q_ex.radians, 2)
     reference = JointReference(t, flex + blend[:, None] * (ex - flex), None, "standing to q_ex")
-    return plan(reference, config, PlanningConfig())
+    return plan(reference, config, params.override(PlanningConfig(), ["step1.method=pd"]))
 
 
 def closed_loop_over_ros(ros, trajectory, periods):

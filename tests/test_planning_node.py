@@ -43,6 +43,18 @@ def test_publishes_the_plan_for_late_subscribers_and_replans(ros, config, tmp_pa
     assert replanned.kind == "model_based" and replanned.time.size == 501
     assert np.any(replanned.feedforward_voltage != 0.0)
 
+    # a designed reference through Step 1 of either method
+    keyframes = tmp_path / "keyframes.yaml"
+    keyframes.write_text("keyframes:\n  times: [0.0, 0.15, 0.3]\n"
+                         "  postures_deg: [[26, -63, 13], [20, -45, 0], [26, -63, 13]]\n")
+    for method, count in (("prescribed", 3), ("pd", 4)):
+        future = client.call_async(Replan.Request(source="keyframes", path=str(keyframes),
+                                                  set=[f"planning.step1.method={method}"]))
+        ros.spin_until(future.done, timeout=60, what=f"the keyframe replan ({method})")
+        assert future.result().success, future.result().message
+        ros.spin_until(lambda c=count: len(got) == c, what="the keyframe plan")
+        assert from_msg(got[-1]).time.size == 301
+
     future = client.call_async(Replan.Request(source="csv", path=str(tmp_path / "missing.csv")))
     ros.spin_until(future.done, what="the failing replan")
     assert not future.result().success

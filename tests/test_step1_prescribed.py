@@ -1,10 +1,14 @@
-"""Step 1 with the joints prescribed (biobiped_planning.steps.step1_prescribed, issue 13, not yet
-wired into the planner's options): the joints follow the reference exactly, and on a recording of
-the ideal robot (plant = model) its joint torques are the recorded tau_e,J almost everywhere."""
+"""Step 1 with the joints prescribed (biobiped_planning.steps.step1_prescribed, compiled in
+biobiped_sim.prescribed): the joints follow the reference exactly, and on a recording of the ideal
+robot (plant = model) its joint torques are the recorded tau_e,J where the rigid model's contact
+state is the robot's. The re-stick rule at rounded kinks (biobiped_sim.prescribed) is what keeps
+the feet's stick-slip state with the robot's through a stance: without it the friction force keeps
+its sign where the robot's foot is stuck."""
 
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from biobiped_bringup.closed_loop import run_closed_loop
 from biobiped_bringup.study import controller_config
@@ -12,25 +16,57 @@ from biobiped_control.controller import Controller
 from biobiped_planning.config import PlanningConfig
 from biobiped_planning.excitation import excitation
 from biobiped_planning.reference import JointReference
-from biobiped_planning.steps import step1_prescribed
+from biobiped_planning.steps import PlanningError, run_step1, step1_prescribed
 from biobiped_sim.plant import Plant
 from biobiped_sim.sensors import Sensors
 
 
-def test_prescribed_step1_follows_the_joints_exactly_and_recovers_the_recorded_torques(config):
+@pytest.fixture(scope="module")
+def recording(config):
+    """2.5 s (5 cycles) of the open-loop excitation on the ideal robot, its exact /joint_states."""
     ideal = config.ideal()
     plant = Plant(ideal)
     plant.reset("q_flex")
-    pattern = excitation(plant, 2.0, 3)
-    run = run_closed_loop(plant, Controller(controller_config(None, "pd", []), ideal, pattern), 1200,
-                          sensors=Sensors(ideal, ideal, plant.readout_layout()))
+    pattern = excitation(plant, 2.0, 5)
+    return run_closed_loop(plant, Controller(controller_config(None, "pd", []), ideal, pattern), 2500,
+                           sensors=Sensors(ideal, ideal, plant.readout_layout()))
+
+
+def stance_rms(run, torque):
+    stance = run.in_contact[:, 0]
+    err = torque - run.measured_effort
+    return np.sqrt(np.mean(err[stance, :3] ** 2, 0)) / np.sqrt(np.mean(run.measured_effort[stance, :3] ** 2, 0))
+
+
+def test_prescribed_step1_follows_the_joints_exactly_and_recovers_the_recorded_torques(config, recording):
+    run = recording
     time = np.arange(run.q.shape[0]) * 1e-3
-    out = step1_prescribed(JointReference(time, run.measured_q, None, "recorded q"), ideal, PlanningConfig())
+    reference = JointReference(time, run.measured_q, None, "recorded q")
+    out = step1_prescribed(reference, config.ideal(), PlanningConfig())
     np.testing.assert_allclose(out.position, run.measured_q, rtol=0, atol=1e-9)
-    error = np.abs(out.torque - run.measured_effort)
     stance = run.in_contact[:, 0]
     assert stance.mean() > 0.3 and not stance.all(), "a hop: stance and flight"
-    # where the contact state of the rigid model matches the robot's (most samples) it is the same
-    # torque; around heel strikes it is not yet (the slide, integrated from q alone, drifts)
-    assert np.median(error[stance, :3]) < 0.05, np.median(error[stance, :3])
-    assert np.percentile(error[:, :3], 75) < 0.5
+    # the rigid model's feet are on the ground where the robot's are
+    model_stance = out.extra["contact"][:, :2].any(axis=1)
+    assert np.mean(model_stance != stance) < 0.01
+    assert np.abs(out.extra["height"] - run.height).max() < 1e-3
+    with_rule = stance_rms(run, out.torque)
+    assert np.all(with_rule < 0.05), with_rule                  # measured: 0.041, 0.029, 0.005
+    without = stance_rms(run, step1_prescribed(reference, config.ideal(), PlanningConfig(), kink_rule=False).torque)
+    assert without[0] > 4 * with_rule[0] and without[1] > 4 * with_rule[1], (without, with_rule)   # 0.36, 0.25
+
+
+def test_step1_method_is_chosen_by_the_planning_config(config, recording):
+    from biobiped_model import params
+
+    run = recording
+    reference = JointReference(np.arange(301) * 1e-3, run.measured_q[:301], None, "recorded q")
+    pd = run_step1(reference, config, params.override(PlanningConfig(), ["step1.method=pd"]))
+    prescribed = run_step1(reference, config, PlanningConfig())
+    assert "prescribed" in prescribed.source and "prescribed" not in pd.source
+    assert np.abs(pd.position - reference.position).max() > 1e-4       # the PD lags; the prescribed does not
+    np.testing.assert_allclose(prescribed.position, reference.position, atol=1e-12)
+    with pytest.raises(params.ConfigError, match="step1.method"):
+        params.override(PlanningConfig(), ["step1.method=exact"])
+    with pytest.raises(PlanningError, match="slide"):
+        step1_prescribed(reference, params.override(config, ["simulation.base=fixed"]), PlanningConfig())

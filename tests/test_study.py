@@ -131,3 +131,30 @@ def test_the_study_reads_the_node_sections_of_its_config_file(tmp_path):
     custom.write_text(yaml.safe_dump(doc))
     with pytest.raises(ConfigError, match=r"custom\.yaml \(planning_node\).*slack_tension: -1\.0 is out of range"):
         planning_config(str(custom), [], 2.0, 3)
+
+
+def test_the_study_plans_from_the_recorded_joint_angles_alone(tmp_path):
+    """--reference positions: the model-based plan from run 1's joint angles alone (Step 1, the
+    prescribed method, then Step 2) instead of its angles and torques; a short run, checked for
+    what it did, not for the figures (issue 13 records how far they are from the open loop's)."""
+    from biobiped_bringup.study import run_study
+    from biobiped_model.config import load_plant_config
+    from biobiped_model.trajectory import MotorTrajectory
+    from biobiped_planning.config import PlanningConfig
+    from biobiped_planning.reference import from_bag
+    from biobiped_planning.steps import step2
+
+    result = run_study(cycles=2, in_process=True, out=str(tmp_path / "positions"), root=tmp_path,
+                       reference="positions", ideal=True)
+    assert result["plan_from"] == {"reference": "positions", "step1": "prescribed"}
+    plan = MotorTrajectory.load(tmp_path / "positions" / "model_based_plan.npz")
+    recorded = from_bag(result["runs"]["open_loop"]["bag"]).until(1.0)
+    np.testing.assert_allclose(plan.joint_position, recorded.position, atol=1e-9)   # q_hat is the recording's q
+    # its torques are Step 1's, not the recording's (which the paper's route takes as they are)
+    paper_route = step2(recorded, load_plant_config().ideal(),
+                        PlanningConfig())
+    assert not np.allclose(plan.joint_torque, paper_route.joint_torque)
+    # the same motion's torques, apart from the feet's stick-slip history (docs/planning.md): measured 0.89
+    assert np.corrcoef(plan.joint_torque[:, 1], paper_route.joint_torque[:, 1])[0, 1] > 0.8
+    with pytest.raises(Exception, match="--reference 'torques'"):
+        run_study(cycles=2, in_process=True, out=str(tmp_path / "bad"), root=tmp_path, reference="torques")

@@ -1,7 +1,9 @@
 """The ``biobiped`` command line.
 
     biobiped hop [--cycles N] [--frequency HZ] [--config FILE] [--set KEY=VALUE ...] [--plant-set KEY=VALUE ...]
-                 [--model-set KEY=VALUE ...] [--sensors ideal|robot] [--ideal] [--out DIR] [--in-process]
+                 [--model-set KEY=VALUE ...] [--sensors ideal|robot] [--ideal] [--reference recorded|positions]
+                 [--out DIR] [--in-process]
+    biobiped plan REFERENCE [--source S] [--frequency HZ] [--cycles N] [--config FILE] [--set KEY=VALUE ...] [--out DIR]
     biobiped record [--out DIR] [--topics T ...] [--seconds S]
     biobiped play BAG [--rate R] [--loop] [--topics T ...] [--clock]
     biobiped bag-info BAG
@@ -123,11 +125,85 @@ def cmd_hop(args) -> int:
     try:
         run_study(cycles=args.cycles, frequency=args.frequency, config=args.config, overrides=args.set,
                   out=args.out, in_process=args.in_process, root=repo_root(), plant_overrides=args.plant_set,
-                  model_overrides=args.model_set, ideal=args.ideal, sensors=args.sensors)
+                  model_overrides=args.model_set, ideal=args.ideal, sensors=args.sensors,
+                  reference=args.reference)
     except StudyError as err:
         print(f"biobiped hop: {err}", file=sys.stderr)
         return 2
     return 0
+
+
+PLAN_SOURCES = {".csv": "csv", ".yaml": "keyframes", ".yml": "keyframes", ".npz": "file"}
+
+
+def cmd_plan(args) -> int:
+    """Plans a reference (Steps 1 and 2, or Step 2 on a recording with torques), prints what the
+    actuation cannot give (per joint, time span and reason), writes the plan, the report and a plot."""
+    from biobiped_bringup.study import planning_config, split_overrides  # noqa: PLC0415
+    from biobiped_model import params  # noqa: PLC0415
+    from biobiped_model.config import load_plant_config  # noqa: PLC0415
+    from biobiped_planning import feasibility  # noqa: PLC0415
+    from biobiped_planning.sources import SOURCES, joint_reference  # noqa: PLC0415
+    from biobiped_planning.steps import run_step1, step2  # noqa: PLC0415
+
+    reference_arg = args.reference
+    path = pathlib.Path(reference_arg)
+    source = args.source
+    if source is None:
+        if reference_arg == "sinusoid":
+            source = "sinusoid"
+        elif path.is_dir() or path.suffix == ".mcap":
+            source = "positions"
+        else:
+            source = PLAN_SOURCES.get(path.suffix.lower())
+    if source is None or source in ("excitation", "file"):
+        valid = [s for s in SOURCES if s not in ("excitation", "file")]
+        print(f"biobiped plan: cannot tell what {reference_arg!r} is; give --source ({', '.join(valid)})",
+              file=sys.stderr)
+        return 2
+    if source != "sinusoid" and not path.exists():
+        print(f"biobiped plan: {reference_arg}: no such file or bag", file=sys.stderr)
+        return 2
+    try:
+        both, node_overrides = split_overrides(args.set)
+        plant_config = load_plant_config(args.config, both)
+        planning = planning_config(args.config, node_overrides, args.frequency, args.cycles)
+        reference = joint_reference(source, "" if source == "sinusoid" else str(path), plant_config, planning)
+        rigid = reference if reference.torque is not None else run_step1(reference, plant_config, planning)
+        plan = step2(rigid, plant_config, planning)
+    except ValueError as err:
+        print(f"biobiped plan: {err}", file=sys.stderr)
+        return 2
+    out = pathlib.Path(args.out) if args.out else repo_root() / "runs" / f"plan-{utc_stamp()}"
+    out.mkdir(parents=True, exist_ok=True)
+    report = feasibility.report(plan, plant_config)
+    step1_text = "none (the recording's tau_e,J)" if reference.torque is not None else planning.step1.method
+    lines = [f"reference: {reference.source} ({reference.time.size} samples, {reference.duration:.3f} s)",
+             f"Step 1: {step1_text}; Step 2: eqs. 4-11",
+             f"peak |tau_m,d| per motor [N m]: {_per_motor(abs(plan.torque).max(axis=0))}",
+             f"peak |i| per motor [A]: {_per_motor(abs(plan.feedforward_current).max(axis=0))}",
+             report.text()]
+    if "contact" in rigid.extra:
+        contact = rigid.extra["contact"][:, :2].any(axis=1)
+        height = rigid.extra["height"]
+        lines.insert(2, f"rigid model along it: left foot on the ground {100 * contact.mean():.1f} % of the time, "
+                        f"hip height {height.min():.3f}-{height.max():.3f} m")
+    text = "\n".join(lines)
+    print(text)
+    plan.save(out / "plan.npz")
+    (out / "feasibility.txt").write_text(text + "\n")
+    import yaml  # noqa: PLC0415
+
+    (out / "config.yaml").write_text(yaml.safe_dump({"model": params.unflatten(params.flatten(plant_config)),
+                                                     "planning": params.unflatten(params.flatten(planning))},
+                                                    sort_keys=False))
+    feasibility.plot(plan, plant_config, reference.position, out / "plan.png")
+    print(f"plan: {out / 'plan.npz'}\nreport: {out / 'feasibility.txt'}\nplot: {out / 'plan.png'}")
+    return 0
+
+
+def _per_motor(values) -> str:
+    return ", ".join(f"{v:.2f}" for v in values[:3]) + " (left hip, knee, ankle)"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -149,8 +225,22 @@ def main(argv: list[str] | None = None) -> int:
                           "(grid, noise, one period of latency)")
     hop.add_argument("--ideal", action="store_true",
                      help="the robot is the model: no unmodelled physics, no drive current limit")
+    hop.add_argument("--reference", choices=("recorded", "positions"), default="recorded",
+                     help="the model-based plan from run 1's joint angles and torques (Step 2, the paper's route; "
+                          "default) or from its joint angles alone (Steps 1 and 2)")
     hop.add_argument("--out", help="output folder (default: runs/hop-<UTC>/, bags in bags/hop-<UTC>/)")
     hop.add_argument("--in-process", action="store_true", help="run without DDS (same plant and controller code)")
+    plan = sub.add_parser("plan", help="plan a reference (Steps 1-2), report what the actuation cannot give, plot it")
+    plan.add_argument("reference", help="a .csv, a keyframes .yaml, a bag (its joint angles), or 'sinusoid'")
+    plan.add_argument("--source", help="how to read REFERENCE: csv, keyframes, sinusoid, bag (angles and torques: "
+                                       "Step 2 only), positions (a bag's angles: Steps 1-2), mean_cycle (a bag's mean "
+                                       "cycle, repeated); default from its name")
+    plan.add_argument("--frequency", type=float, default=2.0, help="of the sinusoid and the mean cycle [Hz]")
+    plan.add_argument("--cycles", type=int, default=10, help="of the sinusoid and the mean cycle")
+    plan.add_argument("--config", help="ROS params file (default: config/biobiped1.yaml)")
+    plan.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                      help="override a model value, or planning.* (e.g. planning.step1.method=pd)")
+    plan.add_argument("--out", help="output folder (default: runs/plan-<UTC>/)")
     record = sub.add_parser("record", help="record the stack's topics into a rosbag2-MCAP bag")
     record.add_argument("--out", help="bag folder (default: bags/record-<UTC>/)")
     record.add_argument("--topics", nargs="+", help="topics (default: all of the stack's, docs/architecture.md)")
@@ -179,7 +269,7 @@ def main(argv: list[str] | None = None) -> int:
         return model_main(rest)
     if rest:
         parser.error(f"unrecognized arguments: {' '.join(rest)}")
-    return {"hop": cmd_hop, "record": cmd_record, "play": cmd_play, "bag-info": cmd_bag_info}[args.command](args)
+    return {"hop": cmd_hop, "plan": cmd_plan, "record": cmd_record, "play": cmd_play, "bag-info": cmd_bag_info}[args.command](args)
 
 
 def recorder_main() -> int:

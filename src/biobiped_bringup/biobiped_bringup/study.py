@@ -29,6 +29,7 @@ from biobiped_model import params
 from biobiped_model.config import ROBOT_ONLY, ROBOT_SENSORS, PlantConfig, default_config_path, load_plant_config
 
 RUNS = ("open_loop", "model_based")
+REFERENCES = ("recorded", "positions")   # what the model-based plan is made from (run_study)
 
 
 class StudyError(RuntimeError):
@@ -324,17 +325,21 @@ def run_over_ros(configs: Configs, planning_cfg, controller_cfg, periods: int, b
 # ----------------------------------------------------------------------------- the study
 def run_study(cycles: int = 10, frequency: float = 2.0, config: str | None = None, overrides=(),
               out: str | None = None, in_process: bool = False, root: pathlib.Path | None = None,
-              plant_overrides=(), model_overrides=(), ideal: bool = False, sensors: str = "ideal") -> dict:
+              plant_overrides=(), model_overrides=(), ideal: bool = False, sensors: str = "ideal",
+              reference: str = "recorded") -> dict:
     """The study. ``overrides`` (``--set``) change the robot and the model, ``plant_overrides``
     (``--plant-set``) the simulated robot only, ``model_overrides`` (``--model-set``) the planner's
     and controller's model only; ``ideal``: the robot is the model (no unmodelled physics, no drive
-    current limit); ``sensors``: ``ideal`` (exact) or ``robot`` (the robot's encoders)."""
+    current limit); ``sensors``: ``ideal`` (exact) or ``robot`` (the robot's encoders); ``reference``:
+    what the model-based plan is made from — ``recorded`` (run 1's joint angles and tau_e,J, Step 2
+    only: the paper's route) or ``positions`` (run 1's joint angles alone: Step 1 with
+    ``planning.step1.method``, then Step 2)."""
     from biobiped_bringup import metrics as m  # noqa: PLC0415
     from biobiped_bringup.report import write_report  # noqa: PLC0415
     from biobiped_bringup.runs import load_run  # noqa: PLC0415
     from biobiped_planning.excitation import excitation  # noqa: PLC0415
-    from biobiped_planning.reference import from_bag  # noqa: PLC0415
-    from biobiped_planning.steps import step2  # noqa: PLC0415
+    from biobiped_planning.reference import JointReference, from_bag  # noqa: PLC0415
+    from biobiped_planning.steps import plan as make_plan  # noqa: PLC0415
     from biobiped_sim.plant import Plant  # noqa: PLC0415
 
     root = pathlib.Path(root or os.getcwd())
@@ -342,6 +347,8 @@ def run_study(cycles: int = 10, frequency: float = 2.0, config: str | None = Non
         raise StudyError("--cycles must be at least 2 (the first cycle is a transient and is not evaluated)")
     if not frequency > 0:
         raise StudyError("--frequency must be positive")
+    if reference not in REFERENCES:
+        raise StudyError(f"--reference {reference!r}: valid are {', '.join(REFERENCES)}")
     os.environ.setdefault("ROS_DOMAIN_ID", str(random.randint(120, 199)))
     both, node_overrides = split_overrides(overrides)
     try:
@@ -383,14 +390,20 @@ def run_study(cycles: int = 10, frequency: float = 2.0, config: str | None = Non
     else:
         run_over_ros(configs, planning_cfg, open_cfg, periods, bags["open_loop"], "open_loop", out_dir,
                      "excitation")
-    say("Step 2 on run 1's bag (its measured joint angles and the driver's tau_e,J estimate, /joint_states)")
+    if reference == "recorded":
+        say("Step 2 on run 1's bag (its measured joint angles and the driver's tau_e,J estimate, /joint_states)")
+    else:
+        say(f"Steps 1 ({planning_cfg.step1.method}) and 2 on run 1's joint angles alone (/joint_states positions)")
     plan_path = out_dir / "model_based_plan.npz"
     try:
         # Exactly the planned run: a controller stopped a period late leaves one more state in the
         # bag, and the zero-phase filters would carry it into every sample of the plan.
-        plan = step2(from_bag(bags["open_loop"]).until(periods * period), plant_config, planning_cfg)
+        recorded = from_bag(bags["open_loop"]).until(periods * period)
+        if reference == "positions":
+            recorded = JointReference(recorded.time, recorded.position, None, f"{recorded.source} (positions only)")
+        plan = make_plan(recorded, plant_config, planning_cfg)
     except (ValueError, BagError) as err:
-        raise StudyError(f"Step 2 on {bags['open_loop']}: {err}") from None
+        raise StudyError(f"planning on {bags['open_loop']}: {err}") from None
     plan.save(plan_path)
     for violation in plan.violations[:10]:
         say(f"  plan clamped: {violation}")
@@ -419,6 +432,8 @@ def run_study(cycles: int = 10, frequency: float = 2.0, config: str | None = Non
         "limits": {"supply_voltage_V": plant_config.motor.supply_voltage,
                    "current_limit_A": model_cfg.limits.current},
         "plan_violations": [str(v) for v in plan.violations],
+        "plan_from": {"reference": reference,
+                      "step1": planning_cfg.step1.method if reference == "positions" else "none (recorded tau_e,J)"},
         "execution": "in_process" if in_process else "ros",
         "conditions": {"physics": configs.physics, "sensors": configs.sensors, "text": conditions_text(configs),
                        "metrics_from": runs["open_loop"].source},

@@ -16,8 +16,12 @@ class JointPD:
 
 @dataclasses.dataclass(frozen=True)
 class Step1:
-    """The rigid model's low-gain joint PD (paper Step 1)."""
+    """Step 1 on the rigid model: the joints prescribed (``prescribed``: hybrid dynamics, the slide
+    and the contact forces from the rigid dynamics) or driven by a low-gain joint PD (``pd``, the
+    paper's first option; the gains below)."""
 
+    method: str = param("prescribed", choices=("prescribed", "pd"),
+                        doc="prescribed: joints on q_d exactly, the rest from the dynamics; pd: low-gain joint PD")
     hip: JointPD = param(JointPD(kp=200.0, kd=4.0))
     knee: JointPD = param(JointPD(kp=200.0, kd=4.0))
     ankle: JointPD = param(JointPD(kp=100.0, kd=2.0))

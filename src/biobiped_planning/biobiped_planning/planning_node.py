@@ -5,14 +5,8 @@ At start-up it makes the plan of ``reference.source`` and publishes it on ``/bio
 still gets it). ``~/replan`` (biobiped_msgs/Replan) plans again from another source and/or with
 ``KEY=VALUE`` overrides and republishes; a failed replan keeps the last plan and says why.
 
-Sources (``reference.source``):
-- ``excitation``: the paper's open-loop sinusoidal motor excitation (PD only, no feedforward);
-- ``sinusoid``: joint sinusoids between q_flex and q_ex at ``planning.excitation.frequency`` for
-  ``planning.excitation.cycles``, through Steps 1 and 2;
-- ``csv``: a joint reference file (``t`` plus one column per joint), Steps 1 and 2;
-- ``bag``: a recorded run's ``/joint_states`` (positions and efforts = tau_e,J), Step 2 only — the
-  paper's own route;
-- ``file``: a saved trajectory (``.npz``), published as it is.
+Sources (``reference.source``): :mod:`biobiped_planning.sources` (recorded runs, designed
+references, the excitation, a saved plan); Step 1 by ``planning.step1.method``.
 ``reference.output`` (optional) saves the plan there.
 """
 
@@ -26,50 +20,22 @@ from rclpy.node import Node
 
 from biobiped_model import params
 from biobiped_model.config import PlantConfig
-from biobiped_model.params import ConfigError, param
+from biobiped_model.params import param
 from biobiped_model.trajectory import MotorTrajectory
 from biobiped_msgs.msg import MotorTrajectory as MotorTrajectoryMsg
 from biobiped_msgs.srv import Replan
 from biobiped_planning.config import PlanningConfig
-from biobiped_planning.excitation import excitation
-from biobiped_planning.reference import from_bag, from_csv, sinusoid
-from biobiped_planning.steps import plan
+from biobiped_planning.sources import SOURCES, make_plan
 from biobiped_ros import qos
 from biobiped_ros.ros_params import declare_config, run_node
 from biobiped_ros.trajectory_msgs import to_msg
-from biobiped_sim.plant import Plant
-
-SOURCES = ("excitation", "sinusoid", "csv", "bag", "file")
 
 
 @dataclasses.dataclass(frozen=True)
 class ReferenceSettings:
     source: str = param("excitation", choices=SOURCES)
-    path: str = param("", doc="file for csv, bag and file sources")
+    path: str = param("", doc="file for the csv, keyframes, bag, positions, mean_cycle and file sources")
     output: str = param("", doc="save the plan here (.npz); empty: do not save")
-
-
-def make_plan(source: str, path: str, plant_config: PlantConfig, planning: PlanningConfig) -> MotorTrajectory:
-    """The plan of a source (see the module doc). Raises ValueError subclasses naming the problem."""
-    if source in ("csv", "bag", "file") and not path:
-        raise ConfigError(f"reference.source {source!r} needs reference.path")
-    if source == "excitation":
-        return excitation(Plant(plant_config), planning.excitation.frequency, planning.excitation.cycles,
-                          planning.excitation.phase)
-    if source == "file":
-        return MotorTrajectory.load(path)
-    if source == "sinusoid":
-        postures = plant_config.postures
-        reference = sinusoid(postures.q_flex.radians, postures.q_ex.radians, planning.excitation.frequency,
-                             planning.excitation.cycles / planning.excitation.frequency,
-                             plant_config.simulation.control_period)
-    elif source == "csv":
-        reference = from_csv(path)
-    elif source == "bag":
-        reference = from_bag(path)
-    else:
-        raise ConfigError(f"unknown reference source {source!r}; valid: {', '.join(SOURCES)}")
-    return plan(reference, plant_config, planning)
 
 
 class PlanningNode(Node):

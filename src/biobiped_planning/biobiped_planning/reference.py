@@ -33,6 +33,9 @@ class JointReference:
     #: The reference's own smooth form where it has one (designed references): ``smooth(t, nu)``
     #: is the nu-th time derivative of q at times t, shape (len(t), 6). None: only the samples.
     smooth: object = dataclasses.field(default=None, compare=False, repr=False)
+    #: What Step 1 learnt of the rigid model along the reference, per sample (``contact``,
+    #: ``grf``, ``height``: :func:`biobiped_planning.steps.step1_prescribed`); empty otherwise.
+    extra: dict = dataclasses.field(default_factory=dict, compare=False, repr=False)
 
     def __post_init__(self) -> None:
         validate(self.time, self.position, self.torque, self.source or "reference")
@@ -118,6 +121,48 @@ def keyframes(times: Sequence[float], postures_deg: Sequence[Sequence[float]], p
     total = t[-1] * repeat
     samples = np.arange(int(np.floor(total / period + 1e-9)) + 1) * period
     return _from_spline(spline, samples, f"keyframes ({t.size}{', periodic' if periodic else ''})")
+
+
+KEYFRAME_KEYS = ("times", "postures_deg", "periodic", "repeat")
+
+
+def from_keyframes_file(path: str | pathlib.Path, period: float) -> JointReference:
+    """A keyframe reference from a YAML file::
+
+        keyframes:
+          times: [0.0, 0.2, 0.5]            # s, from 0
+          postures_deg: [[...], [...], [...]]   # hip, knee, ankle (both legs) or six angles, deg
+          periodic: true                     # optional (false)
+          repeat: 10                         # optional (1); periodic only
+    """
+    import yaml  # noqa: PLC0415
+
+    path = pathlib.Path(path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except OSError as err:
+        raise ReferenceError(f"{path}: {err.strerror}") from None
+    except yaml.YAMLError as err:
+        raise ReferenceError(f"{path}: not YAML: {err}") from None
+    spec = data.get("keyframes") if isinstance(data, dict) else None
+    if not isinstance(spec, dict):
+        raise ReferenceError(f"{path}: expected a mapping 'keyframes:' with {', '.join(KEYFRAME_KEYS)}")
+    unknown = sorted(set(spec) - set(KEYFRAME_KEYS))
+    if unknown:
+        raise ReferenceError(f"{path}: keyframes: unknown key {unknown[0]!r}; valid: {', '.join(KEYFRAME_KEYS)}")
+    for key in ("times", "postures_deg"):
+        if key not in spec:
+            raise ReferenceError(f"{path}: keyframes: missing {key!r}")
+    try:
+        times = np.asarray(spec["times"], float)
+        periodic, repeat = bool(spec.get("periodic", False)), int(spec.get("repeat", 1))
+    except (TypeError, ValueError) as err:
+        raise ReferenceError(f"{path}: keyframes: {err}") from None
+    try:
+        reference = keyframes(times, spec["postures_deg"], period, periodic, repeat)
+    except ReferenceError as err:
+        raise ReferenceError(f"{path}: {err}") from None
+    return dataclasses.replace(reference, source=f"{path.name}: {reference.source}")
 
 
 def _from_spline(spline, samples: np.ndarray, source: str) -> JointReference:

@@ -79,23 +79,26 @@ def smooth_derivatives(reference: JointReference, times: np.ndarray) -> tuple[np
 
 
 def step1_prescribed(reference: JointReference, plant_config: PlantConfig,
-                     planning: PlanningConfig) -> JointReference:
+                     planning: PlanningConfig, kink_rule: bool = True,
+                     initial_height: float | None = None) -> JointReference:
     """Step 1 with the joints on the reference exactly (hybrid dynamics on the partitioned mass
-    matrix, the alternative to the PD the paper names): the joints follow q_d(t), q_dot_d, q_ddot_d
-    from the reference's smooth form; what it does not prescribe — the trunk's slide — follows
-    from the rigid robot's dynamics, with the paper's contact law at the feet. Per physics step:
+    matrix, the alternative to the PD the paper names): the joints follow q_d(t), with q_dot_d and
+    q_ddot_d from the reference's smooth form at every physics step; what it does not prescribe —
+    the trunk's slide and the contact forces, with the paper's contact law — follows from the
+    rigid robot's dynamics (:func:`biobiped_sim.prescribed.run`, compiled). Same MuJoCo model as
+    the plant, without its elastic structures and the robot's unmodelled physics.
 
-        M_uu q_ddot_u = f_u - c_u - M_up q_ddot_p          (the slide's row: u)
-        tau_hat_p     = M_p. q_ddot + c_p - f_p             (the joints' rows: tau_hat_e,J)
-
-    with M the mass matrix, c gravity and velocity terms (MuJoCo's qfrc_bias), f the contact
-    forces' generalized force. The motors of the rigid model stay still. Same MuJoCo model as the
-    plant, without its elastic structures and the robot's unmodelled physics.
+    ``initial_height``: the hip's height at the start [m], at rest (None: standing in
+    ``planning.step1.keyframe``, as the robot starts). ``kink_rule``: re-stick a slipping point at
+    a rounded kink of its speed (the rule and its basis: :mod:`biobiped_sim.prescribed`); False:
+    the law's v_stic alone.
 
     Returns:
-        q_hat (= q_d at the control rate) and tau_hat_e,J.
+        q_hat (= q_d at the control rate) and tau_hat_e,J, with ``contact`` (per sample and point:
+        0 off the ground, 1 slipping, 2 sticking), ``grf`` (vertical force per point) and
+        ``height`` (the hip's) of the rigid model in ``extra``.
     """
-    import mujoco  # noqa: PLC0415
+    from biobiped_sim import prescribed  # noqa: PLC0415
 
     plant = Plant(plant_config.ideal(), rigid=True)
     reference = _uniform(reference, plant.control_period)
@@ -103,46 +106,28 @@ def step1_prescribed(reference: JointReference, plant_config: PlantConfig,
     if idx.base_dof is None:
         raise PlanningError("step1 method 'prescribed' needs the trunk on its slide (simulation.base: slide)")
     plant.reset(planning.step1.keyframe)
+    height_offset = plant.base_height() - float(d.qpos[idx.base_qpos])
+    z0 = float(d.qpos[idx.base_qpos]) if initial_height is None else float(initial_height) - height_offset
     dt, sub = plant.dt, plant.substeps
     n = reference.time.size
     fine = reference.time[0] + np.arange((n - 1) * sub + 1) * dt
-    q_d, qd_d, qdd_d = smooth_derivatives(reference, np.minimum(fine, reference.time[-1]))
-    jq, jv, b = idx.joint_qpos, idx.joint_dof, idx.base_dof
-    rotors = idx.motor_dof
-    contact = plant.contact                          # the paper's law, its state as the keyframe left it
-    sites, bodies = idx.contact_site, idx.contact_body
-    velocity = idx.contact_velocity_adr[:, None] + np.arange(3)     # each point's linear velocity in sensordata
-    z, z_dot = float(d.qpos[idx.base_qpos]), 0.0
-    acc, full, force, zero3 = np.zeros(m.nv), np.zeros(m.nv), np.zeros(m.nv), np.zeros(3)
-    unit, column = np.zeros(m.nv), np.zeros(m.nv)
-    unit[b] = 1.0
-    tau_hat = np.zeros((n, 6))
-    for i in range(fine.size):
-        d.qpos[jq], d.qvel[jv] = q_d[i], qd_d[i]
-        d.qpos[idx.base_qpos], d.qvel[b] = z, z_dot
-        d.qvel[rotors] = 0.0
-        mujoco.mj_fwdPosition(m, d)
-        mujoco.mj_fwdVelocity(m, d)
-        mujoco.mj_sensorVel(m, d)
-        force[:] = 0.0
-        points = d.site_xpos[sites]
-        forces, pending = contact.evaluate(points, d.sensordata[velocity])
-        for p in np.flatnonzero(forces[:, 2] != 0.0):
-            mujoco.mj_applyFT(m, d, forces[p], zero3, points[p], int(bodies[p]), force)
-        acc[:] = 0.0
-        acc[jv] = qdd_d[i]
-        mujoco.mj_mulM(m, d, full, acc)
-        mujoco.mj_mulM(m, d, column, unit)            # M_uu: the slide's diagonal entry
-        z_ddot = (force[b] - d.qfrc_bias[b] - full[b]) / column[b]
-        acc[b] = z_ddot
-        if i % sub == 0:
-            mujoco.mj_mulM(m, d, full, acc)
-            tau_hat[i // sub] = full[jv] + d.qfrc_bias[jv] - force[jv]
-        z_dot += z_ddot * dt          # semi-implicit Euler, as the plant's integrator
-        z += z_dot * dt
-        contact.commit(pending)
+    q_d, qd_d, qdd_d = (np.ascontiguousarray(a) for a in smooth_derivatives(reference, np.minimum(fine, reference.time[-1])))
+    if not (np.all(np.isfinite(q_d)) and np.all(np.isfinite(qdd_d))):
+        raise ReferenceError(f"{reference.source}: the reference's smooth form is not finite")
+    plant._contact_state()
+    n_point = idx.contact_site.size
+    tau_hat, z = np.zeros((n, 6)), np.zeros(n)
+    contact, grf = np.zeros((n, n_point), np.int64), np.zeros((n, n_point))
+    prescribed.run(m._address, d._address, plant._mj, plant._law, plant._state, d.qfrc_bias,
+                   idx.joint_qpos.astype(np.int64), idx.joint_dof.astype(np.int64), int(idx.base_qpos),
+                   int(idx.base_dof), idx.motor_dof.astype(np.int64), q_d, qd_d, qdd_d, sub,
+                   plant.control_period if kink_rule else 0.0, dt, z0, tau_hat, z,
+                   contact, grf)
+    if not np.all(np.isfinite(tau_hat)):
+        raise PlanningError(f"{reference.source}: the rigid model diverged along the reference (non-finite torques)")
     return JointReference(reference.time.copy(), reference.position.copy(), tau_hat,
-                          f"step 1 (prescribed) of {reference.source}")
+                          f"step 1 (prescribed) of {reference.source}",
+                          extra={"contact": contact, "grf": grf, "height": z + height_offset})
 
 
 def _spans(mask: np.ndarray, time: np.ndarray, values: np.ndarray, kind: str, names, worst) -> list[Violation]:
@@ -235,8 +220,17 @@ def step2(reference: JointReference, plant_config: PlantConfig, planning: Planni
                            current, q, tau, tuple(violations))
 
 
+def run_step1(reference: JointReference, plant_config: PlantConfig, planning: PlanningConfig) -> JointReference:
+    """Step 1 by ``planning.step1.method``."""
+    if planning.step1.method == "prescribed":
+        return step1_prescribed(reference, plant_config, planning)
+    if planning.step1.method == "pd":
+        return step1(reference, plant_config, planning)
+    raise PlanningError(f"planning.step1.method {planning.step1.method!r}: valid are prescribed, pd")
+
+
 def plan(reference: JointReference, plant_config: PlantConfig, planning: PlanningConfig) -> MotorTrajectory:
     """Steps 1 and 2; a reference that carries tau_e,J (a recorded bag) skips Step 1."""
     if reference.torque is None:
-        reference = step1(reference, plant_config, planning)
+        reference = run_step1(reference, plant_config, planning)
     return step2(reference, plant_config, planning)
