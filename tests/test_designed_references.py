@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from biobiped_planning.reference import JointReference, ReferenceError, keyframes, mean_cycle
+from biobiped_planning.reference import JointReference, ReferenceError, keyframes, mean_cycle, settled_cycles
 from biobiped_planning.steps import smooth_derivatives
 
 FLEX, EX = [26.0, -63.0, 13.0], [13.0, -26.0, -13.0]
@@ -47,7 +47,7 @@ def test_the_mean_cycle_of_a_noisy_periodic_recording_is_its_cycle():
     drift = np.where(t < 0.5, 0.05, 0.0)[:, None]                    # a first cycle unlike the rest
     recording = JointReference(t, clean + drift + rng.normal(0, 1e-3, clean.shape), None, "test")
     ref = mean_cycle(recording, 2.0, 10)
-    assert ref.time.size == 5001 and "mean cycle of 9 cycles" in ref.source
+    assert ref.time.size == 5001 and "mean of cycles 2-10" in ref.source and ref.period == 0.5
     np.testing.assert_allclose(ref.position, clean, atol=1.5e-3)        # the noise averaged 9 times, the first cycle left out
     per = 500
     np.testing.assert_allclose(ref.position[per:2 * per], ref.position[3 * per:4 * per], atol=1e-12)   # strictly periodic
@@ -67,4 +67,21 @@ def test_bad_keyframes_are_named(args, pattern):
 def test_a_recording_too_short_for_a_mean_cycle_is_refused():
     t = np.arange(600) * 1e-3
     with pytest.raises(ReferenceError, match="holds 1 whole cycles"):
-        mean_cycle(JointReference(t, np.zeros((600, 6)), None, "short"), 2.0, 10)
+        mean_cycle(JointReference(t, np.zeros((600, 6)), None, "short"), 2.0, 10, skip=1)
+    with pytest.raises(ReferenceError, match="holds 0 whole cycles"):
+        mean_cycle(JointReference(t[:400], np.zeros((400, 6)), None, "shorter"), 2.0, 10)
+
+
+def test_the_mean_cycle_leaves_out_the_cycles_before_the_motion_settled():
+    t = np.arange(5001) * 1e-3
+    clean = np.radians(20) * np.sin(2 * np.pi * 2.0 * t)[:, None] * np.ones(6)
+    # the first three cycles 3, 2.5, 2.1 deg off (RMS) in the knee, the later ones 1 deg and less
+    offset = np.select([t < 0.5, t < 1.0, t < 1.5, t < 2.0], np.radians([3.0, 2.5, 2.1, 1.0]), 0.0)
+    q = clean.copy()
+    q[:, 1] += offset
+    recording = JointReference(t, q, None, "settling")
+    assert settled_cycles(recording, 2.0) == 3
+    assert settled_cycles(recording, 2.0, tolerance_deg=0.5) == 4
+    ref = mean_cycle(recording, 2.0, 4)
+    assert "mean of cycles 4-10" in ref.source
+    np.testing.assert_allclose(ref.position[:500, 1], clean[:500, 1] + np.radians(1.0) / 7, atol=1e-9)

@@ -70,3 +70,31 @@ def test_step1_method_is_chosen_by_the_planning_config(config, recording):
         params.override(PlanningConfig(), ["step1.method=exact"])
     with pytest.raises(PlanningError, match="slide"):
         step1_prescribed(reference, params.override(config, ["simulation.base=fixed"]), PlanningConfig())
+
+
+def test_a_periodic_reference_starts_the_rigid_model_on_its_periodic_orbit(config):
+    """The mean cycle of the ideal robot's settled hops, prescribed: the rigid model hops as the
+    robot did, the same in every cycle from the first (the slide started on its orbit)."""
+    from biobiped_planning.reference import mean_cycle
+
+    ideal = config.ideal()
+    plant = Plant(ideal)
+    plant.reset("q_flex")
+    pattern = excitation(plant, 2.0, 10, PlanningConfig().excitation.phase)
+    run = run_closed_loop(plant, Controller(controller_config(None, "pd", []), ideal, pattern), 5000,
+                          sensors=Sensors(ideal, ideal, plant.readout_layout()))
+    recorded = JointReference(run.time, run.measured_q, None, "open loop")
+    reference = mean_cycle(recorded, 2.0, 4)
+    assert reference.period == 0.5 and "mean of cycles 6-10" in reference.source     # the first 5 are its transient
+    out = step1_prescribed(reference, ideal, PlanningConfig())
+    height, stance = out.extra["height"], out.extra["contact"][:, :2].any(axis=1)
+    hops = [np.ptp(height[c * 500:(c + 1) * 500]) for c in range(4)]
+    duty = [stance[c * 500:(c + 1) * 500].mean() for c in range(4)]
+    assert np.ptp(hops) < 1e-3 and np.ptp(duty) <= 0.004, (hops, duty)      # measured: 0.2508-0.2512 m, 0.262
+    robot_hop = np.mean([np.ptp(run.height[c * 500:(c + 1) * 500]) for c in range(5, 10)])
+    robot_duty = run.in_contact[2500:, 0].mean()
+    assert abs(np.mean(hops) - robot_hop) < 0.01 and abs(np.mean(duty) - robot_duty) < 0.02, (hops, robot_hop, duty)
+    # from standing instead (no orbit: a plain reference), the first cycles are a transient
+    plain = JointReference(reference.time, reference.position, None, "no period", reference.smooth)
+    transient = step1_prescribed(plain, ideal, PlanningConfig()).extra["height"]
+    assert abs(np.ptp(transient[:500]) - hops[0]) > 0.02

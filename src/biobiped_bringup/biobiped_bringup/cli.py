@@ -186,8 +186,13 @@ def cmd_plan(args) -> int:
     if "contact" in rigid.extra:
         contact = rigid.extra["contact"][:, :2].any(axis=1)
         height = rigid.extra["height"]
-        lines.insert(2, f"rigid model along it: left foot on the ground {100 * contact.mean():.1f} % of the time, "
-                        f"hip height {height.min():.3f}-{height.max():.3f} m")
+        line = (f"rigid model along it: left foot on the ground {100 * contact.mean():.1f} % of the time, "
+                f"hip height {height.min():.3f}-{height.max():.3f} m")
+        if "orbit_cycles" in rigid.extra:
+            cycles = rigid.extra["orbit_cycles"]
+            line += (f"; started on its periodic orbit (reached in {cycles} cycles)" if cycles is not None else
+                     "; its periodic orbit was not reached within the cycles tried (the slide still drifts)")
+        lines.insert(2, line)
     text = "\n".join(lines)
     print(text)
     plan.save(out / "plan.npz")

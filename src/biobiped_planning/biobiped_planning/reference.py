@@ -36,6 +36,9 @@ class JointReference:
     #: What Step 1 learnt of the rigid model along the reference, per sample (``contact``,
     #: ``grf``, ``height``: :func:`biobiped_planning.steps.step1_prescribed`); empty otherwise.
     extra: dict = dataclasses.field(default_factory=dict, compare=False, repr=False)
+    #: The motion repeats with this period [s] (periodic designed references); None: it does not,
+    #: or nobody said. Step 1 then starts the rigid model on its periodic orbit.
+    period: float | None = None
 
     def __post_init__(self) -> None:
         validate(self.time, self.position, self.torque, self.source or "reference")
@@ -52,7 +55,8 @@ class JointReference:
         """The samples up to ``duration`` [s] after the first."""
         keep = self.time - self.time[0] <= duration + 1e-9
         return JointReference(self.time[keep], self.position[keep],
-                              None if self.torque is None else self.torque[keep], self.source, self.smooth)
+                              None if self.torque is None else self.torque[keep], self.source, self.smooth,
+                              period=self.period)
 
 
 def validate(time: np.ndarray, position: np.ndarray, torque: np.ndarray | None, where: str) -> None:
@@ -120,7 +124,8 @@ def keyframes(times: Sequence[float], postures_deg: Sequence[Sequence[float]], p
     spline = CubicSpline(t, q, bc_type="periodic" if periodic else "clamped", extrapolate="periodic" if periodic else False)
     total = t[-1] * repeat
     samples = np.arange(int(np.floor(total / period + 1e-9)) + 1) * period
-    return _from_spline(spline, samples, f"keyframes ({t.size}{', periodic' if periodic else ''})")
+    return _from_spline(spline, samples, f"keyframes ({t.size}{', periodic' if periodic else ''})",
+                        float(t[-1]) if periodic else None)
 
 
 KEYFRAME_KEYS = ("times", "postures_deg", "periodic", "repeat")
@@ -165,36 +170,71 @@ def from_keyframes_file(path: str | pathlib.Path, period: float) -> JointReferen
     return dataclasses.replace(reference, source=f"{path.name}: {reference.source}")
 
 
-def _from_spline(spline, samples: np.ndarray, source: str) -> JointReference:
+def _from_spline(spline, samples: np.ndarray, source: str, period: float | None = None) -> JointReference:
     """The reference sampled from a spline of q(t), which it keeps as its smooth form."""
 
     def smooth(at, nu=0):
         return spline(np.asarray(at, float), nu)
 
-    return JointReference(samples, smooth(samples), None, source, smooth)
+    return JointReference(samples, smooth(samples), None, source, smooth, period=period)
 
 
-def mean_cycle(reference: JointReference, frequency: float, cycles: int, skip: int = 1) -> JointReference:
-    """A strictly periodic reference from a recording: its per-cycle joint trajectories (after the
-    first ``skip`` cycles) averaged into one cycle, made periodic by a periodic smoothing of the
-    wrap (a periodic cubic spline through the mean cycle's samples), repeated ``cycles`` times.
-    Positions only (a recording's torques belong to its own cycles)."""
+SETTLED_DEG = 2.0   # a cycle within this RMS of the last one (every joint) is the same motion: the
+                    # scale of the paper's Table 2 (sigma_q 0.8-3.1 deg between two runs of one hop)
+
+
+def settled_cycles(reference: JointReference, frequency: float, tolerance_deg: float = SETTLED_DEG) -> int:
+    """How many leading whole cycles of a recording are transient: counting back from its last
+    cycle, the first cycle whose joint trajectory differs from the last one's by more than
+    ``tolerance_deg`` RMS (any joint) ends the settled run; the cycles before it are transient."""
+    per = int(round(1.0 / frequency / reference.sample_period))
+    whole = (reference.time.size - 1) // per
+    if whole < 1:
+        raise ReferenceError(f"{reference.source}: holds no whole cycle at {frequency:g} Hz")
+    last = reference.position[(whole - 1) * per:whole * per]
+    first = whole - 1
+    while first > 0:
+        cycle = reference.position[(first - 1) * per:first * per]
+        if np.degrees(np.sqrt(np.mean((cycle - last) ** 2, axis=0))).max() > tolerance_deg:
+            break
+        first -= 1
+    return first
+
+
+def mean_cycle(reference: JointReference, frequency: float, cycles: int, skip: int | None = None) -> JointReference:
+    """A strictly periodic reference from a recording: its per-cycle joint trajectories averaged
+    into one cycle, made periodic (the drift across the cycle taken out as a ramp, then a periodic
+    cubic spline through the mean cycle's samples), repeated ``cycles`` times. Positions only (a recording's
+    torques belong to its own cycles).
+
+    ``skip``: leading cycles left out; None: the transient ones (:func:`settled_cycles`). Averaging
+    a run's transient cycles with its settled ones smears its touch-downs: on the study's open loop
+    (settled from its 6th cycle) the rigid model hopped 0.14 m on the mean of cycles 2-10 and the
+    robot's 0.248 m on the mean of cycles 6-10 (docs/planning.md)."""
     from scipy.interpolate import CubicSpline  # noqa: PLC0415
 
     dt = reference.sample_period
     per = int(round(1.0 / frequency / dt))
     whole = (reference.time.size - 1) // per
+    if skip is None:
+        skip = settled_cycles(reference, frequency) if whole >= 1 else 0
     if whole - skip < 1:
         raise ReferenceError(f"mean_cycle: {reference.source} holds {whole} whole cycles at {frequency:g} Hz; "
                              f"needs more than the {skip} skipped")
     stack = np.stack([reference.position[c * per:(c + 1) * per] for c in range(skip, whole)])
     mean = stack.mean(axis=0)
+    # A run still drifting a little from cycle to cycle ends each cycle where the next does not
+    # start: the mean cycle's end, continued one sample, misses its start by the drift. Spread that
+    # miss over the cycle as a ramp (an interpolating spline through the step would ring: in
+    # flight, where the wrap falls in the study, tens of N m in Step 1's torques).
+    miss = (2.0 * mean[-1] - mean[-2]) - mean[0]
+    mean = mean - np.arange(per)[:, None] / per * miss
     t = np.arange(per + 1) * dt
     samples = np.vstack([mean, mean[:1]])
     spline = CubicSpline(t, samples, bc_type="periodic", extrapolate="periodic")
-    period = per * dt
+    period = round(per * dt, 9)
     return _from_spline(spline, np.arange(per * cycles + 1) * dt,
-                        f"mean cycle of {whole - skip} cycles of {reference.source or 'a recording'} ({period:g} s)")
+                        f"mean of cycles {skip + 1}-{whole} of {reference.source or 'a recording'} ({period:g} s)", period)
 
 
 def resample(reference: JointReference, period: float) -> JointReference:

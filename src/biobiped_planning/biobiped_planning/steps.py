@@ -78,6 +78,12 @@ def smooth_derivatives(reference: JointReference, times: np.ndarray) -> tuple[np
     return spline(times), spline(times, 1), spline(times, 2)
 
 
+ORBIT_TOLERANCE = (1e-4, 1e-3)   # m, m/s: the slide's state at a cycle's start repeats to this on the periodic
+                                 # orbit (small against the hop's 0.25 m and 2 m/s, and the contact's ~6 mm
+                                 # static penetration)
+ORBIT_MAX_CYCLES = 30
+
+
 def step1_prescribed(reference: JointReference, plant_config: PlantConfig,
                      planning: PlanningConfig, kink_rule: bool = True,
                      initial_height: float | None = None) -> JointReference:
@@ -88,15 +94,19 @@ def step1_prescribed(reference: JointReference, plant_config: PlantConfig,
     rigid robot's dynamics (:func:`biobiped_sim.prescribed.run`, compiled). Same MuJoCo model as
     the plant, without its elastic structures and the robot's unmodelled physics.
 
-    ``initial_height``: the hip's height at the start [m], at rest (None: standing in
-    ``planning.step1.keyframe``, as the robot starts). ``kink_rule``: re-stick a slipping point at
-    a rounded kink of its speed (the rule and its basis: :mod:`biobiped_sim.prescribed`); False:
-    the law's v_stic alone.
+    The slide starts at rest, standing in ``planning.step1.keyframe`` (as the robot starts) or at
+    ``initial_height`` (the hip's [m]). A periodic reference (``reference.period``, with its smooth
+    form) starts instead on the rigid model's periodic orbit: its first cycle is run from that start
+    until the slide's state at the cycle's start repeats (:data:`ORBIT_TOLERANCE`, at most
+    :data:`ORBIT_MAX_CYCLES` cycles), and the plan continues from there, so that every cycle of it
+    is the same. ``kink_rule``: re-stick a slipping point at a rounded kink of its speed (the rule
+    and its basis: :mod:`biobiped_sim.prescribed`); False: the law's v_stic alone.
 
     Returns:
         q_hat (= q_d at the control rate) and tau_hat_e,J, with ``contact`` (per sample and point:
-        0 off the ground, 1 slipping, 2 sticking), ``grf`` (vertical force per point) and
-        ``height`` (the hip's) of the rigid model in ``extra``.
+        0 off the ground, 1 slipping, 2 sticking), ``grf`` (vertical force per point), ``height``
+        (the hip's) of the rigid model and, for a periodic reference, ``orbit_cycles`` (the cycles
+        run to reach the orbit; None if it was not reached) in ``extra``.
     """
     from biobiped_sim import prescribed  # noqa: PLC0415
 
@@ -109,25 +119,45 @@ def step1_prescribed(reference: JointReference, plant_config: PlantConfig,
     height_offset = plant.base_height() - float(d.qpos[idx.base_qpos])
     z0 = float(d.qpos[idx.base_qpos]) if initial_height is None else float(initial_height) - height_offset
     dt, sub = plant.dt, plant.substeps
-    n = reference.time.size
-    fine = reference.time[0] + np.arange((n - 1) * sub + 1) * dt
-    q_d, qd_d, qdd_d = (np.ascontiguousarray(a) for a in smooth_derivatives(reference, np.minimum(fine, reference.time[-1])))
-    if not (np.all(np.isfinite(q_d)) and np.all(np.isfinite(qdd_d))):
-        raise ReferenceError(f"{reference.source}: the reference's smooth form is not finite")
     plant._contact_state()
     n_point = idx.contact_site.size
-    tau_hat, z = np.zeros((n, 6)), np.zeros(n)
-    contact, grf = np.zeros((n, n_point), np.int64), np.zeros((n, n_point))
-    prescribed.run(m._address, d._address, plant._mj, plant._law, plant._state, d.qfrc_bias,
-                   idx.joint_qpos.astype(np.int64), idx.joint_dof.astype(np.int64), int(idx.base_qpos),
-                   int(idx.base_dof), idx.motor_dof.astype(np.int64), q_d, qd_d, qdd_d, sub,
-                   plant.control_period if kink_rule else 0.0, dt, z0, tau_hat, z,
-                   contact, grf)
-    if not np.all(np.isfinite(tau_hat)):
-        raise PlanningError(f"{reference.source}: the rigid model diverged along the reference (non-finite torques)")
+    indices = (idx.joint_qpos.astype(np.int64), idx.joint_dof.astype(np.int64), int(idx.base_qpos),
+               int(idx.base_dof), idx.motor_dof.astype(np.int64))
+    resolution = plant.control_period if kink_rule else 0.0
+    slide = np.array([z0, 0.0])
+
+    def run(times: np.ndarray) -> tuple[np.ndarray, ...]:
+        q, q_dot, q_ddot = (np.ascontiguousarray(a) for a in smooth_derivatives(reference, times))
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(q_ddot))):
+            raise ReferenceError(f"{reference.source}: the reference's smooth form is not finite")
+        samples = (times.size + sub - 1) // sub
+        out = (np.zeros((samples, 6)), np.zeros(samples), np.zeros((samples, n_point), np.int64),
+               np.zeros((samples, n_point)))
+        prescribed.run(m._address, d._address, plant._mj, plant._law, plant._state, d.qfrc_bias, *indices,
+                       q, q_dot, q_ddot, sub, resolution, dt, slide, *out)
+        if not (np.all(np.isfinite(out[0])) and np.all(np.isfinite(slide))):
+            raise PlanningError(f"{reference.source}: the rigid model diverged along the reference (non-finite torques)")
+        return out
+
+    extra = {}
+    if reference.period is not None and reference.smooth is not None:
+        per = int(round(reference.period / dt))
+        if abs(per * dt - reference.period) > 1e-9:
+            raise PlanningError(f"{reference.source}: period {reference.period} s is not a whole number of physics steps")
+        cycle = reference.time[0] + np.arange(per) * dt
+        extra["orbit_cycles"] = None
+        for k in range(1, ORBIT_MAX_CYCLES + 1):
+            before = slide.copy()
+            run(cycle)
+            if np.all(np.abs(slide - before) < ORBIT_TOLERANCE):
+                extra["orbit_cycles"] = k
+                break
+    n = reference.time.size
+    fine = reference.time[0] + np.arange((n - 1) * sub + 1) * dt
+    tau_hat, z, contact, grf = run(np.minimum(fine, reference.time[-1]))
+    extra.update(contact=contact, grf=grf, height=z + height_offset)
     return JointReference(reference.time.copy(), reference.position.copy(), tau_hat,
-                          f"step 1 (prescribed) of {reference.source}",
-                          extra={"contact": contact, "grf": grf, "height": z + height_offset})
+                          f"step 1 (prescribed) of {reference.source}", extra=extra)
 
 
 def _spans(mask: np.ndarray, time: np.ndarray, values: np.ndarray, kind: str, names, worst) -> list[Violation]:

@@ -51,7 +51,7 @@ _mj_jac_site = numba.types.ExternalFunction(
 
 @numba.njit(cache=True)
 def run(m, d, mj, law, state, qfrc_bias, joint_qpos, joint_dof, base_qpos, base_dof, motor_dof,
-        q, q_dot, q_ddot, substeps, sample_period, dt, z0, tau_out, z_out, contact_out, grf_out):
+        q, q_dot, q_ddot, substeps, sample_period, dt, slide, tau_out, z_out, contact_out, grf_out):
     """Integrates the slide along the prescribed joints; writes, at every ``substeps``-th step
     (the samples), tau_hat_e,J into ``tau_out`` (N, joints), the hip slide's position into ``z_out``
     (N,), each point's contact state into ``contact_out`` (N, points: 0 off the ground, 1 slipping,
@@ -59,7 +59,9 @@ def run(m, d, mj, law, state, qfrc_bias, joint_qpos, joint_dof, base_qpos, base_
 
     ``mj``: :class:`biobiped_sim.kernel.MjViews` of ``d``; ``state``: the contact state, advanced
     in place; ``q``, ``q_dot``, ``q_ddot``: (steps, joints) at every physics step;
-    ``sample_period``: the reference's T for the re-stick rule (0: the law's v_stic alone).
+    ``sample_period``: the reference's T for the re-stick rule (0: the law's v_stic alone);
+    ``slide``: float64 (2,), the slide's position and velocity at the start, overwritten with those
+    after the last step (so that a run can be continued).
     """
     qpos, qvel, site_xpos, sensordata = mj.qpos, mj.qvel, mj.site_xpos, mj.sensordata
     params, sites, vel_adr = law.params, law.site, law.velocity_adr
@@ -75,7 +77,7 @@ def run(m, d, mj, law, state, qfrc_bias, joint_qpos, joint_dof, base_qpos, base_
     unit[base_dof] = 1.0
     row = 3 * 8
     resolution = sample_period * sample_period / (2.0 * dt * dt)
-    z, z_dot = z0, 0.0
+    z, z_dot = slide[0], slide[1]
     for i in range(q.shape[0]):
         for j in range(joint_qpos.size):
             qpos[joint_qpos[j]] = q[i, j]
@@ -135,4 +137,5 @@ def run(m, d, mj, law, state, qfrc_bias, joint_qpos, joint_dof, base_qpos, base_
         sticking[:] = p_sticking
         in_contact[:] = p_in_contact
         slip[:] = p_slip
+    slide[0], slide[1] = z, z_dot
 
