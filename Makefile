@@ -26,6 +26,7 @@ bench: bootstrap
 	@bash scripts/run.sh python bench/plant.py
 	@bash scripts/run.sh python bench/lockstep.py
 	@bash scripts/run.sh python bench/planning.py
+	@bash scripts/run.sh python bench/design.py
 
 clean:
 	rm -rf build install log .stamps

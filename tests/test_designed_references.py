@@ -84,4 +84,5 @@ def test_the_mean_cycle_leaves_out_the_cycles_before_the_motion_settled():
     assert settled_cycles(recording, 2.0, tolerance_deg=0.5) == 4
     ref = mean_cycle(recording, 2.0, 4)
     assert "mean of cycles 4-10" in ref.source
-    np.testing.assert_allclose(ref.position[:500, 1], clean[:500, 1] + np.radians(1.0) / 7, atol=1e-9)
+    # the mean, less the ramp that closes the wrap (here the miss of a linear extrapolation of the sine, < 1e-6 rad)
+    np.testing.assert_allclose(ref.position[:500, 1], clean[:500, 1] + np.radians(1.0) / 7, atol=1e-6)

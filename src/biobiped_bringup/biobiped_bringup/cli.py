@@ -4,6 +4,9 @@
                  [--model-set KEY=VALUE ...] [--sensors ideal|robot] [--ideal] [--reference recorded|positions]
                  [--out DIR] [--in-process]
     biobiped plan REFERENCE [--source S] [--frequency HZ] [--cycles N] [--config FILE] [--set KEY=VALUE ...] [--out DIR]
+    biobiped sweep --vary KEY=VALUES [--vary ...] [--reference BAG | --plan NPZ] [--step3] [--workers N] [--dask ADDR]
+    biobiped dimension PLAN.npz [--catalogue FILE] [--margin M] [--out DIR]
+    biobiped robustness [--spec FILE] [--samples N] [--seed S] [--workers N] [--dask ADDR] [--out DIR]
     biobiped record [--out DIR] [--topics T ...] [--seconds S]
     biobiped play BAG [--rate R] [--loop] [--topics T ...] [--clock]
     biobiped bag-info BAG
@@ -207,6 +210,68 @@ def cmd_plan(args) -> int:
     return 0
 
 
+def cmd_sweep(args) -> int:
+    from biobiped_bringup.sweep import SweepError, run_sweep  # noqa: PLC0415
+
+    out = pathlib.Path(args.out) if args.out else repo_root() / "runs" / f"sweep-{utc_stamp()}"
+    try:
+        rows = run_sweep(args.vary, out, args.config, args.set, args.reference, args.plan, args.step3,
+                         args.workers, args.dask, args.frequency, args.cycles)
+    except SweepError as err:
+        print(f"biobiped sweep: {err}", file=sys.stderr)
+        return 2
+    failed = sum(r["status"] != "ok" for r in rows)
+    feasible = sum(bool(r.get("feasible")) for r in rows if r["status"] == "ok")
+    print(f"{len(rows)} designs: {feasible} feasible, {len(rows) - failed - feasible} infeasible, {failed} failed")
+    print(f"table: {out / 'results.csv'}\nreport: {out / 'report.md'}")
+    return 0
+
+
+def cmd_dimension(args) -> int:
+    import json  # noqa: PLC0415
+
+    from biobiped_bringup import dimensioning  # noqa: PLC0415
+    from biobiped_bringup.sweep import write_table  # noqa: PLC0415
+    from biobiped_model.config import load_plant_config  # noqa: PLC0415
+    from biobiped_model.trajectory import MotorTrajectory, TrajectoryError  # noqa: PLC0415
+
+    catalogue = args.catalogue or str(repo_root() / "config" / "motors.yaml")
+    try:
+        motors, gears = dimensioning.load_catalogue(catalogue)
+        plant_config = load_plant_config(args.config, args.set)
+        plan = MotorTrajectory.load(args.plan)
+        rows = dimensioning.dimension(plan, plant_config, motors, gears, args.margin)
+    except (ValueError, OSError, TrajectoryError) as err:
+        print(f"biobiped dimension: {err}", file=sys.stderr)
+        return 2
+    print(f"plan {args.plan} ({plan.duration:.2f} s); catalogue {catalogue}")
+    print(dimensioning.text(rows, args.margin))
+    if args.out:
+        out = pathlib.Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        write_table([{"key": r["motor"], "status": "ok", **r} for r in rows], out / "dimensioning.csv")
+        (out / "dimensioning.json").write_text(json.dumps(rows, indent=2) + "\n")
+        print(f"table: {out / 'dimensioning.csv'}")
+    return 0
+
+
+def cmd_robustness(args) -> int:
+    from biobiped_bringup.robustness import RobustnessError, run_robustness  # noqa: PLC0415
+
+    _loopback()
+    spec = args.spec or str(repo_root() / "config" / "robustness.yaml")
+    out = pathlib.Path(args.out) if args.out else repo_root() / "runs" / f"robustness-{utc_stamp()}"
+    try:
+        rows = run_robustness(spec, out, args.config, args.samples, args.seed, args.workers, args.dask,
+                              args.frequency, args.cycles)
+    except RobustnessError as err:
+        print(f"biobiped robustness: {err}", file=sys.stderr)
+        return 2
+    print((out / "report.md").read_text().split("![")[0].strip())
+    print(f"\ntable: {out / 'results.csv'}\nreport: {out / 'report.md'} ({len(rows)} samples)")
+    return 0
+
+
 def _per_motor(values) -> str:
     return ", ".join(f"{v:.2f}" for v in values[:3]) + " (left hip, knee, ankle)"
 
@@ -246,6 +311,36 @@ def main(argv: list[str] | None = None) -> int:
     plan.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                       help="override a model value, or planning.* (e.g. planning.step1.method=pd)")
     plan.add_argument("--out", help="output folder (default: runs/plan-<UTC>/)")
+    sweep = sub.add_parser("sweep", help="design study: vary config keys, recompute the motor requirements")
+    sweep.add_argument("--vary", action="append", default=[], metavar="KEY=VALUES",
+                       help="a,b,c or start:stop:n or start:stop:n:log; several --vary make a grid")
+    sweep.add_argument("--reference", help="a recording (bag) whose joint angles and tau_e,J are the motion")
+    sweep.add_argument("--plan", help="a plan (.npz) whose q_hat and tau_hat are the motion")
+    sweep.add_argument("--step3", action="store_true", help="also run each design in closed loop (duty, hop, energy, sigma_q)")
+    sweep.add_argument("--workers", type=int, help="processes (default: the machine's cores; 1: in this process)")
+    sweep.add_argument("--dask", metavar="ADDRESS", help="run on an existing Dask scheduler, e.g. tcp://127.0.0.1:8786")
+    sweep.add_argument("--frequency", type=float, default=2.0)
+    sweep.add_argument("--cycles", type=int, default=10)
+    sweep.add_argument("--config", help="ROS params file (default: config/biobiped1.yaml)")
+    sweep.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="the base design's overrides")
+    sweep.add_argument("--out", help="output folder (default: runs/sweep-<UTC>/); an existing one resumes")
+    dim = sub.add_parser("dimension", help="which catalogue motor-gearbox combinations can run a plan")
+    dim.add_argument("plan", help="a plan (.npz), e.g. runs/hop-<UTC>/model_based_plan.npz")
+    dim.add_argument("--catalogue", help="motors and gearboxes (default: config/motors.yaml)")
+    dim.add_argument("--margin", type=float, default=0.2, help="reserve on every limit (default 0.2 = 20 %%)")
+    dim.add_argument("--config", help="ROS params file (default: config/biobiped1.yaml): the structures and drive")
+    dim.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    dim.add_argument("--out", help="also write dimensioning.csv and .json here")
+    rob = sub.add_parser("robustness", help="Monte Carlo: the method on robots that differ from the model")
+    rob.add_argument("--spec", help="distributions (default: config/robustness.yaml)")
+    rob.add_argument("--samples", type=int, help="override the spec's sample count")
+    rob.add_argument("--seed", type=int, help="override the spec's seed")
+    rob.add_argument("--workers", type=int, help="processes (default: the machine's cores; 1: in this process)")
+    rob.add_argument("--dask", metavar="ADDRESS", help="run on an existing Dask scheduler")
+    rob.add_argument("--frequency", type=float, default=2.0)
+    rob.add_argument("--cycles", type=int, default=10)
+    rob.add_argument("--config", help="ROS params file (default: config/biobiped1.yaml)")
+    rob.add_argument("--out", help="output folder (default: runs/robustness-<UTC>/); an existing one resumes")
     record = sub.add_parser("record", help="record the stack's topics into a rosbag2-MCAP bag")
     record.add_argument("--out", help="bag folder (default: bags/record-<UTC>/)")
     record.add_argument("--topics", nargs="+", help="topics (default: all of the stack's, docs/architecture.md)")
@@ -274,7 +369,8 @@ def main(argv: list[str] | None = None) -> int:
         return model_main(rest)
     if rest:
         parser.error(f"unrecognized arguments: {' '.join(rest)}")
-    return {"hop": cmd_hop, "plan": cmd_plan, "record": cmd_record, "play": cmd_play, "bag-info": cmd_bag_info}[args.command](args)
+    return {"hop": cmd_hop, "plan": cmd_plan, "sweep": cmd_sweep, "dimension": cmd_dimension,
+            "robustness": cmd_robustness, "record": cmd_record, "play": cmd_play, "bag-info": cmd_bag_info}[args.command](args)
 
 
 def recorder_main() -> int:

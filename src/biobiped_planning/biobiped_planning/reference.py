@@ -170,12 +170,20 @@ def from_keyframes_file(path: str | pathlib.Path, period: float) -> JointReferen
     return dataclasses.replace(reference, source=f"{path.name}: {reference.source}")
 
 
+class SplineForm:
+    """A reference's smooth form: ``form(t, nu)`` is the nu-th derivative of q at times t, from a
+    scipy spline (picklable, so a reference can go to a worker process)."""
+
+    def __init__(self, spline):
+        self.spline = spline
+
+    def __call__(self, at, nu=0):
+        return self.spline(np.asarray(at, float), nu)
+
+
 def _from_spline(spline, samples: np.ndarray, source: str, period: float | None = None) -> JointReference:
     """The reference sampled from a spline of q(t), which it keeps as its smooth form."""
-
-    def smooth(at, nu=0):
-        return spline(np.asarray(at, float), nu)
-
+    smooth = SplineForm(spline)
     return JointReference(samples, smooth(samples), None, source, smooth, period=period)
 
 

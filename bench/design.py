@@ -1,0 +1,83 @@
+"""Design studies and Monte Carlo throughput (issue 14), all measured in this run.
+
+    scripts/run.sh python bench/design.py [--samples N]
+
+- a 64-design sweep (VAS x SOL stiffness, 8 x 8, Step 2 only) on the local process pool: its
+  wall time, the nominal open-loop reference run included and without it;
+- one robustness sample (open loop + Step 2 + model based on a perturbed robot with the robot's
+  encoders, 10 cycles at 2 Hz, no bags) in this process: its time, and the plant's own physics
+  (kernel.advance) within it;
+- the process pool's speed-up: N samples with 1 worker and with every core.
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import json
+import os
+import pathlib
+import pstats
+import tempfile
+import time
+
+from biobiped_bringup import robustness
+from biobiped_bringup.parallel import run_tasks
+from biobiped_bringup.study import planning_config, robot_and_model
+from biobiped_bringup.sweep import run_sweep
+from biobiped_model import params
+
+
+def sample_tasks(n: int):
+    configs = robot_and_model(None, sensors="robot")
+    planning = planning_config(None, [], 2.0, 10)
+    spec = robustness.load_spec(pathlib.Path(__file__).resolve().parents[1] / "config" / "robustness.yaml")
+    tasks = []
+    for k in range(n):
+        overrides = robustness.draw(spec, configs.robot, k)
+        robot = params.override(configs.robot, [f"{key}={json.dumps(v)}" for key, v in overrides.items()])
+        tasks.append((f"s{k}", {"k": k, "overrides": overrides, "robot": robot, "model": configs.model,
+                                "planning": planning, "frequency": 2.0, "cycles": 10}))
+    return tasks
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--samples", type=int, default=10)
+    args = parser.parse_args()
+    cores = os.cpu_count() or 1
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = pathlib.Path(tmp)
+        start = time.perf_counter()
+        rows = run_sweep(["structures.vas.stiffness=8e3:24e3:8", "structures.sol.stiffness=7e3:20e3:8"], tmp / "sweep")
+        total = time.perf_counter() - start
+        report = (tmp / "sweep" / "report.md").read_text()
+        planning_s = float(report.split(" designs (")[1].split(" in ")[1].split(" s;")[0])
+        print(f"sweep of {len(rows)} designs (8 x 8 and the nominal, Step 2 only, {cores} workers): {total:.1f} s "
+              f"in all; {planning_s:.1f} s for the reference run and the designs (issue 14's aim: under a minute)")
+        tasks = sample_tasks(args.samples)
+        robustness.sample_task(tasks[0][1])                          # compiled kernels loaded
+        profile = cProfile.Profile()
+        start = time.perf_counter()
+        profile.runcall(robustness.sample_task, tasks[0][1])
+        one = time.perf_counter() - start
+        stats = pstats.Stats(profile)
+        physics = sum(v[2] for k, v in stats.stats.items() if k[2] == "<built-in method biobiped_sim.kernel.advance>")
+        start = time.perf_counter()
+        robustness.sample_task(tasks[0][1])
+        one = min(one, time.perf_counter() - start)
+        print(f"one robustness sample, 10 cycles, this process: {one:.2f} s (aim <= 1 s); the plant's physics "
+              f"(kernel.advance, profiled run) {physics:.2f} s of it")
+        start = time.perf_counter()
+        serial = run_tasks(robustness.sample_task, tasks, tmp / "serial.jsonl", workers=1, label="1 worker")
+        t1 = time.perf_counter() - start
+        start = time.perf_counter()
+        pooled = run_tasks(robustness.sample_task, tasks, tmp / "pool.jsonl", workers=cores, label=f"{cores} workers")
+        tn = time.perf_counter() - start
+        same = [{k: v for k, v in r.items()} for r in serial] == [{k: v for k, v in r.items()} for r in pooled]
+        print(f"{args.samples} samples: 1 worker {t1:.1f} s, {cores} workers {tn:.1f} s: speed-up {t1 / tn:.2f}x "
+              f"(aim >= 1.8 on 2 cores; spawning the workers included); rows identical: {same}")
+
+
+if __name__ == "__main__":
+    main()
