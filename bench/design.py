@@ -7,7 +7,9 @@
 - one robustness sample (open loop + Step 2 + model based on a perturbed robot with the robot's
   encoders, 10 cycles at 2 Hz, no bags) in this process: its time, and the plant's own physics
   (kernel.advance) within it;
-- the process pool's speed-up: N samples with 1 worker and with every core.
+- the process pool's speed-up: N samples with 1 worker and with every core, the workers' start-up
+  (spawn, imports, loading the compiled kernels) included;
+- the steady state: K warm processes each running 3 samples at once against one alone.
 """
 
 from __future__ import annotations
@@ -18,6 +20,8 @@ import json
 import os
 import pathlib
 import pstats
+import subprocess
+import sys
 import tempfile
 import time
 
@@ -41,10 +45,35 @@ def sample_tasks(n: int):
     return tasks
 
 
+def warm_worker(first: int) -> None:
+    """One process: warm up on a sample, then time 3 more (printed as seconds)."""
+    tasks = sample_tasks(first + 4)
+    robustness.sample_task(tasks[first][1])
+    start = time.perf_counter()
+    for _, task in tasks[first + 1:first + 4]:
+        robustness.sample_task(task)
+    print(time.perf_counter() - start, flush=True)
+
+
+def steady_state(cores: int) -> tuple[float, float]:
+    """Seconds for 3 samples in one warm process alone, and the mean over ``cores`` processes at once."""
+    def launch(first):
+        return subprocess.Popen([sys.executable, __file__, "--warm-worker", str(first)], stdout=subprocess.PIPE, text=True)
+
+    alone = float(launch(0).communicate()[0].split()[-1])
+    procs = [launch(0) for _ in range(cores)]
+    together = [float(p.communicate()[0].split()[-1]) for p in procs]
+    return alone, sum(together) / len(together)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--samples", type=int, default=10)
+    parser.add_argument("--warm-worker", type=int, help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.warm_worker is not None:
+        warm_worker(args.warm_worker)
+        return
     cores = os.cpu_count() or 1
     with tempfile.TemporaryDirectory() as tmp:
         tmp = pathlib.Path(tmp)
@@ -77,6 +106,9 @@ def main() -> None:
         same = [{k: v for k, v in r.items()} for r in serial] == [{k: v for k, v in r.items()} for r in pooled]
         print(f"{args.samples} samples: 1 worker {t1:.1f} s, {cores} workers {tn:.1f} s: speed-up {t1 / tn:.2f}x "
               f"(aim >= 1.8 on 2 cores; spawning the workers included); rows identical: {same}")
+    alone, together = steady_state(cores)
+    print(f"steady state: 3 samples in one warm process {alone:.2f} s alone, {together:.2f} s each with {cores} at once: "
+          f"{cores} x {alone / together:.2f} = {cores * alone / together:.2f}x the throughput of one")
 
 
 if __name__ == "__main__":
