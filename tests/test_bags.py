@@ -114,6 +114,57 @@ def test_a_recorder_stopped_with_sigint_mid_run_leaves_a_readable_bag(ros, tmp_p
     assert "/joint_states: 200 messages" in out
 
 
+def test_a_recorder_killed_with_sigkill_leaves_a_bag_that_is_repaired_losing_at_most_100_ms(ros, tmp_path):
+    """SIGKILL (as the OOM killer or a power cut leaves it: no metadata.yaml, no MCAP summary):
+    bag-info repairs it, every message up to 100 ms before the kill is in it, the QoS metadata of
+    its channels too, and the damaged original is kept."""
+    import time
+
+    from mcap.reader import make_reader
+    from rosbags.highlevel import AnyReader
+
+    bag = tmp_path / "sigkilled"
+    proc = subprocess.Popen([str(ros2_run_path("biobiped_bringup", "recorder")), "--out", str(bag)],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=os.environ.copy())
+    try:
+        node = ros.node("talker")
+        pub = node.create_publisher(JointState, "/joint_states", qos_for("/joint_states"))
+        ros.spin_until(lambda: pub.get_subscription_count() > 0, timeout=60, what="the recorder process")
+        start = time.monotonic()
+        sent = 0
+        while time.monotonic() - start < 1.5:        # ~1.5 s of a 1 kHz stream stamped with the wall clock
+            msg = JointState(name=[f"j{i}" for i in range(6)], position=[float(sent)] * 6)
+            now = time.time_ns()
+            msg.header.stamp.sec, msg.header.stamp.nanosec = now // 1_000_000_000, now % 1_000_000_000
+            pub.publish(msg)
+            sent += 1
+            time.sleep(max(0.0, start + sent * 1e-3 - time.monotonic()))
+        killed_at = time.time_ns()
+        proc.send_signal(signal.SIGKILL)
+        proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert not (bag / "metadata.yaml").exists(), "a killed recorder wrote no metadata"
+    done = subprocess.run([sys.executable, "-m", "biobiped_bringup.cli", "bag-info", str(bag)], capture_output=True,
+                          text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert "repaired" in done.stderr and "the original is kept in" in done.stderr
+    assert (tmp_path / "sigkilled.damaged").is_dir() and (bag / "metadata.yaml").exists()
+    with AnyReader([bag]) as reader:
+        stamps = [reader.deserialize(raw, c.msgtype).header.stamp for c, _, raw in reader.messages()
+                  if c.topic == "/joint_states"]
+    last = stamps[-1].sec * 1_000_000_000 + stamps[-1].nanosec
+    print(f"recovered {len(stamps)} of {sent} messages; the last {(killed_at - last) * 1e-6:.1f} ms before the kill lost")
+    assert killed_at - last <= 100_000_000, f"lost {(killed_at - last) * 1e-6:.0f} ms before the kill"
+    assert len(stamps) >= 0.9 * sent * (1 - 0.1 / 1.5), (len(stamps), sent)
+    with next(bag.glob("*.mcap")).open("rb") as f:
+        summary = make_reader(f).get_summary()
+    channel = next(c for c in summary.channels.values() if c.topic == "/joint_states")
+    assert "reliability: reliable" in channel.metadata["offered_qos_profiles"]
+    assert bag_info(bag).topics        # and again, now a plain bag
+
+
 def test_corrupt_truncated_and_missing_bags_get_a_clear_error(ros, tmp_path):
     bag = tmp_path / "bag"
     record_some_lockstep(ros, bag, periods=5).close()
@@ -133,7 +184,7 @@ def test_corrupt_truncated_and_missing_bags_get_a_clear_error(ros, tmp_path):
         bag_info(garbage)
     nometa = tmp_path / "nometa"
     nometa.mkdir()
-    with pytest.raises(BagError, match="no metadata.yaml"):
+    with pytest.raises(BagError, match="no metadata.yaml and no .mcap"):
         bag_info(nometa)
     with pytest.raises(BagError, match="no such bag"):
         bag_info(tmp_path / "nothing")

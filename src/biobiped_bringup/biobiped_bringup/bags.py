@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 import importlib
 import pathlib
+import sys
 import time
 from collections.abc import Callable, Iterable, Sequence
 
@@ -31,6 +32,12 @@ TOPICS = {
     "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
 }
 TRANSIENT_LOCAL = {"/biobiped/trajectory"}
+#: The writer closes its open MCAP chunk (and hands it to the operating system) when it holds this
+#: much wall time or this many bytes, so a killed recorder loses at most that (bag_repair.py): the
+#: issue's bound is 100 ms; at the study's ~4 MB/s 256 KiB is ~60 ms of data. rosbags' own policy
+#: closes a chunk at 1 MiB (~0.25 s at that rate).
+CHUNK_SECONDS = 0.05
+CHUNK_BYTES = 256 * 1024
 
 
 class BagError(ValueError):
@@ -87,15 +94,29 @@ class BagWriter:
         self.connections = {}
         self.counts = {}
         for topic, type_name in topics.items():
-            offered = [qos[topic]] if qos and topic in qos else []
+            given = qos.get(topic) if qos else None
+            offered = [] if given is None else list(given) if isinstance(given, list | tuple) else [given]
             self.connections[topic] = self.writer.add_connection(topic, type_name, typestore=self.store,
                                                                  offered_qos_profiles=offered)
             self.counts[topic] = 0
         self.closed = False
+        self._chunk_opened: float | None = None
 
     def write(self, topic: str, timestamp_ns: int, data: bytes) -> None:
         self.writer.write(self.connections[topic], int(timestamp_ns), bytes(data))
         self.counts[topic] += 1
+        # The chunk policy (CHUNK_SECONDS, CHUNK_BYTES) on rosbags' MCAP storage (rosbags 0.11.9:
+        # its McapWriter keeps the open chunk in .chunk and writes it with close_chunk()).
+        storage = self.writer.storage
+        chunk = getattr(storage, "chunk", None)
+        if chunk is not None and chunk.bio.tell():
+            now = time.monotonic()
+            if self._chunk_opened is None:
+                self._chunk_opened = now
+            if chunk.bio.tell() >= CHUNK_BYTES or now - self._chunk_opened >= CHUNK_SECONDS:
+                storage.close_chunk()
+                storage.bio.flush()
+                self._chunk_opened = None
 
     def close(self) -> None:
         if not self.closed:
@@ -132,11 +153,15 @@ class BagInfo:
 def _reader(path: pathlib.Path):
     from rosbags.highlevel import AnyReader  # noqa: PLC0415
 
+    from biobiped_bringup.bag_repair import needs_repair, repair  # noqa: PLC0415
+
     if not path.exists():
         raise BagError(f"{path}: no such bag")
+    if needs_repair(path):
+        # a killed recorder's bag: repaired where it is, the original kept beside it
+        print(repair(path), file=sys.stderr, flush=True)
     if path.is_dir() and not (path / "metadata.yaml").exists():
-        raise BagError(f"{path}: not a rosbag2 bag (no metadata.yaml); a bag whose recorder was killed "
-                       "before it finished has no metadata either")
+        raise BagError(f"{path}: not a rosbag2 bag (no metadata.yaml and no .mcap file)")
     try:
         return AnyReader([path])
     except Exception as err:  # noqa: BLE001

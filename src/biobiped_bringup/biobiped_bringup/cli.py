@@ -9,7 +9,8 @@
     biobiped robustness [--spec FILE] [--samples N] [--seed S] [--workers N] [--dask ADDR] [--out DIR]
     biobiped record [--out DIR] [--topics T ...] [--seconds S]
     biobiped play BAG [--rate R] [--loop] [--topics T ...] [--clock]
-    biobiped bag-info BAG
+    biobiped bag-info BAG                         (repairs a killed recorder's bag first, as play does)
+    biobiped bag-repair BAG
     biobiped run PACKAGE EXECUTABLE [ARGS ...]   what `ros2 run` does (ros2cli has no wheels)
     biobiped model [--config FILE] [--set KEY=VALUE ...] [--mjcf OUT.xml]
 
@@ -81,6 +82,18 @@ def cmd_bag_info(args) -> int:
         print(bag_info(args.bag))
     except BagError as err:
         print(f"biobiped bag-info: {err}", file=sys.stderr)
+        return 2
+    return 0
+
+
+def cmd_bag_repair(args) -> int:
+    from biobiped_bringup.bag_repair import repair  # noqa: PLC0415
+    from biobiped_bringup.bags import BagError  # noqa: PLC0415
+
+    try:
+        print(repair(args.bag))
+    except (BagError, OSError) as err:
+        print(f"biobiped bag-repair: {err}", file=sys.stderr)
         return 2
     return 0
 
@@ -352,6 +365,8 @@ def main(argv: list[str] | None = None) -> int:
     play.add_argument("--loop", action="store_true")
     play.add_argument("--topics", nargs="+")
     play.add_argument("--clock", action="store_true", help="also publish /clock from the bag's time")
+    fix = sub.add_parser("bag-repair", help="rebuild a killed recorder's bag (metadata and MCAP summary)")
+    fix.add_argument("bag")
     info = sub.add_parser("bag-info", help="topics, types, counts and duration of a bag")
     info.add_argument("bag")
     sub.add_parser("run", help="run a package's executable, as ros2 run does", add_help=False)
@@ -370,7 +385,8 @@ def main(argv: list[str] | None = None) -> int:
     if rest:
         parser.error(f"unrecognized arguments: {' '.join(rest)}")
     return {"hop": cmd_hop, "plan": cmd_plan, "sweep": cmd_sweep, "dimension": cmd_dimension,
-            "robustness": cmd_robustness, "record": cmd_record, "play": cmd_play, "bag-info": cmd_bag_info}[args.command](args)
+            "robustness": cmd_robustness, "record": cmd_record, "play": cmd_play, "bag-info": cmd_bag_info,
+            "bag-repair": cmd_bag_repair}[args.command](args)
 
 
 def recorder_main() -> int:
