@@ -304,6 +304,8 @@ def from_csv(path: str | pathlib.Path) -> JointReference:
     if len(rows) < 2:
         raise ReferenceError(f"{path}: needs a header and at least one row")
     header = [h.strip() for h in rows[0]]
+    if not header:
+        raise ReferenceError(f"{path}: line 1 is empty; expected the header (t, then one column per joint)")
     if header[0] != "t":
         raise ReferenceError(f"{path}: the first column must be 't' (time in s), got {header[0]!r}")
     columns = {}

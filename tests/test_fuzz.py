@@ -1,0 +1,188 @@
+"""Fuzzing (issue 15, item 5; hypothesis): every input gets the right result or a clear error of
+the kind the caller handles — never another exception, a hang or a wrong value.
+
+- the command decoder against rclpy's own deserializer, on random valid messages and random bytes;
+- config overrides with random keys and values;
+- CSV references with random content;
+- bags truncated or corrupted at random offsets.
+"""
+
+from __future__ import annotations
+
+import math
+import pathlib
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+FAST = settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+
+finite = st.floats(allow_nan=True, allow_infinity=True, width=64)
+names = st.lists(st.text(min_size=0, max_size=12), min_size=0, max_size=8)
+
+
+@st.composite
+def motor_commands(draw):
+    from biobiped_msgs.msg import MotorCommands
+
+    n = draw(st.integers(0, 7))
+    lengths = [draw(st.sampled_from([n, n, n, max(0, n - 1), n + 1])) for _ in range(7)]
+    msg = MotorCommands()
+    msg.header.stamp.sec = draw(st.integers(0, 2**31 - 1))
+    msg.header.stamp.nanosec = draw(st.integers(0, 999_999_999))
+    msg.header.frame_id = draw(st.text(max_size=5))
+    msg.name = draw(st.lists(st.text(max_size=10), min_size=lengths[0], max_size=lengths[0]))
+    msg.mode = draw(st.lists(st.integers(0, 255), min_size=lengths[1], max_size=lengths[1]))
+    for field, size in zip(("voltage", "position", "velocity", "kp", "kd", "feedforward_voltage"), lengths[1:], strict=False):
+        setattr(msg, field, draw(st.lists(finite, min_size=size, max_size=size)))
+    return msg
+
+
+def same(a, b) -> bool:
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    return a.shape == b.shape and bool(np.all((a == b) | (np.isnan(a) & np.isnan(b))))
+
+
+@FAST
+@given(motor_commands())
+def test_the_command_decoder_reads_what_rclpy_serialized(msg):
+    from rclpy.serialization import deserialize_message, serialize_message
+
+    from biobiped_msgs.msg import MotorCommands
+    from biobiped_ros.messages import CommandDecoder
+
+    data = serialize_message(msg)
+    msg = deserialize_message(data, MotorCommands)     # rclpy's reading (a string ends at its first NUL, as there)
+    for decoder in (CommandDecoder(), None):          # a fresh decoder, and one that has seen the layout
+        decoder = decoder or warm
+        ns, names_, mode, values = decoder.decode(data)
+        assert ns == msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        assert list(names_) == list(msg.name) and list(mode) == list(msg.mode)
+        fields = ("voltage", "position", "velocity", "kp", "kd", "feedforward_voltage")
+        for k, field in enumerate(fields):
+            assert same(values[k], getattr(msg, field)), field
+
+
+warm = None
+
+
+def setup_module(module):
+    from biobiped_ros.messages import CommandDecoder
+
+    module.warm = CommandDecoder()
+
+
+@FAST
+@given(st.binary(max_size=300), st.integers(0, 299), st.binary(min_size=1, max_size=4))
+def test_random_or_damaged_bytes_give_the_decoders_error_or_rclpys_answer(noise, at, patch):
+    from rclpy.serialization import deserialize_message, serialize_message
+
+    from biobiped_msgs.msg import MotorCommands
+    from biobiped_ros.messages import CommandDecoder, MessageError
+
+    valid = MotorCommands(name=["a", "b"], mode=[0, 1], voltage=[1.0, 2.0], position=[0.0, 0.1],
+                          velocity=[0.0, 0.0], kp=[1.0, 1.0], kd=[0.1, 0.1], feedforward_voltage=[0.0, 0.5])
+    good = serialize_message(valid)
+    for data in (noise, good[:at], good[:at] + patch + good[at + len(patch):]):
+        try:
+            ns, names_, mode, values = CommandDecoder().decode(data)
+        except MessageError as err:
+            assert str(err)                              # a clear message
+            continue
+        # what the decoder accepted, rclpy reads the same (or rclpy rejects what is not a message)
+        try:
+            reference = deserialize_message(data, MotorCommands)
+        except Exception:  # noqa: BLE001
+            continue
+        assert list(names_) == list(reference.name) and list(mode) == list(reference.mode)
+        assert same(values[0], reference.voltage) and same(values[5], reference.feedforward_voltage)
+
+
+keys = st.sampled_from(["motor.gear_ratio", "structures.vas.stiffness", "structures.vas.attachment",
+                        "contact.model", "simulation.physics_step", "robot.trunk.mass", "postures.q_flex",
+                        "motor", "motor.gear", "nope.nothing", "sensors.seed", "structures.rf.enabled", ""])
+values = st.one_of(st.integers(-10**9, 10**9), st.floats(allow_nan=True, allow_infinity=True), st.text(max_size=8),
+                   st.booleans(), st.lists(st.floats(-100, 100), max_size=4), st.just("1e400"), st.just("[1, 2"))
+
+
+@FAST
+@given(keys, values)
+def test_config_overrides_are_applied_or_refused_clearly(config, key, value):
+    from biobiped_model import params
+
+    text = f"{key}={value}"
+    try:
+        out = params.override(config, [text])
+    except params.ConfigError as err:
+        assert str(err)
+        return
+    flat = params.flatten(out)
+    assert key in flat                                   # an accepted override names a real leaf ...
+    got = flat[key]
+    if isinstance(got, float):
+        assert math.isfinite(got)                        # ... and leaves a finite value there
+
+
+@FAST
+@given(st.lists(st.lists(st.sampled_from(["t", "left_hip", "left_knee_deg", "0.1", "1e3", "nan", "x", "", "-2",
+                                          "right_ankle", "left_ankle", "right_hip", "right_knee"]),
+                         min_size=1, max_size=8), min_size=1, max_size=6))
+def test_csv_references_are_read_or_refused_clearly(tmp_path, rows):
+    from biobiped_planning.reference import ReferenceError, from_csv
+
+    path = tmp_path / "ref.csv"
+    path.write_text("\n".join(",".join(r) for r in rows) + "\n")
+    try:
+        ref = from_csv(path)
+    except ReferenceError as err:
+        assert str(path) in str(err)
+        return
+    assert ref.position.shape == (ref.time.size, 6) and np.all(np.isfinite(ref.position))
+    assert np.all(np.diff(ref.time) > 0)
+
+
+@pytest.fixture(scope="module")
+def small_bag(tmp_path_factory) -> pathlib.Path:
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import JointState
+
+    from biobiped_bringup.bags import BagWriter
+
+    bag = tmp_path_factory.mktemp("fuzz") / "bag"
+    writer = BagWriter(bag, {"/joint_states": "sensor_msgs/msg/JointState"})
+    for k in range(300):
+        msg = JointState(name=["a", "b"], position=[float(k), -float(k)])
+        msg.header.stamp.nanosec = k * 1_000_000
+        writer.write("/joint_states", k * 1_000_000, serialize_message(msg))
+    writer.close()
+    return bag
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(st.floats(0.0, 1.0), st.binary(min_size=1, max_size=16), st.booleans(), st.booleans())
+def test_damaged_bags_are_read_right_or_refused_clearly(small_bag, tmp_path_factory, where, patch, truncate, keep_meta):
+    import shutil
+
+    from biobiped_bringup.bags import BagError, bag_info, read_messages
+
+    bag = tmp_path_factory.mktemp("damaged") / "bag"
+    shutil.copytree(small_bag, bag)
+    mcap = next(bag.glob("*.mcap"))
+    data = mcap.read_bytes()
+    at = int(where * (len(data) - 1))
+    mcap.write_bytes(data[:at] if truncate else data[:at] + patch + data[at + len(patch):])
+    if not keep_meta:
+        (bag / "metadata.yaml").unlink()                 # as a killed recorder leaves it: repaired on reading
+    try:
+        info = bag_info(bag)
+        positions = [m.position[0] for _, _, m in read_messages(bag)]
+    except BagError as err:
+        assert str(err)
+        return
+    counts = {t.topic: t.count for t in info.topics}
+    assert counts.get("/joint_states", 0) == len(positions) <= 300
+    # every message read is one that was written (a damaged payload may still decode: CDR has no checksum)
+    if truncate:
+        assert positions == [float(k) for k in range(len(positions))]
