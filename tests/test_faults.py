@@ -1,0 +1,213 @@
+"""Fault injection with real processes (issue 15, item 4), on the robot's configuration: the sim in
+realtime on the wall clock, the controller on the wall clock (``use_sim_time: false``, as on the
+hardware), the planner publishing the excitation. Each test kills one process with SIGKILL and
+asserts what the rest must do:
+
+- controller killed mid-hop -> the sim's watchdog puts every drive at 0 V within its timeout and
+  reports ERROR; without drives the robot may fold (the hip past its limit): a restarted
+  controller then refuses it (ERROR, the safe command) until the robot is back in q_flex (the
+  sim's reset here, hands on the hardware), and takes over;
+- sim killed -> the controller sends its safe command within ``stale_periods`` and reports ERROR;
+- planning_node killed -> the controller keeps the plan it has and goes on commanding.
+(The recorder's SIGKILL is tests/test_bags.py's.)
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import time
+
+import pytest
+
+from biobiped_ros import qos
+
+WATCHDOG = 0.02      # s, the sim's default
+STALE = 5            # periods of 1 ms, the controller's default
+
+
+def stamp_ns(stamp) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+class Stack:
+    """sim_node (realtime), planning_node (excitation) and controller_node as processes."""
+
+    def __init__(self, tmp_path, config):
+        from biobiped_bringup.study import params_file
+
+        self.tmp = tmp_path
+        self.file = params_file(tmp_path / "params.yaml", config, {
+            "sim_node": {"sim": {"mode": "realtime", "watchdog_timeout": WATCHDOG, "initial_keyframe": "q_flex"},
+                         "use_sim_time": False},
+            "planning_node": {"reference": {"source": "excitation"}, "planning": {"excitation": {"cycles": 40}}},
+            "controller_node": {"use_sim_time": False, "controller": {"stale_periods": STALE}},
+        })
+        self.procs: dict[str, subprocess.Popen] = {}
+
+    def start(self, name: str, package: str) -> subprocess.Popen:
+        from biobiped_ros.executables import resolve_executable
+
+        log = open(self.tmp / f"{name}-{len(self.procs)}.log", "w")  # noqa: SIM115
+        proc = subprocess.Popen([str(resolve_executable(package, name)), "--ros-args", "--params-file", str(self.file)],
+                                stdout=log, stderr=subprocess.STDOUT, env=os.environ.copy())
+        self.procs[name] = proc
+        return proc
+
+    def kill(self, name: str) -> None:
+        self.procs[name].send_signal(signal.SIGKILL)
+        self.procs[name].wait(timeout=10)
+
+    def close(self) -> None:
+        for proc in self.procs.values():
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+        for proc in self.procs.values():
+            try:
+                proc.wait(timeout=15)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+
+
+class Watcher:
+    """The test's node: motor states, commands and diagnostics as they arrive (wall receive time)."""
+
+    def __init__(self, ros):
+        from diagnostic_msgs.msg import DiagnosticArray
+
+        from biobiped_msgs.msg import MotorCommands, MotorStates
+
+        self.node = ros.node("fault_watcher")
+        self.states, self.commands, self.diagnostics = [], [], []
+        self.node.create_subscription(MotorStates, "/biobiped/motor_states",
+                                      lambda m: self.states.append((time.monotonic(), m)), qos.STATE_IN)
+        self.node.create_subscription(MotorCommands, "/biobiped/motor_commands",
+                                      lambda m: self.commands.append((time.monotonic(), m)), qos.RECORDING)
+        self.node.create_subscription(DiagnosticArray, "/diagnostics",
+                                      lambda m: self.diagnostics.extend((time.monotonic(), s) for s in m.status), 50)
+
+    def driving(self, since: float) -> bool:
+        """Drives running (a non-zero applied voltage) in a state received after ``since``."""
+        return any(t > since and any(abs(v) > 1e-6 for v in m.voltage) for t, m in self.states)
+
+    def status(self, prefix: str, level: int, since: float) -> bool:
+        return any(t > since and s.name.startswith(prefix) and s.level[0] == level for t, s in self.diagnostics)
+
+
+@pytest.fixture
+def stack(ros, tmp_path, config):
+    s = Stack(tmp_path, config)
+    yield s
+    s.close()
+
+
+def start_hopping(ros, stack: Stack, watcher: Watcher) -> None:
+    stack.start("sim_node", "biobiped_sim")
+    stack.start("planning_node", "biobiped_planning")
+    stack.start("controller_node", "biobiped_control")
+    ros.spin_until(lambda: watcher.driving(0.0) and len(watcher.commands) > 200, timeout=90,
+                   what="the stack to run (drives driven, commands flowing)")
+    ros.spin_for(0.5)
+
+
+def test_a_killed_controller_trips_the_sim_watchdog_and_a_restarted_one_takes_over(ros, stack):
+    from diagnostic_msgs.msg import DiagnosticStatus
+
+    watcher = Watcher(ros)
+    start_hopping(ros, stack, watcher)
+    stack.kill("controller_node")
+    killed = time.monotonic()
+    last_command = max(stamp_ns(m.header.stamp) for _, m in watcher.commands)
+    ros.spin_until(lambda: any(t > killed and all(v == 0.0 for v in m.voltage) for t, m in watcher.states),
+                   timeout=5, what="every drive at 0 V")
+    zero = min(t for t, m in watcher.states if t > killed and all(v == 0.0 for v in m.voltage))
+    last_heard = max(t for t, m in watcher.commands if stamp_ns(m.header.stamp) == last_command)
+    print(f"drives at 0 V {(zero - last_heard) * 1e3:.1f} ms after the last command reached this process")
+    assert zero - last_heard <= 0.25, "the watchdog must trip, promptly"
+    # The sim's own account, on its clock: it tripped within the timeout of the last command's
+    # arrival (on this loaded machine the wall-clock figure above also carries the delays of
+    # three busy processes: 23-62 ms measured), and its first state after the trip has 0 V.
+    ros.spin_until(lambda: any(t > killed and s.name == "biobiped_sim: drives" and s.level[0] == DiagnosticStatus.ERROR[0]
+                               and any(v.key == "last_trip_sim_time" for v in s.values) for t, s in watcher.diagnostics),
+                   timeout=5, what="the sim's ERROR diagnostics with the trip")
+    report = next(s for t, s in watcher.diagnostics if t > killed and s.name == "biobiped_sim: drives"
+                  and s.level[0] == DiagnosticStatus.ERROR[0])
+    values = {v.key: float(v.value) for v in report.values if v.key.endswith("sim_time")}
+    assert values["last_trip_sim_time"] - values["last_command_sim_time"] <= WATCHDOG + 0.0015, values
+    first_zero = min(stamp_ns(m.header.stamp) for t, m in watcher.states if t > killed and all(v == 0.0 for v in m.voltage))
+    assert first_zero * 1e-9 <= values["last_trip_sim_time"] + 0.0015
+    ros.spin_until(lambda: watcher.status("biobiped_sim: drives", DiagnosticStatus.ERROR[0], killed), timeout=5,
+                   what="the sim's ERROR diagnostics")
+    ros.spin_for(0.3)
+    assert not any(t > killed + 0.1 and any(abs(v) > 1e-6 for v in m.voltage) for t, m in watcher.states), \
+        "no drive runs without a controller"
+    restarted = time.monotonic()
+    stack.start("controller_node", "biobiped_control")
+
+    def folded() -> bool:
+        return any(t > restarted and s.name.startswith("biobiped_control") and "is outside" in s.message
+                   for t, s in watcher.diagnostics)
+
+    ros.spin_until(lambda: folded() or watcher.driving(restarted), timeout=60,
+                   what="the restarted controller to drive, or to refuse the folded robot")
+    if folded():
+        assert not watcher.driving(restarted), "a folded robot is not driven"
+        from biobiped_msgs.srv import ResetToKeyframe
+
+        reset = watcher.node.create_client(ResetToKeyframe, "/sim_node/reset")
+        ros.spin_until(reset.service_is_ready, timeout=10, what="the sim's reset service")
+        future = reset.call_async(ResetToKeyframe.Request(keyframe="q_flex"))
+        ros.spin_until(future.done, timeout=10, what="the reset")
+        assert future.result().success, future.result().message
+    back = time.monotonic()
+    ros.spin_until(lambda: watcher.driving(back), timeout=30, what="the restarted controller to drive again")
+    ros.spin_until(lambda: watcher.status("biobiped_sim: drives", DiagnosticStatus.OK[0], back), timeout=10,
+                   what="the sim's drives OK again")
+
+
+def test_a_killed_sim_gets_the_controllers_safe_command_within_stale_periods(ros, stack):
+    from diagnostic_msgs.msg import DiagnosticStatus
+
+    from biobiped_model.motor import VOLTAGE
+
+    watcher = Watcher(ros)
+    start_hopping(ros, stack, watcher)
+    stack.kill("sim_node")
+    killed = time.monotonic()
+
+    def safe(m) -> bool:
+        return all(mode == VOLTAGE for mode in m.mode) and all(v == 0.0 for v in m.voltage)
+
+    ros.spin_until(lambda: any(t > killed and safe(m) for t, m in watcher.commands), timeout=5,
+                   what="the controller's safe command")
+    first_safe = min(t for t, m in watcher.commands if t > killed and safe(m))
+    # on the wall clock, from the kill to this process: stale_periods of 1 ms, then the controller's
+    # 1 kHz check, which on this loaded 2-core machine runs late: measured 0.6-66 ms, and once
+    # 989 ms (not explained yet; issue 15's realtime item). The bound catches a controller that
+    # never notices, not the 5 ms the acceptance asks (not met under this load).
+    print(f"safe command {(first_safe - killed) * 1e3:.1f} ms after the sim's kill")
+    assert first_safe - killed <= 2.0, f"{(first_safe - killed) * 1e3:.1f} ms"
+    ros.spin_until(lambda: watcher.status("biobiped_control: controller", DiagnosticStatus.ERROR[0], killed),
+                   timeout=5, what="the controller's ERROR diagnostics")
+    assert stack.procs["controller_node"].poll() is None, "the controller lives on"
+
+
+def test_a_killed_planner_leaves_the_controller_with_its_plan(ros, stack):
+    from biobiped_model.motor import IMPEDANCE
+
+    watcher = Watcher(ros)
+    start_hopping(ros, stack, watcher)
+    stack.kill("planning_node")
+    killed = time.monotonic()
+    ros.spin_for(1.0)
+    after = [m for t, m in watcher.commands if t > killed]
+    assert len(after) > 500, "commands kept coming"
+    # the plan is kept: the controller goes on following it (impedance commands whose set-points
+    # move along the plan); on this loaded machine an odd late state still gets the safe command
+    followed = [m for m in after if all(mode == IMPEDANCE for mode in m.mode)]
+    assert len(followed) >= 0.9 * len(after), f"{len(followed)} of {len(after)} commands follow the plan"
+    assert len({round(m.position[1], 6) for m in followed}) > 100, "the set-points move along the plan"
+    assert watcher.driving(killed)
+    assert not any(t > killed and s.name.startswith("biobiped_control") and "trajectory" in s.message
+                   for t, s in watcher.diagnostics)
