@@ -10,6 +10,7 @@ the kind the caller handles — never another exception, a hang or a wrong value
 from __future__ import annotations
 
 import math
+import os
 import pathlib
 
 import numpy as np
@@ -17,6 +18,11 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+# Locally every run explores new inputs; under CI (CI set, as .ci/run's callers do) the examples are
+# derandomized, so that main stays green or red for a reason in the code, not the draw.
+settings.register_profile("ci", derandomize=True)
+if os.environ.get("CI"):
+    settings.load_profile("ci")
 FAST = settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 
 finite = st.floats(allow_nan=True, allow_infinity=True, width=64)

@@ -87,8 +87,10 @@ def cmd_bag_info(args) -> int:
 
 
 def cmd_bag_repair(args) -> int:
-    from biobiped_bringup.bag_repair import repair  # noqa: PLC0415
-    from biobiped_bringup.bags import BagError  # noqa: PLC0415
+    from biobiped_bringup.bags import (
+        BagError,
+        repair,
+    )
 
     try:
         print(repair(args.bag))

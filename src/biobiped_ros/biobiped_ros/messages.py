@@ -308,7 +308,7 @@ class _CdrReader:
         if n == 0 or raw[-1:] != b"\x00":
             raise MessageError(f"{self.what}: a string at byte {self.at - n} is not terminated")
         try:
-            return bytes(raw[:-1]).decode("utf-8")
+            return bytes(raw[:-1]).split(b"\x00", 1)[0].decode("utf-8")     # ends at its first NUL, as in rclpy
         except UnicodeDecodeError as err:
             raise MessageError(f"{self.what}: a string at byte {self.at - n} is not UTF-8 ({err.reason})") from None
 
