@@ -87,10 +87,7 @@ def cmd_bag_info(args) -> int:
 
 
 def cmd_bag_repair(args) -> int:
-    from biobiped_bringup.bags import (
-        BagError,
-        repair,
-    )
+    from biobiped_bringup.bags import BagError, repair  # noqa: PLC0415
 
     try:
         print(repair(args.bag))
