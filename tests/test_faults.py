@@ -39,8 +39,8 @@ class Stack:
 
         self.tmp = tmp_path
         self.file = params_file(tmp_path / "params.yaml", config, {
-            "sim_node": {"sim": {"mode": "realtime", "watchdog_timeout": WATCHDOG, "initial_keyframe": "q_flex"},
-                         "use_sim_time": False},
+            "sim_node": {"sim": {"mode": "realtime", "watchdog_timeout": WATCHDOG, "initial_keyframe": "q_flex",
+                                 "start_paused": True}, "use_sim_time": False},
             "planning_node": {"reference": {"source": "excitation"}, "planning": {"excitation": {"cycles": 40}}},
             "controller_node": {"use_sim_time": False, "controller": {"stale_periods": STALE}},
         })
@@ -103,10 +103,30 @@ def stack(ros, tmp_path, config):
 
 
 def start_hopping(ros, stack: Stack, watcher: Watcher) -> None:
-    stack.start("sim_node", "biobiped_sim")
+    """The sim starts paused and runs once it and the controller have found each other (as the
+    study does): a realtime sim running before its controller's commands arrive has its drives at
+    0 V, and in the seconds discovery and planning take the robot folds past a joint limit, which
+    the controller then, rightly, refuses."""
+    from std_srvs.srv import SetBool
+
     stack.start("planning_node", "biobiped_planning")
     stack.start("controller_node", "biobiped_control")
-    ros.spin_until(lambda: watcher.driving(0.0) and len(watcher.commands) > 200, timeout=90,
+    stack.start("sim_node", "biobiped_sim")
+    node = watcher.node
+
+    def linked() -> bool:
+        return (node.count_publishers("/joint_states") >= 1 and node.count_subscribers("/joint_states") >= 1
+                and node.count_publishers("/biobiped/motor_commands") >= 1
+                and node.count_subscribers("/biobiped/motor_commands") >= 2
+                and any(s.name.startswith("biobiped_control") for _, s in watcher.diagnostics))   # active
+
+    ros.spin_until(linked, timeout=90, what="the sim and the controller to find each other, the controller active")
+    ros.spin_for(1.0)                     # the graph lists endpoints before their readers and writers match
+    resume = node.create_client(SetBool, "/sim_node/set_paused")
+    ros.spin_until(resume.service_is_ready, timeout=30, what="the sim's pause service")
+    future = resume.call_async(SetBool.Request(data=False))
+    ros.spin_until(future.done, timeout=10, what="the sim to run")
+    ros.spin_until(lambda: watcher.driving(0.0) and len(watcher.commands) > 200, timeout=60,
                    what="the stack to run (drives driven, commands flowing)")
     ros.spin_for(0.5)
 
