@@ -144,10 +144,10 @@ def test_a_killed_controller_trips_the_sim_watchdog_and_a_restarted_one_takes_ov
     zero = min(t for t, m in watcher.states if t > killed and all(v == 0.0 for v in m.voltage))
     last_heard = max(t for t, m in watcher.commands if stamp_ns(m.header.stamp) == last_command)
     print(f"drives at 0 V {(zero - last_heard) * 1e3:.1f} ms after the last command reached this process")
-    assert zero - last_heard <= 0.25, "the watchdog must trip, promptly"
     # The sim's own account, on its clock: it tripped within the timeout of the last command's
-    # arrival (on this loaded machine the wall-clock figure above also carries the delays of
-    # three busy processes: 23-62 ms measured), and its first state after the trip has 0 V.
+    # arrival, and its first state after the trip has 0 V. (The wall-clock figure above also carries
+    # the delays of busy processes: 22-62 ms here, 410 ms once in a fresh clone's CI, where the
+    # first processes compile their kernels; it is printed, not asserted.)
     ros.spin_until(lambda: any(t > killed and s.name == "biobiped_sim: drives" and s.level[0] == DiagnosticStatus.ERROR[0]
                                and any(v.key == "last_trip_sim_time" for v in s.values) for t, s in watcher.diagnostics),
                    timeout=5, what="the sim's ERROR diagnostics with the trip")
