@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import argparse
 import cProfile
-import json
+import dataclasses
 import os
 import pathlib
 import pstats
@@ -29,20 +29,13 @@ from biobiped_bringup import robustness
 from biobiped_bringup.parallel import run_tasks
 from biobiped_bringup.study import planning_config, robot_and_model
 from biobiped_bringup.sweep import run_sweep
-from biobiped_model import params
 
 
 def sample_tasks(n: int):
     configs = robot_and_model(None, sensors="robot")
-    planning = planning_config(None, [], 2.0, 10)
     spec = robustness.load_spec(pathlib.Path(__file__).resolve().parents[1] / "config" / "robustness.yaml")
-    tasks = []
-    for k in range(n):
-        overrides = robustness.draw(spec, configs.robot, k)
-        robot = params.override(configs.robot, [f"{key}={json.dumps(v)}" for key, v in overrides.items()])
-        tasks.append((f"s{k}", {"k": k, "overrides": overrides, "robot": robot, "model": configs.model,
-                                "planning": planning, "frequency": 2.0, "cycles": 10}))
-    return tasks
+    return robustness.sample_tasks(dataclasses.replace(spec, samples=n), configs, planning_config(None, [], 2.0, 10),
+                                   2.0, 10)
 
 
 def warm_worker(first: int) -> None:

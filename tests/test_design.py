@@ -4,7 +4,6 @@ that they resume and survive failures, and that every executor gives the same ro
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 
 import numpy as np
@@ -12,7 +11,6 @@ import pytest
 
 from biobiped_bringup import design, dimensioning, parallel, robustness
 from biobiped_bringup.sweep import SweepError, run_sweep
-from biobiped_model import params
 from biobiped_model.params import ConfigError
 from biobiped_model.trajectory import MotorTrajectory
 from biobiped_planning.config import PlanningConfig
@@ -124,13 +122,7 @@ def sample_rows(executor_kwargs, tmp_path, name):
     from biobiped_bringup.study import planning_config, robot_and_model
 
     configs = robot_and_model(None, sensors="robot")
-    planning = planning_config(None, [], 2.0, 2)
-    tasks = []
-    for k in range(spec.samples):
-        overrides = robustness.draw(spec, configs.robot, k)
-        robot = params.override(configs.robot, [f"{key}={json.dumps(v)}" for key, v in overrides.items()])
-        tasks.append((f"s{k}", {"k": k, "overrides": overrides, "robot": robot, "model": configs.model,
-                                "planning": planning, "frequency": 2.0, "cycles": 2}))
+    tasks = robustness.sample_tasks(spec, configs, planning_config(None, [], 2.0, 2), 2.0, 2)
     rows = parallel.run_tasks(robustness.sample_task, tasks, tmp_path / f"{name}.jsonl", **executor_kwargs)
     return [{k: v for k, v in r.items() if k != "key"} for r in rows]
 

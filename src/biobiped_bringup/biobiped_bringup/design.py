@@ -152,8 +152,10 @@ def structure_contributions(plan: MotorTrajectory, plant_config: PlantConfig) ->
     return out
 
 
-def needs_step1(overrides: dict) -> bool:
-    return any(k.startswith(RIGID_KEYS) for k in overrides)
+def needs_step1(reference, overrides: dict) -> bool:
+    """A design is planned through Step 1 when it changes the rigid robot (:data:`RIGID_KEYS`) or
+    the reference has no torques."""
+    return reference.torque is None or any(k.startswith(RIGID_KEYS) for k in overrides)
 
 
 def plan_design(reference, design: PlantConfig, planning, overrides: dict) -> MotorTrajectory:
@@ -162,7 +164,7 @@ def plan_design(reference, design: PlantConfig, planning, overrides: dict) -> Mo
     from biobiped_planning.reference import JointReference  # noqa: PLC0415
     from biobiped_planning.steps import run_step1, step2  # noqa: PLC0415
 
-    if reference.torque is None or needs_step1(overrides):
+    if needs_step1(reference, overrides):
         positions = JointReference(reference.time, reference.position, None, reference.source, reference.smooth,
                                    period=reference.period)
         return step2(run_step1(positions, design, planning), design, planning)
@@ -184,39 +186,44 @@ def evaluate(task: dict) -> dict:
     plan = plan_design(task["reference"], design, task["planning"], overrides)
     row.update(requirements(plan, design))
     row.update(structure_contributions(plan, design))
-    row["planned_from"] = "steps 1-2" if (task["reference"].torque is None or needs_step1(overrides)) else "step 2"
+    row["planned_from"] = "steps 1-2" if needs_step1(task["reference"], overrides) else "step 2"
     if task.get("step3"):
         row.update(closed_loop_figures(design, design, task["planning"], task["frequency"], task["cycles"]))
     return row
 
 
-def closed_loop_figures(robot: PlantConfig, model: PlantConfig, planning, frequency: float, cycles: int,
-                        sensors: str = "ideal") -> dict:
-    """The study in process without bags on ``robot`` with the planner's and controller's
-    ``model``: open-loop excitation, Step 2 on its measured recording, model-based run; duty
-    factor, hop height, energy of both runs, sigma_q, and whether each run hops."""
-    from biobiped_bringup import metrics as m  # noqa: PLC0415
+def closed_loop_run(robot: PlantConfig, model: PlantConfig, trajectory, mode: str, frequency: float, cycles: int):
+    """``cycles`` at ``frequency`` of ``trajectory`` on ``robot`` (from standing in q_flex), the
+    controller (``mode``) and the driver's estimate on ``model``, the robot's sensors: a
+    :class:`biobiped_bringup.metrics.Run`, no bags."""
     from biobiped_bringup.closed_loop import run_closed_loop  # noqa: PLC0415
     from biobiped_bringup.study import controller_config  # noqa: PLC0415
     from biobiped_control.controller import Controller  # noqa: PLC0415
-    from biobiped_planning.excitation import excitation  # noqa: PLC0415
-    from biobiped_planning.reference import JointReference  # noqa: PLC0415
-    from biobiped_planning.steps import step2  # noqa: PLC0415
     from biobiped_sim.plant import Plant  # noqa: PLC0415
     from biobiped_sim.sensors import Sensors  # noqa: PLC0415
 
     periods = int(round(cycles / frequency / model.simulation.control_period))
+    plant = Plant(robot)
+    plant.reset("q_flex")
+    return run_closed_loop(plant, Controller(controller_config(None, mode, []), model, trajectory), periods,
+                           sensors=Sensors(robot, model, plant.readout_layout()))
 
-    def run(trajectory, mode):
-        plant = Plant(robot)
-        plant.reset("q_flex")
-        return run_closed_loop(plant, Controller(controller_config(None, mode, []), model, trajectory), periods,
-                               sensors=Sensors(robot, model, plant.readout_layout()))
 
-    open_loop = run(excitation(Plant(model), frequency, cycles, planning.excitation.phase), "pd")
+def closed_loop_figures(robot: PlantConfig, model: PlantConfig, planning, frequency: float, cycles: int) -> dict:
+    """The study in process without bags on ``robot`` with the planner's and controller's
+    ``model``: open-loop excitation, Step 2 on its measured recording, model-based run; duty
+    factor, hop height, energy of both runs, sigma_q, and whether each run hops."""
+    from biobiped_bringup import metrics as m  # noqa: PLC0415
+    from biobiped_planning.excitation import excitation  # noqa: PLC0415
+    from biobiped_planning.reference import JointReference  # noqa: PLC0415
+    from biobiped_planning.steps import step2  # noqa: PLC0415
+    from biobiped_sim.plant import Plant  # noqa: PLC0415
+
+    open_loop = closed_loop_run(robot, model, excitation(Plant(model), frequency, cycles, planning.excitation.phase),
+                                "pd", frequency, cycles)
     recorded = JointReference(open_loop.time, open_loop.measured_q, open_loop.measured_effort, "open loop")
     plan = step2(recorded, model, planning)
-    model_based = run(plan, "feedforward_pd")
+    model_based = closed_loop_run(robot, model, plan, "feedforward_pd", frequency, cycles)
     row = {}
     for name, r in (("open_loop", open_loop), ("model_based", model_based)):
         figures = m.run_metrics(r, frequency, cycles)

@@ -21,11 +21,11 @@ import dataclasses
 import pathlib
 
 import numpy as np
-import yaml
 
 from biobiped_model.actuation import Actuation
 from biobiped_model.config import PlantConfig
-from biobiped_model.params import ConfigError
+from biobiped_model.motor import MotorModel
+from biobiped_model.params import ConfigError, read_yaml
 from biobiped_model.trajectory import MotorTrajectory
 
 MOTOR_FIELDS = ("name", "source", "k_t", "k_v", "R_a", "I_r", "nominal_voltage", "continuous_current", "max_speed")
@@ -61,12 +61,7 @@ def load_catalogue(path: str | pathlib.Path) -> tuple[list[Motor], list[Gearbox]
         ConfigError: naming the file, the entry and the field.
     """
     path = pathlib.Path(path)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except OSError as err:
-        raise ConfigError(f"{path}: {err.strerror}") from None
-    except yaml.YAMLError as err:
-        raise ConfigError(f"{path}: not YAML: {err}") from None
+    data = read_yaml(path)
     if not isinstance(data, dict) or not isinstance(data.get("motors"), list) or not isinstance(data.get("gearboxes"), list):
         raise ConfigError(f"{path}: expected lists 'motors:' and 'gearboxes:'")
 
@@ -113,9 +108,12 @@ def evaluate(plan: MotorTrajectory, plant_config: PlantConfig, motor: Motor, gea
     """One combination's figures on the plan and its verdict (which limits it exceeds, with numbers)."""
     load = Actuation(plant_config).motor_load_torques(plan.joint_position, plan.position)
     n = gear.ratio
-    torque = n * n * (motor.I_r + gear.inertia) * plan.acceleration + n * n * gear.damping * plan.velocity + load
-    current = torque / (n * motor.k_t)
-    voltage = motor.R_a * current + motor.k_v * n * plan.velocity
+    model = MotorModel(dataclasses.replace(plant_config.motor, torque_constant=motor.k_t, speed_constant=motor.k_v,
+                                           armature_resistance=motor.R_a, rotor_inertia=motor.I_r, gear_ratio=n,
+                                           gearbox_inertia=gear.inertia, viscous_damping=gear.damping))
+    torque = model.required_torque(plan.acceleration, plan.velocity, load)      # eq. 4, this motor and gearbox
+    current = model.current_for_torque(torque)
+    voltage = model.voltage_for_torque(torque, plan.velocity)
     speed_rpm = np.abs(plan.velocity) * n * 60.0 / (2.0 * np.pi)
     dt = plan.sample_period
     power = voltage * current

@@ -31,7 +31,6 @@ import pathlib
 import time
 
 import numpy as np
-import yaml
 
 from biobiped_bringup.design import JOINTS, closed_loop_figures
 from biobiped_bringup.parallel import run_tasks
@@ -56,18 +55,7 @@ class Spec:
 
 def load_spec(path: str | pathlib.Path) -> Spec:
     path = pathlib.Path(path)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except OSError as err:
-        raise ConfigError(f"{path}: {err.strerror}") from None
-    except yaml.YAMLError as err:
-        raise ConfigError(f"{path}: not YAML: {err}") from None
-    spec = data.get("robustness") if isinstance(data, dict) else None
-    if not isinstance(spec, dict):
-        raise ConfigError(f"{path}: expected a mapping 'robustness:' with {', '.join(SPEC_KEYS)}")
-    unknown = sorted(set(spec) - set(SPEC_KEYS))
-    if unknown:
-        raise ConfigError(f"{path}: robustness: unknown key {unknown[0]!r}; valid: {', '.join(SPEC_KEYS)}")
+    spec = params.read_section(path, "robustness", SPEC_KEYS)
     try:
         samples, seed = int(spec.get("samples", 200)), int(spec.get("seed", 1))
     except (TypeError, ValueError):
@@ -111,6 +99,21 @@ def draw(spec: Spec, nominal: PlantConfig, k: int) -> dict:
     return out
 
 
+def sample_tasks(spec: Spec, configs, planning, frequency: float, cycles: int) -> list[tuple[str, dict]]:
+    """The (key, task) of every sample: its robot drawn (:func:`draw`) and built (validated) on
+    ``configs.robot``, the model ``configs.model``.
+
+    Raises:
+        ConfigError: a drawn robot is not a valid config (naming the sample)."""
+    tasks = []
+    for k in range(spec.samples):
+        overrides = draw(spec, configs.robot, k)
+        robot = params.override(configs.robot, [f"{key}={json.dumps(v)}" for key, v in overrides.items()], f"sample {k}:")
+        tasks.append((f"sample-{k}", {"k": k, "overrides": overrides, "robot": robot, "model": configs.model,
+                                      "planning": planning, "frequency": frequency, "cycles": cycles}))
+    return tasks
+
+
 def sample_task(task: dict) -> dict:
     """One sample: the study's workflow on that robot (:func:`biobiped_bringup.design.closed_loop_figures`)."""
     row = {"sample": task["k"], **{f"robot:{k}": v for k, v in task["overrides"].items()}}
@@ -128,13 +131,7 @@ def run_robustness(spec_path: str, out: pathlib.Path, config: str | None = None,
         spec = dataclasses.replace(spec, samples=samples or spec.samples, seed=spec.seed if seed is None else seed)
         configs = robot_and_model(config, sensors=spec.sensors)
         planning = planning_config(config, [], frequency, cycles)
-        tasks = []
-        for k in range(spec.samples):
-            overrides = draw(spec, configs.robot, k)
-            robot = params.override(configs.robot, [f"{key}={json.dumps(v)}" for key, v in overrides.items()],
-                                    f"sample {k}:")
-            tasks.append((f"sample-{k}", {"k": k, "overrides": overrides, "robot": robot, "model": configs.model,
-                                          "planning": planning, "frequency": frequency, "cycles": cycles}))
+        tasks = sample_tasks(spec, configs, planning, frequency, cycles)
     except ValueError as err:
         raise RobustnessError(str(err)) from None
     out.mkdir(parents=True, exist_ok=True)

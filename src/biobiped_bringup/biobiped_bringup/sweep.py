@@ -36,20 +36,12 @@ class SweepError(ValueError):
 def nominal_reference(base: PlantConfig, planning, frequency: float, cycles: int):
     """The nominal robot's open-loop excitation (the study's run 1, in process, exact sensors):
     its joint angles and tau_e,J."""
-    from biobiped_bringup.closed_loop import run_closed_loop  # noqa: PLC0415
-    from biobiped_bringup.study import controller_config  # noqa: PLC0415
-    from biobiped_control.controller import Controller  # noqa: PLC0415
     from biobiped_planning.excitation import excitation  # noqa: PLC0415
     from biobiped_planning.reference import JointReference  # noqa: PLC0415
     from biobiped_sim.plant import Plant  # noqa: PLC0415
-    from biobiped_sim.sensors import Sensors  # noqa: PLC0415
 
-    plant = Plant(base)
-    plant.reset("q_flex")
-    periods = int(round(cycles / frequency / base.simulation.control_period))
     pattern = excitation(Plant(base), frequency, cycles, planning.excitation.phase)
-    run = run_closed_loop(plant, Controller(controller_config(None, "pd", []), base, pattern), periods,
-                          sensors=Sensors(base, base, plant.readout_layout()))
+    run = design.closed_loop_run(base, base, pattern, "pd", frequency, cycles)
     return JointReference(run.time, run.measured_q, run.measured_effort, "the nominal open-loop excitation")
 
 

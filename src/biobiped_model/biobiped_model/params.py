@@ -266,6 +266,35 @@ def override(obj: Any, overrides: Iterable[str], where: str = "override:") -> An
     return build(type(obj), merge(unflatten(flatten(obj)), unflatten(flat)), where)
 
 
+def read_yaml(path: str | pathlib.Path, error: type[Exception] = ConfigError, what: str = "file") -> Any:
+    """The YAML document in ``path``; a missing or unreadable file or bad YAML raises ``error``
+    naming the file (``what`` names what was expected there: "no such config file")."""
+    path = pathlib.Path(path)
+    try:
+        return yaml.safe_load(path.read_text())
+    except FileNotFoundError:
+        raise error(f"{path}: no such {what}") from None
+    except OSError as err:
+        raise error(f"{path}: {err.strerror}") from None
+    except yaml.YAMLError as err:
+        raise error(f"{path}: not valid YAML: {err}") from None
+
+
+def read_section(path: str | pathlib.Path, section: str, keys: Iterable[str],
+                 error: type[Exception] = ConfigError) -> dict[str, Any]:
+    """The mapping under the top-level key ``section`` of a YAML file, whose keys must be among
+    ``keys``; anything else raises ``error`` naming the file, the section and the key."""
+    keys = tuple(keys)
+    doc = read_yaml(path, error)
+    spec = doc.get(section) if isinstance(doc, Mapping) else None
+    if not isinstance(spec, Mapping):
+        raise error(f"{path}: expected a mapping '{section}:' with {', '.join(keys)}")
+    unknown = sorted(set(spec) - set(keys))
+    if unknown:
+        raise error(f"{path}: {section}: unknown key {unknown[0]!r}; valid: {', '.join(keys)}")
+    return dict(spec)
+
+
 def read_params_file(path: str | pathlib.Path, node: str = "/**") -> dict[str, Any]:
     """The ``ros__parameters`` of ``node`` in a ROS params file (``{}`` when it has none).
 
@@ -273,12 +302,7 @@ def read_params_file(path: str | pathlib.Path, node: str = "/**") -> dict[str, A
         ConfigError: the file is missing, is not YAML, or is not in params-file form.
     """
     path = pathlib.Path(path)
-    try:
-        doc = yaml.safe_load(path.read_text())
-    except FileNotFoundError as err:
-        raise ConfigError(f"{path}: no such config file") from err
-    except yaml.YAMLError as err:
-        raise ConfigError(f"{path}: not valid YAML: {err}") from err
+    doc = read_yaml(path, ConfigError, "config file")
     if doc is None:
         return {}
     if not isinstance(doc, Mapping):

@@ -57,16 +57,11 @@ def current_spans(trajectory: MotorTrajectory, plant_config: PlantConfig) -> lis
     """Spans where |i| of the plan exceeds the drive's current limit (none when the drive does not limit)."""
     if not plant_config.drive.limit_current:
         return []
-    limit = float(plant_config.drive.current_limit)
-    over = np.abs(trajectory.feedforward_current) > limit
-    out = []
-    for j, name in enumerate(motor_names()):
-        edges = np.diff(np.concatenate([[0], over[:, j].astype(int), [0]]))
-        for start, stop in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True):
-            worst = trajectory.feedforward_current[start:stop, j]
-            out.append(Violation("current", name, float(trajectory.time[start]), float(trajectory.time[stop - 1]),
-                                 float(worst[np.argmax(np.abs(worst))])))
-    return out
+    from biobiped_planning.steps import violation_spans  # noqa: PLC0415
+
+    current = trajectory.feedforward_current
+    return violation_spans(np.abs(current) > float(plant_config.drive.current_limit), trajectory.time, current,
+                           "current", motor_names(), lambda v: v[np.argmax(np.abs(v))])
 
 
 def report(trajectory: MotorTrajectory, plant_config: PlantConfig) -> Feasibility:

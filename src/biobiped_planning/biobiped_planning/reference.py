@@ -140,21 +140,10 @@ def from_keyframes_file(path: str | pathlib.Path, period: float) -> JointReferen
           periodic: true                     # optional (false)
           repeat: 10                         # optional (1); periodic only
     """
-    import yaml  # noqa: PLC0415
+    from biobiped_model.params import read_section  # noqa: PLC0415
 
     path = pathlib.Path(path)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except OSError as err:
-        raise ReferenceError(f"{path}: {err.strerror}") from None
-    except yaml.YAMLError as err:
-        raise ReferenceError(f"{path}: not YAML: {err}") from None
-    spec = data.get("keyframes") if isinstance(data, dict) else None
-    if not isinstance(spec, dict):
-        raise ReferenceError(f"{path}: expected a mapping 'keyframes:' with {', '.join(KEYFRAME_KEYS)}")
-    unknown = sorted(set(spec) - set(KEYFRAME_KEYS))
-    if unknown:
-        raise ReferenceError(f"{path}: keyframes: unknown key {unknown[0]!r}; valid: {', '.join(KEYFRAME_KEYS)}")
+    spec = read_section(path, "keyframes", KEYFRAME_KEYS, ReferenceError)
     for key in ("times", "postures_deg"):
         if key not in spec:
             raise ReferenceError(f"{path}: keyframes: missing {key!r}")

@@ -108,33 +108,30 @@ def step1_prescribed(reference: JointReference, plant_config: PlantConfig,
         (the hip's) of the rigid model and, for a periodic reference, ``orbit_cycles`` (the cycles
         run to reach the orbit; None if it was not reached) in ``extra``.
     """
-    from biobiped_sim import prescribed  # noqa: PLC0415
-
     plant = Plant(plant_config.ideal(), rigid=True)
     reference = _uniform(reference, plant.control_period)
-    m, d, idx = plant.model, plant.data, plant.index
+    d, idx = plant.data, plant.index
     if idx.base_dof is None:
         raise PlanningError("step1 method 'prescribed' needs the trunk on its slide (simulation.base: slide)")
     plant.reset(planning.step1.keyframe)
     height_offset = plant.base_height() - float(d.qpos[idx.base_qpos])
     z0 = float(d.qpos[idx.base_qpos]) if initial_height is None else float(initial_height) - height_offset
     dt, sub = plant.dt, plant.substeps
-    plant._contact_state()
     n_point = idx.contact_site.size
-    indices = (idx.joint_qpos.astype(np.int64), idx.joint_dof.astype(np.int64), int(idx.base_qpos),
-               int(idx.base_dof), idx.motor_dof.astype(np.int64))
     resolution = plant.control_period if kink_rule else 0.0
     slide = np.array([z0, 0.0])
 
-    def run(times: np.ndarray) -> tuple[np.ndarray, ...]:
+    def joints(times: np.ndarray) -> tuple[np.ndarray, ...]:
         q, q_dot, q_ddot = (np.ascontiguousarray(a) for a in smooth_derivatives(reference, times))
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(q_ddot))):
             raise ReferenceError(f"{reference.source}: the reference's smooth form is not finite")
-        samples = (times.size + sub - 1) // sub
+        return q, q_dot, q_ddot
+
+    def run(motion: tuple[np.ndarray, ...]) -> tuple[np.ndarray, ...]:
+        samples = (motion[0].shape[0] + sub - 1) // sub
         out = (np.zeros((samples, 6)), np.zeros(samples), np.zeros((samples, n_point), np.int64),
                np.zeros((samples, n_point)))
-        prescribed.run(m._address, d._address, plant._mj, plant._law, plant._state, d.qfrc_bias, *indices,
-                       q, q_dot, q_ddot, sub, resolution, dt, slide, *out)
+        plant.run_prescribed(*motion, resolution, slide, *out)
         if not (np.all(np.isfinite(out[0])) and np.all(np.isfinite(slide))):
             raise PlanningError(f"{reference.source}: the rigid model diverged along the reference (non-finite torques)")
         return out
@@ -144,7 +141,7 @@ def step1_prescribed(reference: JointReference, plant_config: PlantConfig,
         per = int(round(reference.period / dt))
         if abs(per * dt - reference.period) > 1e-9:
             raise PlanningError(f"{reference.source}: period {reference.period} s is not a whole number of physics steps")
-        cycle = reference.time[0] + np.arange(per) * dt
+        cycle = joints(reference.time[0] + np.arange(per) * dt)          # the same in every warm-up cycle
         extra["orbit_cycles"] = None
         for k in range(1, ORBIT_MAX_CYCLES + 1):
             before = slide.copy()
@@ -154,13 +151,14 @@ def step1_prescribed(reference: JointReference, plant_config: PlantConfig,
                 break
     n = reference.time.size
     fine = reference.time[0] + np.arange((n - 1) * sub + 1) * dt
-    tau_hat, z, contact, grf = run(np.minimum(fine, reference.time[-1]))
+    tau_hat, z, contact, grf = run(joints(np.minimum(fine, reference.time[-1])))
     extra.update(contact=contact, grf=grf, height=z + height_offset)
     return JointReference(reference.time.copy(), reference.position.copy(), tau_hat,
                           f"step 1 (prescribed) of {reference.source}", extra=extra)
 
 
-def _spans(mask: np.ndarray, time: np.ndarray, values: np.ndarray, kind: str, names, worst) -> list[Violation]:
+def violation_spans(mask: np.ndarray, time: np.ndarray, values: np.ndarray, kind: str, names, worst) -> list[Violation]:
+    """One :class:`Violation` per run of True in each column of ``mask``, its worst value by ``worst``."""
     out = []
     for j in range(mask.shape[1]):
         edges = np.diff(np.concatenate([[0], mask[:, j].astype(int), [0]]))
@@ -239,8 +237,8 @@ def step2(reference: JointReference, plant_config: PlantConfig, planning: Planni
     supply = plant_config.motor.supply_voltage
 
     time = reference.time
-    violations = _spans(inverse.push, time, np.nan_to_num(inverse.tension), "push", joint_names(), np.min)
-    violations += _spans(np.abs(voltage) > supply, time, voltage, "voltage", motor_names(),
+    violations = violation_spans(inverse.push, time, np.nan_to_num(inverse.tension), "push", joint_names(), np.min)
+    violations += violation_spans(np.abs(voltage) > supply, time, voltage, "voltage", motor_names(),
                          lambda v: v[np.argmax(np.abs(v))])
     if violations and planning.on_violation == "fail":
         raise PlanningError("the plan cannot be executed as computed:\n  " + "\n  ".join(map(str, violations)))

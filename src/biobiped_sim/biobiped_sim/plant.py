@@ -137,6 +137,8 @@ class Plant:
         self._biasprm = m.actuator_biasprm               # views of MjModel's and MjData's buffers
         self._warnings = d.warning.number                 # (iterating d.warning costs ~80 us)
         self._contact_state()                             # the contact state's arrays as the kernel takes them
+        self._joint_qpos, self._joint_dof = idx.joint_qpos.astype(np.int64), idx.joint_dof.astype(np.int64)
+        self._motor_dof = idx.motor_dof.astype(np.int64)
         # The compiled functions' entry points for exactly these records' types (kernel.bind): a
         # per-period call then skips numba's argument typing.
         self._advance = kernel.bind(kernel.advance, 1, True, self._flags, m._address, d._address, self._mj,
@@ -270,6 +272,23 @@ class Plant:
             self._contact_state()
         self._advance(steps, finish, self._flags, self.model._address, self.data._address, self._mj, self._cables,
                       self._law, self._state, self._pending, self._pd, self._forces, self._drives, self._counters)
+
+    def run_prescribed(self, q: np.ndarray, q_dot: np.ndarray, q_ddot: np.ndarray, sample_period: float,
+                       slide: np.ndarray, tau_out: np.ndarray, z_out: np.ndarray, contact_out: np.ndarray,
+                       grf_out: np.ndarray) -> None:
+        """Step 1's hybrid dynamics along prescribed joints (:func:`biobiped_sim.prescribed.run`) on
+        this plant, from its contact state and ``slide`` (position, velocity; updated), writing
+        per sample into the ``*_out`` arrays. For the rigid model (``rigid=True``)."""
+        from biobiped_sim import prescribed  # noqa: PLC0415
+
+        if not self.rigid:
+            raise RuntimeError("run_prescribed integrates the rigid model; build Plant(config, rigid=True)")
+        idx = self.index
+        self._contact_state()
+        prescribed.run(self.model._address, self.data._address, self._mj, self._law, self._state, self.data.qfrc_bias,
+                       self._joint_qpos, self._joint_dof, int(idx.base_qpos), int(idx.base_dof), self._motor_dof,
+                       q, q_dot, q_ddot, self.substeps, sample_period, self.dt, slide, tau_out, z_out, contact_out,
+                       grf_out)
 
     def step(self) -> None:
         """One physics step."""
