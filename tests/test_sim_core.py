@@ -151,3 +151,62 @@ def test_watchdog_alone():
 def test_unknown_mode_is_refused():
     with pytest.raises(ValueError, match="valid: lockstep, realtime, free"):
         SimLoop("fast", MS, 0.02, 1)
+
+
+def test_realtime_runs_as_many_periods_as_the_wall_clock_moved_on_and_resynchronises_beyond_catch_up():
+    from biobiped_sim.sim_core import CATCH_UP
+
+    clock = Clock()
+    loop = SimLoop("realtime", MS, 0.02, 100, clock=clock)
+    loop.set_paused(False)                      # the schedule starts here
+    clock.t += 0.0004
+    assert loop.due() == 0                      # less than half a period in
+    clock.t += 0.0002
+    assert loop.due() == 1                      # a tick 0.4 ms early still runs its period
+    loop.advanced()
+    clock.t += 0.0031                           # 3.7 ms in: a late tick catches up 3 periods
+    assert loop.due() == 3
+    for _ in range(3):
+        loop.advanced()
+    clock.t += 0.05                             # 50 ms behind: CATCH_UP now, the rest given up
+    assert loop.due() == CATCH_UP and loop.behind == 54 - 4 - CATCH_UP
+    for _ in range(CATCH_UP):
+        loop.advanced()
+    clock.t += 0.001
+    assert loop.due() == 1                      # on the new schedule
+    assert SimLoop("free", MS, 0.02, 100, clock=clock).due() == 1
+
+
+def test_realtime_timing_measures_periods_latency_and_missed_answers_on_the_sims_clock():
+    from biobiped_sim.sim_core import Histogram, Timing
+
+    clock = Clock()
+    loop = SimLoop("realtime", MS, 0.02, 100, clock=clock)
+    loop.published()                            # state t_0
+    clock.t += 0.0003
+    loop.answered(0)                            # answered after 0.3 ms
+    loop.answered(0)                            # the same answer again: not a second latency
+    clock.t += 0.0007
+    loop.advanced()
+    loop.published()                            # state t_1, 1 ms after t_0
+    loop.published()                            # a republished copy: no period
+    clock.t += 0.0012
+    loop.advanced()
+    loop.published()                            # state t_2 1.2 ms later, t_1 not answered yet
+    loop.answered(MS)                           # the answer to t_1 comes late: 1.2 ms after its state
+    t = loop.timing
+    assert t.late == 1 and t.latency.count == 2 and t.missed == 0
+    assert t.latency.max == pytest.approx(0.0012)
+    assert t.period.count == 2 and t.period.max == pytest.approx(0.0012)
+    for _ in range(Timing.WINDOW + 1):          # t_2 .. never answered: missed once out of the window
+        clock.t += 0.001
+        loop.advanced()
+        loop.published()
+    assert t.missed == 2                        # t_2 and t_3 fell out unanswered
+    values = dict(loop.loop_status().values)
+    assert values["missed_periods"] == "2" and values["period_max_ms"] == "1.200"
+    h = Histogram(step=1e-3, top=0.01)
+    for v in [0.0005] * 98 + [0.0035, 0.5]:
+        h.add(v)
+    assert h.quantile(0.5) == pytest.approx(0.001) and h.quantile(0.99) == pytest.approx(0.004)
+    assert h.quantile(1.0) == 0.5 and h.max == 0.5           # beyond the top bin: the exact max

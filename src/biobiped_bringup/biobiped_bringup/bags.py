@@ -19,111 +19,23 @@ from collections.abc import Callable, Iterable, Sequence
 
 import numpy as np
 
-#: The stack's topics (docs/architecture.md, "Topics") and their types: what ``biobiped record`` records by default.
-TOPICS = {
-    "/clock": "rosgraph_msgs/msg/Clock",
-    "/joint_states": "sensor_msgs/msg/JointState",
-    "/biobiped/motor_states": "biobiped_msgs/msg/MotorStates",
-    "/biobiped/motor_commands": "biobiped_msgs/msg/MotorCommands",
-    "/biobiped/tendon_states": "biobiped_msgs/msg/TendonStates",
-    "/biobiped/contacts": "biobiped_msgs/msg/FootContacts",
-    "/biobiped/trajectory": "biobiped_msgs/msg/MotorTrajectory",
-    "/biobiped/base_odometry": "nav_msgs/msg/Odometry",
-    "/biobiped/ground_truth/joint_states": "sensor_msgs/msg/JointState",
-    "/biobiped/ground_truth/motor_states": "biobiped_msgs/msg/MotorStates",
-    "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
-}
-TRANSIENT_LOCAL = {"/biobiped/trajectory"}
-#: The writer closes its open MCAP chunk (and hands it to the operating system) when it holds this
-#: much wall time or this many bytes, so a killed recorder loses at most that (:func:`repair`): the
-#: issue's bound is 100 ms; at the study's ~4 MB/s 256 KiB is ~60 ms of data. rosbags' own policy
-#: closes a chunk at 1 MiB (~0.25 s at that rate).
-CHUNK_SECONDS = 0.05
-CHUNK_BYTES = 256 * 1024
-
-
-class BagError(ValueError):
-    """A bag is missing, corrupt, truncated or lacks what was asked of it."""
-
-
-def typestore():
-    """rosbags' Jazzy type store with biobiped_msgs registered from the installed .msg files."""
-    from ament_index_python.packages import get_package_share_directory  # noqa: PLC0415
-    from rosbags.typesys import Stores, get_types_from_msg, get_typestore  # noqa: PLC0415
-
-    store = get_typestore(Stores.ROS2_JAZZY)
-    share = pathlib.Path(get_package_share_directory("biobiped_msgs")) / "msg"
-    types = {}
-    for path in sorted(share.glob("*.msg")):
-        types.update(get_types_from_msg(path.read_text(), f"biobiped_msgs/msg/{path.stem}"))
-    store.register(types)
-    return store
+from biobiped_ros.bag_writer import (  # noqa: F401 -- the writing side, re-exported for the bringup's modules
+    CHUNK_BYTES,
+    CHUNK_SECONDS,
+    TOPICS,
+    TRANSIENT_LOCAL,
+    BagError,
+    BagWriter,
+    leading_stamp,
+    rosbags_qos,
+    typestore,
+)
 
 
 def message_class(type_name: str):
     """The rclpy message class of ``pkg/msg/Name``."""
     package, _, name = type_name.split("/")
     return getattr(importlib.import_module(f"{package}.msg"), name)
-
-
-def rosbags_qos(qos) -> object:
-    """An rclpy QoSProfile as rosbags' metadata Qos."""
-    from rosbags.rosbag2.metadata import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime  # noqa: PLC0415
-
-    def t(duration) -> QosTime:
-        ns = duration.nanoseconds
-        return QosTime(ns // 1_000_000_000, ns % 1_000_000_000)
-
-    return Qos(QosHistory(int(qos.history)), int(qos.depth), QosReliability(int(qos.reliability)),
-               QosDurability(int(qos.durability)), t(qos.deadline), t(qos.lifespan),
-               QosLiveliness(int(qos.liveliness)), t(qos.liveliness_lease_duration),
-               bool(qos.avoid_ros_namespace_conventions))
-
-
-class BagWriter:
-    """Writes serialized messages of known topics into a new rosbag2-MCAP bag."""
-
-    def __init__(self, path: str | pathlib.Path, topics: dict[str, str], qos: dict[str, object] | None = None):
-        from rosbags.rosbag2 import StoragePlugin, Writer  # noqa: PLC0415
-
-        self.path = pathlib.Path(path)
-        if self.path.exists():
-            raise BagError(f"{self.path}: exists already; a bag is never overwritten")
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self.store = typestore()
-        self.writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
-        self.writer.open()
-        self.connections = {}
-        self.counts = {}
-        for topic, type_name in topics.items():
-            given = qos.get(topic) if qos else None
-            offered = [] if given is None else list(given) if isinstance(given, list) else [given]   # Qos is a tuple
-            self.connections[topic] = self.writer.add_connection(topic, type_name, typestore=self.store,
-                                                                 offered_qos_profiles=offered)
-            self.counts[topic] = 0
-        self.closed = False
-        self._chunk_opened: float | None = None
-
-    def write(self, topic: str, timestamp_ns: int, data: bytes) -> None:
-        self.writer.write(self.connections[topic], int(timestamp_ns), bytes(data))
-        self.counts[topic] += 1
-        # The chunk policy (CHUNK_SECONDS, CHUNK_BYTES) on rosbags' MCAP storage (rosbags 0.11.9:
-        # its McapWriter keeps the open chunk in .chunk and writes it with close_chunk()).
-        storage = self.writer.storage
-        chunk = getattr(storage, "chunk", None)
-        if chunk is not None and chunk.bio.tell():
-            now = time.monotonic()
-            if self._chunk_opened is None:
-                self._chunk_opened = now
-            if chunk.bio.tell() >= CHUNK_BYTES or now - self._chunk_opened >= CHUNK_SECONDS:
-                storage.close_chunk()
-                storage.bio.flush()
-                self._chunk_opened = None
-
-    def close(self) -> None:
-        if not self.closed:
-            self.writer.close()
-            self.closed = True
 
 
 @dataclasses.dataclass(frozen=True)

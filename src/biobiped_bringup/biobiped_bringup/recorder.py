@@ -10,7 +10,6 @@ count 0. It counts messages per topic and the gaps in their stamps.
 from __future__ import annotations
 
 import pathlib
-import struct
 import time
 
 import rclpy
@@ -18,7 +17,8 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from std_srvs.srv import Trigger
 
-from biobiped_bringup.bags import TOPICS, TRANSIENT_LOCAL, BagWriter, GapCounter, message_class, rosbags_qos
+from biobiped_bringup.bags import (TOPICS, TRANSIENT_LOCAL, BagWriter, GapCounter, leading_stamp, message_class,
+                                   rosbags_qos)
 from biobiped_ros import qos
 
 
@@ -26,15 +26,6 @@ def qos_for(topic: str) -> QoSProfile:
     """The subscription/publication QoS a recorder or player uses on a stack topic
     (docs/architecture.md, "Topics"): reliable and deep; transient local for the plan."""
     return qos.TRAJECTORY if topic in TRANSIENT_LOCAL else qos.RECORDING
-
-
-def leading_stamp(data: bytes) -> int | None:
-    """The builtin_interfaces/Time a message starts with (after the 4-byte CDR header), in ns."""
-    if len(data) < 12:
-        return None
-    little = data[1] == 1
-    sec, nsec = struct.unpack("<iI" if little else ">iI", data[4:12])
-    return sec * 1_000_000_000 + nsec
 
 
 class Recorder(Node):
@@ -64,9 +55,7 @@ class Recorder(Node):
         offered = [rosbags_qos(p.qos_profile) for p in publishers[:1]]
         if not offered:
             offered = [rosbags_qos(qos_for(topic))]
-        self.writer.connections[topic] = self.writer.writer.add_connection(
-            topic, self.topics[topic], typestore=self.writer.store, offered_qos_profiles=offered)
-        self.writer.counts[topic] = 0
+        self.writer.add(topic, self.topics[topic], offered)
 
     def on_message(self, topic: str, data: bytes) -> None:
         if self.writer.closed:

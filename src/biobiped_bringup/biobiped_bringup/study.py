@@ -224,8 +224,8 @@ def params_file(path: pathlib.Path, model: PlantConfig, sections: dict) -> pathl
 def run_over_ros(configs: Configs, planning_cfg, controller_cfg, periods: int, bag: pathlib.Path,
                  label: str, work: pathlib.Path, source: str, source_path: str = "", plan_out: str = "") -> None:
     import rclpy  # noqa: PLC0415
-    from nav_msgs.msg import Odometry  # noqa: PLC0415
-    from std_srvs.srv import SetBool, Trigger  # noqa: PLC0415
+    from diagnostic_msgs.msg import DiagnosticArray  # noqa: PLC0415
+    from std_srvs.srv import SetBool  # noqa: PLC0415
 
     from biobiped_ros.executables import resolve_executable  # noqa: PLC0415
     from biobiped_ros.ros_params import spin_until  # noqa: PLC0415
@@ -235,9 +235,13 @@ def run_over_ros(configs: Configs, planning_cfg, controller_cfg, periods: int, b
     logs = work / f"logs-{label}"
     logs.mkdir(parents=True, exist_ok=True)
     flat_controller = params.unflatten(params.flatten(controller_cfg))
-    # The model in /** (planner, controller); the robot in the sim's own robot.* section.
+    # The model in /** (planner, controller); the robot in the sim's own robot.* section. The sim
+    # records the bag itself (sim.record, its in-process tap): what it publishes, the commands it
+    # receives, /diagnostics and the plan — a recorder process taking eight 1 kHz streams through
+    # DDS took more CPU than the sim and the controller together (bench/realtime.py).
     file = params_file(work / f"params-{label}.yaml", configs.model, {
-        "sim_node": {"sim": {"mode": "lockstep", "initial_keyframe": "q_flex", "start_paused": True},
+        "sim_node": {"sim": {"mode": "lockstep", "initial_keyframe": "q_flex", "start_paused": True,
+                             "record": str(bag)},
                      "robot": params.unflatten(params.flatten(configs.robot))},
         "planning_node": {"reference": {"source": source, "path": source_path, "output": plan_out},
                           "planning": params.unflatten(params.flatten(planning_cfg))},
@@ -250,21 +254,23 @@ def run_over_ros(configs: Configs, planning_cfg, controller_cfg, periods: int, b
     rclpy.init(args=["--ros-args", "-p", "use_sim_time:=false"])
     monitor = rclpy.create_node("biobiped_hop_monitor")
     latest = {"ns": -1}
-    # Odometry goes out last of a period's states: when it is here for the last period, so is the rest.
-    monitor.create_subscription(Odometry, "/biobiped/base_odometry", lambda m: latest.__setitem__(
-        "ns", max(latest["ns"], m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec)), 100)
+
+    def on_diagnostics(msg: DiagnosticArray) -> None:     # the sim's, every 0.1 s of sim time
+        for status in msg.status:
+            if status.name == "biobiped_sim: drives":
+                values = {kv.key: kv.value for kv in status.values}
+                latest["ns"] = max(latest["ns"], int(round(float(values.get("sim_time", "-1")) * 1e9)))
+
+    monitor.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, 50)
     try:
-        # Everything that listens comes up first; the sim starts paused and runs once the recorder
-        # hears the sim and the controller, so that the bag has every message from t = 0.
-        procs.start("recorder", [str(resolve_executable("biobiped_bringup", "recorder")), "--out", str(bag)])
         procs.start("planning_node", [str(resolve_executable("biobiped_planning", "planning_node")), *ros_args])
         procs.start("controller_node", [str(resolve_executable("biobiped_control", "controller_node")), *ros_args])
         procs.start("sim_node", [str(resolve_executable("biobiped_sim", "sim_node")), *ros_args])
 
         def linked() -> bool:
-            return (monitor.count_subscribers("/joint_states") >= 2 and monitor.count_publishers("/joint_states") >= 1
+            return (monitor.count_subscribers("/joint_states") >= 1 and monitor.count_publishers("/joint_states") >= 1
                     and monitor.count_publishers("/biobiped/motor_commands") >= 1
-                    and monitor.count_subscribers("/biobiped/motor_commands") >= 2
+                    and monitor.count_subscribers("/biobiped/motor_commands") >= 1
                     and monitor.count_publishers("/biobiped/trajectory") >= 1)
 
         deadline = time.monotonic() + 90
@@ -273,21 +279,9 @@ def run_over_ros(configs: Configs, planning_cfg, controller_cfg, periods: int, b
             procs.check()
             if time.monotonic() > deadline:
                 raise StudyError(f"{label}: the nodes did not find each other within 90 s; logs in {logs}")
-        # The graph lists endpoints before their readers and writers have matched: run only once the
-        # recorder has received the paused sim's waiting state (republished) on every topic.
-        heard = monitor.create_client(Trigger, "/biobiped_recorder/heard")
-        while True:
-            while not heard.wait_for_service(timeout_sec=0.1):
-                procs.check()
-            answer = heard.call_async(Trigger.Request())
-            rclpy.spin_until_future_complete(monitor, answer, timeout_sec=10)
-            if answer.result() is not None and answer.result().success:
-                break
-            procs.check()
-            if time.monotonic() > deadline:
-                why = answer.result().message if answer.result() is not None else "no answer"
-                raise StudyError(f"{label}: the recorder did not hear every topic within 90 s ({why}); logs in {logs}")
-            time.sleep(0.05)
+        # The sim waits at t = 0 (lockstep) for a command stamped 0, and republishes its state until
+        # one comes: a controller whose subscriptions match later still starts the loop, and the
+        # sim's bag holds exactly what it published and received.
         resume = monitor.create_client(SetBool, "/sim_node/set_paused")
         while not resume.wait_for_service(timeout_sec=0.1):
             procs.check()
@@ -313,9 +307,15 @@ def run_over_ros(configs: Configs, planning_cfg, controller_cfg, periods: int, b
             return False
 
         spin_until(monitor, finished)     # one executor: rclpy.spin_once per message costs more than one
-        procs.stop("controller_node", signal.SIGTERM)      # its last safe command (acknowledged)
-        procs.stop("sim_node", signal.SIGINT)              # exits once the recorder acknowledged all
-        procs.stop("recorder", signal.SIGINT)              # takes what it still holds, finishes the bag
+        wall = time.monotonic() - start
+        say(f"{label}: loop {target_ns * 1e-9:.2f} s of sim time in {wall:.2f} s of wall time: "
+            f"{target_ns * 1e-9 / wall:.2f}x real time")
+        # The sim first: it writes what its tap holds and finishes the bag while the controller still
+        # acknowledges its last states (stopped the other way round, the sim's publishers wait out
+        # their timeout on a departed reader's acknowledgements); then the controller, whose last
+        # safe command a stopped lockstep sim does not need.
+        procs.stop("sim_node", signal.SIGINT)
+        procs.stop("controller_node", signal.SIGTERM)
     finally:
         procs.stop_all()
         monitor.destroy_node()

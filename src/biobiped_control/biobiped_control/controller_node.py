@@ -44,7 +44,7 @@ from biobiped_model.trajectory import MotorTrajectory
 from biobiped_msgs.msg import MotorCommands, MotorStates
 from biobiped_msgs.msg import MotorTrajectory as MotorTrajectoryMsg
 from biobiped_ros import qos
-from biobiped_ros.messages import msg_from_command, stamp, stamp_ns
+from biobiped_ros.messages import CommandEncoder, MessageError, StateDecoder, stamp
 from biobiped_ros.ros_params import declare_config, spin_until, stop_on_signals
 from biobiped_ros.trajectory_msgs import from_msg
 
@@ -70,6 +70,11 @@ class ControllerNode(LifecycleNode):
         self._subs, self._timers = [], []
         self.command_pub = None
         self.diagnostics_pub = None
+        # The state and command messages as raw CDR, decoded and encoded without message objects
+        # (biobiped_ros.messages): rclpy's conversions cost more than the law (bench/realtime.py).
+        self.decoders = {"/joint_states": StateDecoder("JointState"), "/biobiped/motor_states": StateDecoder("MotorStates")}
+        self.encoder = CommandEncoder()
+        self._orders: dict[tuple[str, ...], tuple[str | None, list[int] | None]] = {}
         self.reset_state()
 
     def reset_state(self) -> None:
@@ -94,8 +99,8 @@ class ControllerNode(LifecycleNode):
         self.command_pub = self.create_lifecycle_publisher(MotorCommands, "/biobiped/motor_commands", qos.COMMAND_OUT)
         self.diagnostics_pub = self.create_lifecycle_publisher(DiagnosticArray, "/diagnostics", qos.DIAGNOSTICS)
         self._subs = [
-            self.create_subscription(JointState, "/joint_states", self.on_joints, qos.STATE_IN),
-            self.create_subscription(MotorStates, "/biobiped/motor_states", self.on_motors, qos.STATE_IN),
+            self.create_subscription(JointState, "/joint_states", self.on_joints, qos.STATE_IN, raw=True),
+            self.create_subscription(MotorStates, "/biobiped/motor_states", self.on_motors, qos.STATE_IN, raw=True),
             self.create_subscription(MotorTrajectoryMsg, "/biobiped/trajectory", self.on_trajectory, qos.TRAJECTORY),
         ]
         self.get_logger().info(f"configured: {self.cfg.mode}, {self.cfg.output} output, {self.cfg.rate:g} Hz, "
@@ -156,7 +161,7 @@ class ControllerNode(LifecycleNode):
         self._timers = []
         if self.command_pub is not None and was_active:
             joints = self.pairing.joints
-            self.command_pub.publish(msg_from_command(safe_command(self.names), joints.ns if joints else 0))
+            self.command_pub.publish(self.encoder.encode(safe_command(self.names), joints.ns if joints else 0))
             # Before a process exits, make sure the drives got it (reliable QoS: wait for the acks).
             acked = self.command_pub.wait_for_all_acked(Duration(seconds=1.0))
             self.get_logger().info(f"{why}: safe command sent (all drives at 0 V)"
@@ -180,27 +185,31 @@ class ControllerNode(LifecycleNode):
         self.trajectory = trajectory
         self.get_logger().info(f"trajectory received: {trajectory.kind}, {trajectory.duration:.3f} s")
 
-    @staticmethod
-    def _sample(msg, names) -> StateSample:
-        index = {n: i for i, n in enumerate(msg.name)}
+    def _sample(self, data: bytes, topic: str, names) -> StateSample:
+        """The state in ``names`` order from a serialized message (MessageError: not decodable;
+        ValueError: a name missing)."""
+        ns, got, position, velocity = self.decoders[topic].decode(data)
+        if got not in self._orders:                  # the message's name order -> ours (None: the same)
+            index = {n: i for i, n in enumerate(got)}
+            missing = next((n for n in names if n not in index), None)
+            self._orders[got] = (missing, None if missing or got == tuple(names) else [index[n] for n in names])
+        missing, order = self._orders[got]
+        if missing is not None:
+            raise ValueError(f"message lacks {missing!r}")
+        if order is None:
+            return StateSample(ns, position, velocity)
+        return StateSample(ns, position[order], velocity[order])
+
+    def on_joints(self, data: bytes) -> None:
+        self._on_state(data, "/joint_states", self.joints, self.pairing.offer_joints)
+
+    def on_motors(self, data: bytes) -> None:
+        self._on_state(data, "/biobiped/motor_states", self.names, self.pairing.offer_motors)
+
+    def _on_state(self, data: bytes, topic: str, names, offer) -> None:
         try:
-            order = [index[n] for n in names]
-        except KeyError as err:
-            raise ValueError(f"message lacks {err.args[0]!r}") from None
-        position, velocity = (np.asarray(getattr(msg, f), float)[order] if len(getattr(msg, f)) == len(msg.name)
-                              else np.full(len(names), np.nan) for f in ("position", "velocity"))
-        return StateSample(stamp_ns(msg.header.stamp), position, velocity)
-
-    def on_joints(self, msg: JointState) -> None:
-        self._on_state(msg, "/joint_states", self.joints, self.pairing.offer_joints)
-
-    def on_motors(self, msg: MotorStates) -> None:
-        self._on_state(msg, "/biobiped/motor_states", self.names, self.pairing.offer_motors)
-
-    def _on_state(self, msg, topic: str, names, offer) -> None:
-        try:
-            sample = self._sample(msg, names)
-        except ValueError as err:
+            sample = self._sample(data, topic, names)
+        except (MessageError, ValueError) as err:
             self.get_logger().error(f"{topic}: {err}", throttle_duration_sec=1.0)
             return
         offer(sample)
@@ -256,7 +265,7 @@ class ControllerNode(LifecycleNode):
         if step is not None:
             self.stats.command_period_ms.add(step * 1e-6)
         self.stats.commands += 1
-        self.command_pub.publish(msg_from_command(command, ns))
+        self.command_pub.publish(self.encoder.encode(command, ns))
 
     # ----------------------------------------------------------------- diagnostics
     def publish_diagnostics(self) -> None:

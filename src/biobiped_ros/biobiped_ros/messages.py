@@ -417,3 +417,89 @@ def msg_from_command(command: MotorCommand, ns: int) -> MotorCommands:
     for field in MotorCommand.ARRAYS[1:]:
         setattr(msg, field, f64(getattr(command, field)))
     return msg
+
+
+class StateDecoder:
+    """Stamp [ns], names, positions and velocities of serialized JointState or MotorStates (the
+    fields a controller steps on), without building the message object; as :class:`CommandDecoder`,
+    the layout of the last full decode is remembered and, while a message has the same layout bytes,
+    only its stamp and the two arrays are read.
+
+    A position or velocity array whose length is not the names' comes back as NaNs (the controller
+    then sends its safe command: a non-finite state).
+
+    Args:
+        kind: ``"JointState"`` (position, velocity, effort) or ``"MotorStates"`` (six arrays)."""
+
+    ARRAYS = {"JointState": 3, "MotorStates": 6}
+
+    def __init__(self, kind: str):
+        if kind not in self.ARRAYS:
+            raise ValueError(f"StateDecoder: {kind!r}; valid: {', '.join(self.ARRAYS)}")
+        self.kind = kind
+        self._size = -1
+        self._where = self._expect = None
+        self._names: tuple[str, ...] = ()
+        self._floats: list[tuple[int, int]] = []
+
+    def decode(self, data: bytes) -> tuple[int, tuple[str, ...], np.ndarray, np.ndarray]:
+        """Raises:
+            MessageError: the bytes are not a message of this kind."""
+        if len(data) == self._size and data[:2] == b"\x00\x01":
+            raw = np.frombuffer(data, dtype=np.uint8)
+            if raw.take(self._where).tobytes() == self._expect:
+                return (CommandDecoder._stamp(data), self._names,
+                        *(self._read(data, at, n) for at, n in self._floats))
+        r = _CdrReader(data, self.kind)
+        r.u32()
+        r.u32()                                              # header.stamp: sec, nanosec
+        r.string()                                           # header.frame_id
+        names = tuple(r.string() for _ in range(r.count(5)))
+        for _ in range(self.ARRAYS[self.kind]):
+            r.f64s()
+        if r.at != len(data) and len(data) - r.at >= 4:      # CDR pads to 4 at most; more is another type
+            raise MessageError(f"{self.kind}: {len(data) - r.at} bytes after the last field")
+        floats = [(at, n) if n == len(names) else (-1, len(names)) for at, n in r.floats[:2]]
+        layout = r.layout[2:]
+        self._where = np.concatenate([np.arange(a, b) for a, b in layout]) if layout else np.zeros(0, int)
+        self._expect = np.frombuffer(data, dtype=np.uint8).take(self._where).tobytes()
+        # the array counts are in the layout too: a message with other lengths takes the full decode
+        self._size, self._names, self._floats = len(data), names, floats
+        return (CommandDecoder._stamp(data), names, *(self._read(data, at, n) for at, n in floats))
+
+    @staticmethod
+    def _read(data: bytes, at: int, n: int) -> np.ndarray:
+        if at < 0:
+            return np.full(n, np.nan)
+        return np.frombuffer(data, "<f8", count=n, offset=at).astype(float)
+
+
+class CommandEncoder:
+    """Serialized MotorCommands of a plant command, stamped ``ns``: what :func:`msg_from_command`
+    and rclpy's serializer give, from a :class:`CdrTemplate` per set of names and modes (a
+    controller sends the same ones every period), with the stamp and six arrays written in place."""
+
+    def __init__(self):
+        self._key = None
+        self._template: CdrTemplate | None = None
+
+    def encode(self, command: MotorCommand, ns: int) -> bytes:
+        mode = np.asarray(command.mode, dtype=np.uint8)
+        lengths = tuple(len(getattr(command, f)) for f in MotorCommand.ARRAYS[1:])
+        key = (tuple(command.name), mode.tobytes(), lengths)
+        if key != self._key:
+            msg = msg_from_command(command, 0)
+            fields = {**STAMP_FIELDS, **{f: (k, "<f8", _set(f)) for f, k in zip(MotorCommand.ARRAYS[1:], lengths,
+                                                                                strict=True) if k}}
+            self._template = CdrTemplate(msg, fields)
+            self._key = key
+            self._buffer = bytearray(self._template.template)
+            self._f8 = [(f, at, k) for f, (at, k, dt) in self._template.fields.items() if dt == np.dtype("<f8")]
+            self._sec = self._template.fields["sec"][0]
+            self._nanosec = self._template.fields["nanosec"][0]
+        buffer = self._buffer
+        buffer[self._sec:self._sec + 4] = (ns // 1_000_000_000).to_bytes(4, "little", signed=True)
+        buffer[self._nanosec:self._nanosec + 4] = (ns % 1_000_000_000).to_bytes(4, "little")
+        for field, at, k in self._f8:
+            buffer[at:at + 8 * k] = np.ascontiguousarray(getattr(command, field), dtype="<f8").tobytes()
+        return bytes(buffer)

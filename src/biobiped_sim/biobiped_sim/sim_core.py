@@ -14,6 +14,7 @@ command and tick; tests/test_sim_core.py drives it with plain numbers and a fake
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import time
 from collections.abc import Callable, Sequence
@@ -22,6 +23,9 @@ OK, WARN, ERROR = 0, 1, 2          # diagnostic_msgs/DiagnosticStatus levels (as
 APPLY, STALE, HOLD = "apply", "stale", "hold"
 REALTIME_BEHIND = 0.9     # realtime: a real-time factor below this over a diagnostics period is WARN
 MODES = ("lockstep", "realtime", "free")
+#: realtime: at most this many periods are run at once to catch up with the wall clock (a drive's
+#: loop runs on whatever its controller does; a sim later than this is behind, and resynchronises)
+CATCH_UP = 10
 
 
 @dataclasses.dataclass(frozen=True)
@@ -92,6 +96,87 @@ class RateMeter:
         self._mark = (now, period_index)
 
 
+class Histogram:
+    """Counts of a stream of durations [s] in fixed bins (``step`` wide up to ``top``, one bin
+    beyond): quantiles over a whole run in constant memory, and the exact maximum."""
+
+    def __init__(self, step: float = 1e-5, top: float = 0.05) -> None:
+        self.step = step
+        self.counts = [0] * (int(round(top / step)) + 1)
+        self.count = 0
+        self.max = 0.0
+
+    def add(self, seconds: float) -> None:
+        self.counts[min(len(self.counts) - 1, max(0, int(seconds / self.step)))] += 1
+        self.count += 1
+        self.max = max(self.max, seconds)
+
+    def quantile(self, q: float) -> float | None:
+        """The upper edge of the bin holding quantile ``q`` (None when empty; beyond ``top``: the max)."""
+        if not self.count:
+            return None
+        rank, seen = q * self.count, 0
+        for k, n in enumerate(self.counts):
+            seen += n
+            if seen >= rank and n:
+                return self.max if k == len(self.counts) - 1 else min((k + 1) * self.step, self.max)
+        return self.max
+
+    def summary_ms(self, name: str) -> tuple[tuple[str, str], ...]:
+        """p50, p99 and max in ms, as diagnostics values named ``name_p50_ms`` etc."""
+        cells = (("p50", self.quantile(0.5)), ("p99", self.quantile(0.99)), ("max", self.max if self.count else None))
+        return tuple((f"{name}_{k}_ms", "" if v is None else f"{v * 1e3:.3f}") for k, v in cells)
+
+
+class Timing:
+    """Wall-clock periods and command latency as the sim sees them on its own clock (in lockstep the
+    period is the loop's, and the latency the controller's answer time through DDS).
+
+    - *period*: wall time between two successive published states (republished copies not counted);
+    - *command latency*: from publishing the state stamped t_k to applying the first command
+      stamped t_k, whenever it comes;
+    - *late*: such first answers that came after the next state was out (the drive held the
+      previous command for a while);
+    - *missed*: states never answered — a command stamped t_k did not come within :data:`WINDOW`
+      periods (the controller skipped the period)."""
+
+    WINDOW = 32
+
+    def __init__(self, clock: Callable[[], float]) -> None:
+        self.clock = clock
+        self.period = Histogram()
+        self.latency = Histogram()
+        self.missed = 0
+        self.late = 0
+        self._recent: collections.OrderedDict[int, float] = collections.OrderedDict()   # unanswered: stamp -> wall
+        self._latest: int | None = None
+        self._latest_t = 0.0
+
+    def restart(self) -> None:
+        self._recent.clear()
+        self._latest = None
+
+    def published(self, stamp_ns: int) -> None:
+        if stamp_ns == self._latest:
+            return                           # a republished copy
+        now = self.clock()
+        if self._latest is not None:
+            self.period.add(now - self._latest_t)
+        self._latest, self._latest_t = stamp_ns, now
+        self._recent[stamp_ns] = now
+        while len(self._recent) > self.WINDOW:
+            self._recent.popitem(last=False)
+            self.missed += 1
+
+    def answered(self, stamp_ns: int) -> None:
+        sent = self._recent.pop(stamp_ns, None)
+        if sent is None:
+            return                           # answered already, or too old, or never published
+        self.latency.add(self.clock() - sent)
+        if stamp_ns != self._latest:
+            self.late += 1
+
+
 class SimLoop:
     """The sim's loop state: the period it is at, pause, the gate, the watchdog, the rate, the
     counters of rejected and stale commands, divergence."""
@@ -107,6 +192,9 @@ class SimLoop:
         self.clock = clock
         self.watchdog = Watchdog(watchdog_timeout, clock)
         self.rate = RateMeter(period_ns, clock)
+        self.timing = Timing(clock)
+        self._schedule = (clock(), 0)    # realtime: (wall time, period index) the pacing counts from
+        self.behind = 0                  # realtime: periods given up to resynchronise with the wall clock
         self.period_index = 0
         self.rejected = 0
         self.last_rejection = ""
@@ -123,6 +211,8 @@ class SimLoop:
         self.period_index = 0
         self.diverged = ""
         self.rate.restart(0)
+        self.timing.restart()
+        self._schedule = (self.clock(), 0)
 
     # ------------------------------------------------------------------ commands
     def gate(self, stamp_ns: int) -> str:
@@ -143,6 +233,14 @@ class SimLoop:
             return False
         return self.watchdog.feed()
 
+    def answered(self, stamp_ns: int) -> None:
+        """A valid command stamped ``stamp_ns`` was applied: its latency is measured."""
+        self.timing.answered(stamp_ns)
+
+    def published(self) -> None:
+        """The state of this period went out: its wall time is kept."""
+        self.timing.published(self.now_ns)
+
     def reject(self, why: str) -> None:
         self.rejected += 1
         self.last_rejection = why
@@ -154,6 +252,22 @@ class SimLoop:
             return False, ""
         tripped = self.watchdog.check(self.now_ns) if self.mode == "realtime" else ""
         return True, tripped
+
+    def due(self) -> int:
+        """How many periods to run now: 1 in free mode; in realtime as many as the wall clock has
+        moved on since the schedule's start, to the nearest period (a timer tick early or late by
+        less than half a period runs one), at most :data:`CATCH_UP` — further behind, the schedule
+        restarts from here and the periods given up are counted (``behind``)."""
+        if self.mode != "realtime":
+            return 1
+        wall, index = self._schedule
+        target = index + int(((self.clock() - wall) * 1e9 + self.period_ns / 2) // self.period_ns)
+        n = target - self.period_index
+        if n > CATCH_UP:
+            self.behind += n - CATCH_UP
+            self._schedule = (self.clock(), self.period_index + CATCH_UP)
+            return CATCH_UP
+        return max(n, 0)
 
     def advanced(self) -> bool:
         """The plant advanced one period; True when diagnostics are due (the rate is measured then)."""
@@ -170,6 +284,8 @@ class SimLoop:
         if not paused:
             self.rate.restart(self.period_index)
             self.watchdog.resumed()
+            self.timing.restart()
+            self._schedule = (self.clock(), self.period_index)
 
     # ------------------------------------------------------------------ diagnostics
     def statuses(self, slack: Sequence[str], hardware_id: str = "biobiped1_sim") -> list[Status]:
@@ -210,4 +326,9 @@ class SimLoop:
             message = f"{factor:.2f}x real time"
         values = (("periods_per_second", "" if factor is None else f"{self.rate.rate:.1f}"),
                   ("real_time_factor", "" if factor is None else f"{factor:.3f}"))
+        t = self.timing
+        values += (*t.period.summary_ms("period"), *t.latency.summary_ms("command_latency"))
+        if self.mode == "realtime":
+            values += (("missed_periods", str(t.missed)), ("late_commands", str(t.late)),
+                       ("periods_behind", str(self.behind)))
         return Status("biobiped_sim: loop", level, message, values)

@@ -44,6 +44,7 @@ import time
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.qos import QoSProfile
 from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 from std_srvs.srv import SetBool
@@ -51,8 +52,10 @@ from std_srvs.srv import SetBool
 from biobiped_model.config import PlantConfig
 from biobiped_model.params import param
 from biobiped_msgs.msg import MotorCommands
+from biobiped_msgs.msg import MotorTrajectory as MotorTrajectoryMsg
 from biobiped_msgs.srv import ResetToKeyframe
 from biobiped_ros import qos
+from biobiped_ros.bag_writer import TOPICS, BagError, Tap, leading_stamp, rosbags_qos
 from biobiped_ros.messages import STATE_TOPICS, CommandDecoder, MessageError, StateMessages, stamp
 from biobiped_ros.ros_params import declare_config, on_change, run_node
 from biobiped_sim.plant import CommandError, MotorCommand, Plant, PlantDiverged
@@ -75,6 +78,9 @@ class SimSettings:
     lockstep_republish: float = param(0.2, unit="s", low=0.01, high=60.0,
                                       doc="lockstep: republish the waiting state after this wall time")
     start_paused: bool = param(False)
+    record: str = param("", doc="a new bag's path: the sim records into it what it publishes, the commands it "
+                                "receives, /diagnostics and /biobiped/trajectory (an in-process tap, as "
+                                "rosbag2's composable recorder); empty: nothing recorded")
 
 
 class SimNode(Node):
@@ -120,6 +126,7 @@ class SimNode(Node):
         self.create_service(ResetToKeyframe, "~/reset", self.on_reset)
         self.create_service(SetBool, "~/set_paused", self.on_set_paused)
         self.pending = None           # lockstep: a command for t_k received while paused (bytes)
+        self.tap = self._open_tap(self.settings.record) if self.settings.record else None
         self._reset(self.settings.initial_keyframe)
 
         mode = self.settings.mode
@@ -132,6 +139,37 @@ class SimNode(Node):
         self.get_logger().info(
             f"sim_node: {mode}, control period {period_ns / 1e6:g} ms = {self.plant.substeps} physics "
             f"steps, keyframe {self.settings.initial_keyframe}, contact {self.plant_config.contact.model}")
+
+    def _open_tap(self, path: str) -> Tap:
+        """The in-process recording: its own streams with their publishers' QoS; commands,
+        diagnostics and the plan as their publishers offer them (docs/architecture.md, "Topics")."""
+        offered: dict[str, QoSProfile] = {STATE_TOPICS[name][0]: pub.qos_profile for name, pub in self.state_publishers}
+        offered.update({"/biobiped/motor_commands": qos.COMMAND_OUT, "/diagnostics": qos.DIAGNOSTICS,
+                        "/biobiped/trajectory": qos.TRAJECTORY})
+        try:
+            tap = Tap(path, TOPICS, {t: rosbags_qos(q) for t, q in offered.items()})
+        except (BagError, OSError) as err:
+            raise ValueError(f"sim.record: {err}") from None
+        self._tap_topics = {name: topic for name, (topic, _) in STATE_TOPICS.items()}
+        for topic, kind, profile in (("/diagnostics", DiagnosticArray, qos.DIAGNOSTICS),
+                                     ("/biobiped/trajectory", MotorTrajectoryMsg, qos.TRAJECTORY)):
+            self.create_subscription(kind, topic, lambda data, t=topic: self._tap_in(t, data), profile, raw=True)
+        self.get_logger().info(f"recording into {tap.path} (in-process tap)")
+        return tap
+
+    def _tap_in(self, topic: str, data: bytes) -> None:
+        stamp_ns = leading_stamp(data)
+        self.tap.put(topic, stamp_ns if stamp_ns is not None else self.now_ns, data)
+
+    def destroy_node(self) -> None:
+        if self.tap is not None:
+            tap, self.tap = self.tap, None
+            try:
+                counts = tap.close()
+                self.get_logger().info(f"bag {tap.path}: " + ", ".join(f"{t} {n}" for t, n in counts.items()))
+            except Exception as err:  # noqa: BLE001 -- reported; the repair recovers the bag
+                self.get_logger().error(f"bag {tap.path}: the writer failed: {err!r} (biobiped bag-repair recovers it)")
+        super().destroy_node()
 
     def _set_watchdog_timeout(self, seconds: float) -> None:
         self.settings = dataclasses.replace(self.settings, watchdog_timeout=seconds)
@@ -166,6 +204,11 @@ class SimNode(Node):
         m = self.messages.serialize(self.now_ns, self._measured, self._truth)
         for name, publisher in self.state_publishers:
             publisher.publish(m[name])
+        self.loop.published()
+        if self.tap is not None:
+            ns, put, topics = self.now_ns, self.tap.put, self._tap_topics
+            for name, data in m.items():
+                put(topics[name], ns, data)
         self.last_idle_publish = time.monotonic()
 
     def advance(self) -> bool:
@@ -194,6 +237,8 @@ class SimNode(Node):
 
     def on_command(self, data: bytes) -> None:
         """A serialized MotorCommands (the subscription is raw)."""
+        if self.tap is not None:
+            self._tap_in("/biobiped/motor_commands", data)
         try:
             ns, *command = self.decode_command.decode(data)
         except MessageError as err:
@@ -213,6 +258,7 @@ class SimNode(Node):
         except CommandError as err:
             self._reject(err)
             return
+        self.loop.answered(ns)
         if self.loop.applied():
             self.get_logger().info("watchdog: fresh commands, drives re-enabled")
             self.publish_diagnostics()
@@ -231,8 +277,9 @@ class SimNode(Node):
             self.plant.set_command(MotorCommand.voltages(self.motor_names, np.zeros(len(self.motor_names))))
             self.get_logger().warning(f"watchdog: {tripped}: all drives at 0 V", throttle_duration_sec=1.0)
             self.publish_diagnostics()
-        if run:
-            self.advance()
+        for _ in range(self.loop.due() if run else 0):     # realtime: as many as the wall clock asks
+            if not self.advance():
+                break
 
     # ----------------------------------------------------------------- services
     def on_reset(self, request: ResetToKeyframe.Request, response: ResetToKeyframe.Response):

@@ -1,0 +1,172 @@
+"""The stack on the wall clock at 1 kHz (issue 15, item 1): sim_node in realtime, controller_node
+on the wall clock (as on the hardware), planning_node publishing the excitation, and a recording.
+
+    scripts/run.sh python bench/realtime.py [--seconds S] [--setups a,b,...]
+
+Setups, measured in turns in one run (each from a fresh start of its processes):
+- ``bare``: sim + controller, nothing recorded (the baseline);
+- ``recorder``: + the recorder as its own process (``biobiped record``: 8 topics at 1 kHz through DDS);
+- ``tap``: + the sim's in-process tap (``sim.record``: the sim writes its own serialized states and
+  the commands it receives; a small subscriber in the same process takes the rest).
+Per setup, after ``--warm-up`` s (start-up and first hop, not counted): real-time factor (sim time
+over wall time between two of the sim's diagnostics), the sim's wall-clock period p50/p99/max,
+command latency (state published -> its first command applied, on the sim's own clock)
+p50/p99/max, periods the controller missed (states it never answered), answers that came after the
+next state was out, periods the sim gave up to resynchronise, the controller's overruns, and CPU
+per process (% of one core). The ratios print against ``bare``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import pathlib
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+import psutil
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from std_srvs.srv import SetBool
+
+from biobiped_bringup.study import params_file
+from biobiped_model.config import load_plant_config
+from biobiped_ros.executables import resolve_executable
+from biobiped_ros.ros_params import spin_until
+
+SETUPS = ("bare", "recorder", "tap")
+
+
+def run_setup(setup: str, seconds: float, warm_up: float, tmp: pathlib.Path) -> dict:
+    sim = {"mode": "realtime", "start_paused": True}
+    if setup == "tap":
+        sim["record"] = str(tmp / f"bag-{setup}")
+    file = params_file(tmp / f"params-{setup}.yaml", load_plant_config(), {
+        "sim_node": {"sim": sim, "use_sim_time": False},
+        "planning_node": {"reference": {"source": "excitation"},
+                          "planning": {"excitation": {"cycles": int((seconds + warm_up) * 2 + 10)}}},
+        "controller_node": {"use_sim_time": False},
+    })
+    ros_args = ["--ros-args", "--params-file", str(file)]
+    logs = {}
+
+    def start(name: str, argv: list[str]) -> subprocess.Popen:
+        logs[name] = open(tmp / f"{setup}-{name}.log", "w")  # noqa: SIM115
+        return subprocess.Popen(argv, stdout=logs[name], stderr=subprocess.STDOUT)
+
+    procs = {}
+    if setup == "recorder":
+        procs["recorder"] = start("recorder", [str(resolve_executable("biobiped_bringup", "recorder")),
+                                               "--out", str(tmp / f"bag-{setup}")])
+    for name, package in (("planning_node", "biobiped_planning"), ("controller_node", "biobiped_control"),
+                          ("sim_node", "biobiped_sim")):
+        procs[name] = start(name, [str(resolve_executable(package, name)), *ros_args])
+    node = rclpy.create_node(f"bench_realtime_{setup}")
+    seen: dict[str, dict] = {}
+
+    def on_diagnostics(msg: DiagnosticArray) -> None:
+        for s in msg.status:
+            seen[s.name] = {"t": time.monotonic(), "level": s.level[0], "message": s.message,
+                            **{kv.key: kv.value for kv in s.values}}
+
+    node.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, 50)
+
+    def check() -> None:
+        for name, proc in procs.items():
+            if proc.poll() is not None:
+                raise SystemExit(f"{setup}: {name} exited with {proc.returncode}; log {tmp / f'{setup}-{name}.log'}")
+
+    def wait(condition, timeout: float, what: str) -> None:
+        deadline = time.monotonic() + timeout
+
+        def done() -> bool:
+            check()
+            if time.monotonic() > deadline:
+                raise SystemExit(f"{setup}: timed out waiting for {what}")
+            return condition()
+        spin_until(node, done)
+
+    try:
+        wait(lambda: "biobiped_control: controller" in seen and node.count_publishers("/joint_states") >= 1
+             and node.count_subscribers("/biobiped/motor_commands") >= 1, 90,
+             "the controller to be active (its diagnostics) and the sim up")
+        if setup == "recorder":
+            wait(lambda: node.count_subscribers("/biobiped/contacts") >= 1, 60, "the recorder")
+        time.sleep(1.0)
+        resume = node.create_client(SetBool, "/sim_node/set_paused")
+        wait(resume.service_is_ready, 30, "the sim's pause service")
+        future = resume.call_async(SetBool.Request(data=False))
+        wait(future.done, 10, "the sim to run")
+        t0 = time.monotonic()
+        wait(lambda: time.monotonic() - t0 > warm_up, warm_up + 10, "the warm-up")
+        cpu0 = {n: p.cpu_times() for n, p in ((n, psutil.Process(p.pid)) for n, p in procs.items())}
+        first = dict(seen["biobiped_sim: loop"]), dict(seen["biobiped_sim: drives"]), dict(seen["biobiped_control: controller"])
+        t1 = time.monotonic()
+        wait(lambda: time.monotonic() - t1 > seconds, seconds + 10, "the run")
+        cpu1 = {n: psutil.Process(p.pid).cpu_times() for n, p in procs.items()}
+        wall = time.monotonic() - t1
+        last = dict(seen["biobiped_sim: loop"]), dict(seen["biobiped_sim: drives"]), dict(seen["biobiped_control: controller"])
+    finally:
+        node.destroy_node()
+        for proc in procs.values():
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+        for proc in procs.values():
+            try:
+                proc.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+        for log in logs.values():
+            log.close()
+    sim_dt = float(last[1]["sim_time"]) - float(first[1]["sim_time"])
+    cpu = {n: 100 * ((cpu1[n].user + cpu1[n].system) - (cpu0[n].user + cpu0[n].system)) / wall for n in procs}
+    loop = last[0]
+    return {"setup": setup, "rtf": sim_dt / (last[1]["t"] - first[1]["t"]),
+            "period": [loop[f"period_{k}_ms"] for k in ("p50", "p99", "max")],
+            "latency": [loop[f"command_latency_{k}_ms"] for k in ("p50", "p99", "max")],
+            "missed": int(last[0]["missed_periods"]) - int(first[0]["missed_periods"]),
+            "late": int(last[0]["late_commands"]) - int(first[0]["late_commands"]),
+            "behind": int(last[0]["periods_behind"]) - int(first[0]["periods_behind"]),
+            "overruns": int(last[2]["overruns"]) - int(first[2]["overruns"]),
+            "trips": int(last[1]["watchdog_trips"]) - int(first[1]["watchdog_trips"]),
+            "cpu": cpu}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=15.0, help="measured per setup")
+    parser.add_argument("--warm-up", type=float, default=3.0, help="s run before measuring")
+    parser.add_argument("--setups", default=",".join(SETUPS))
+    args = parser.parse_args()
+    assert os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE") == "LOCALHOST", "run through scripts/run.sh"
+    setups = [s for s in args.setups.split(",") if s]
+    unknown = sorted(set(setups) - set(SETUPS))
+    if unknown:
+        sys.exit(f"unknown setup(s) {unknown}; valid: {', '.join(SETUPS)}")
+    rclpy.init()
+    results = []
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            for setup in setups:
+                r = run_setup(setup, args.seconds, args.warm_up, pathlib.Path(tmp))
+                results.append(r)
+                print(f"{setup:9s} real-time factor {r['rtf']:.4f}; period p50/p99/max {'/'.join(r['period'])} ms; "
+                      f"command latency p50/p99/max {'/'.join(r['latency'])} ms; missed {r['missed']}, "
+                      f"answered after the next state {r['late']}, "
+                      f"given up {r['behind']}, controller overruns {r['overruns']}, watchdog trips {r['trips']}; "
+                      "CPU " + ", ".join(f"{n} {c:.0f} %" for n, c in r["cpu"].items()), flush=True)
+    finally:
+        rclpy.shutdown()
+    base = next((r for r in results if r["setup"] == "bare"), None)
+    if base is not None:
+        for r in results:
+            if r is not base:
+                print(f"ratio {r['setup']}/bare: real-time factor {r['rtf'] / base['rtf']:.3f}, "
+                      f"sim CPU {r['cpu']['sim_node'] / base['cpu']['sim_node']:.2f}")
+
+
+if __name__ == "__main__":
+    main()
