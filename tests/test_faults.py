@@ -17,6 +17,7 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
+import sys
 import time
 
 import pytest
@@ -46,11 +47,13 @@ class Stack:
         })
         self.procs: dict[str, subprocess.Popen] = {}
 
-    def start(self, name: str, package: str) -> subprocess.Popen:
+    def start(self, name: str, package: str, remap: str = "") -> subprocess.Popen:
         from biobiped_ros.executables import resolve_executable
 
         log = open(self.tmp / f"{name}-{len(self.procs)}.log", "w")  # noqa: SIM115
-        proc = subprocess.Popen([str(resolve_executable(package, name)), "--ros-args", "--params-file", str(self.file)],
+        extra = ["-r", remap] if remap else []
+        proc = subprocess.Popen([str(resolve_executable(package, name)), "--ros-args", "--params-file", str(self.file),
+                                 *extra],
                                 stdout=log, stderr=subprocess.STDOUT, env=os.environ.copy())
         self.procs[name] = proc
         return proc
@@ -80,12 +83,19 @@ class Watcher:
 
         self.node = ros.node("fault_watcher")
         self.states, self.commands, self.diagnostics = [], [], []
-        self.node.create_subscription(MotorStates, "/biobiped/motor_states",
-                                      lambda m: self.states.append((time.monotonic(), m)), qos.STATE_IN)
-        self.node.create_subscription(MotorCommands, "/biobiped/motor_commands",
-                                      lambda m: self.commands.append((time.monotonic(), m)), qos.RECORDING)
+        self.streams = [
+            self.node.create_subscription(MotorStates, "/biobiped/motor_states",
+                                          lambda m: self.states.append((time.monotonic(), m)), qos.STATE_IN),
+            self.node.create_subscription(MotorCommands, "/biobiped/motor_commands",
+                                          lambda m: self.commands.append((time.monotonic(), m)), qos.RECORDING)]
         self.node.create_subscription(DiagnosticArray, "/diagnostics",
                                       lambda m: self.diagnostics.extend((time.monotonic(), s) for s in m.status), 50)
+
+    def quiet(self) -> None:
+        """Stops taking the two 1 kHz streams (diagnostics only), so this process loads the machine less."""
+        for sub in self.streams:
+            self.node.destroy_subscription(sub)
+        self.streams = []
 
     def driving(self, since: float) -> bool:
         """Drives running (a non-zero applied voltage) in a state received after ``since``."""
@@ -102,7 +112,7 @@ def stack(ros, tmp_path, config):
     s.close()
 
 
-def start_hopping(ros, stack: Stack, watcher: Watcher) -> None:
+def start_hopping(ros, stack: Stack, watcher: Watcher, remap: str = "") -> None:
     """The sim starts paused and runs once it and the controller have found each other (as the
     study does): a realtime sim running before its controller's commands arrive has its drives at
     0 V, and in the seconds discovery and planning take the robot folds past a joint limit, which
@@ -110,13 +120,14 @@ def start_hopping(ros, stack: Stack, watcher: Watcher) -> None:
     from std_srvs.srv import SetBool
 
     stack.start("planning_node", "biobiped_planning")
-    stack.start("controller_node", "biobiped_control")
+    stack.start("controller_node", "biobiped_control", remap=remap)
     stack.start("sim_node", "biobiped_sim")
     node = watcher.node
 
     def linked() -> bool:
         return (node.count_publishers("/joint_states") >= 1 and node.count_subscribers("/joint_states") >= 1
                 and node.count_publishers("/biobiped/motor_commands") >= 1
+                and (not remap or node.count_publishers("/proxy/motor_commands") >= 1)
                 and node.count_subscribers("/biobiped/motor_commands") >= 2
                 and any(s.name.startswith("biobiped_control") for _, s in watcher.diagnostics))   # active
 
@@ -131,11 +142,36 @@ def start_hopping(ros, stack: Stack, watcher: Watcher) -> None:
     ros.spin_for(0.5)
 
 
-def test_a_killed_controller_trips_the_sim_watchdog_and_a_restarted_one_takes_over(ros, stack):
+@pytest.fixture
+def hogs():
+    """Starts one busy process per core on demand (the machine under CPU load); stops them after."""
+    started: list[subprocess.Popen] = []
+
+    def start() -> None:
+        for _ in range(os.cpu_count() or 2):
+            started.append(subprocess.Popen([sys.executable, "-c", "while True: pass"]))
+
+    def stop() -> None:
+        for proc in started:
+            proc.kill()
+            proc.wait()
+        started.clear()
+
+    start.stop = stop
+    yield start
+    stop()
+
+
+@pytest.mark.parametrize("loaded", [False, True], ids=["idle", "under-load"])
+def test_a_killed_controller_trips_the_sim_watchdog_and_a_restarted_one_takes_over(ros, stack, hogs, loaded):
+    """Under load (a busy process per core from just before the kill): the case in which the sim
+    once stopped publishing and never tripped (issue 15); the sim must still trip on its own clock."""
     from diagnostic_msgs.msg import DiagnosticStatus
 
     watcher = Watcher(ros)
     start_hopping(ros, stack, watcher)
+    if loaded:
+        hogs()
     stack.kill("controller_node")
     killed = time.monotonic()
     last_command = max(stamp_ns(m.header.stamp) for _, m in watcher.commands)
@@ -162,6 +198,7 @@ def test_a_killed_controller_trips_the_sim_watchdog_and_a_restarted_one_takes_ov
     ros.spin_for(0.3)
     assert not any(t > killed + 0.1 and any(abs(v) > 1e-6 for v in m.voltage) for t, m in watcher.states), \
         "no drive runs without a controller"
+    hogs.stop()
     restarted = time.monotonic()
     stack.start("controller_node", "biobiped_control")
 
@@ -231,3 +268,115 @@ def test_a_killed_planner_leaves_the_controller_with_its_plan(ros, stack):
     assert watcher.driving(killed)
     assert not any(t > killed and s.name.startswith("biobiped_control") and "trajectory" in s.message
                    for t, s in watcher.diagnostics)
+
+
+class Proxy:
+    """Between the controller (remapped to publish on /proxy/motor_commands) and the sim: forwards
+    the serialized commands, dropping those ``drop(k)`` picks, or holding all that arrive while
+    ``hold()`` is true and releasing them together afterwards."""
+
+    def __init__(self, ros, drop=lambda k: False, hold=lambda: False):
+        from biobiped_msgs.msg import MotorCommands
+
+        self.node = ros.node("command_proxy")
+        self.drop, self.hold = drop, hold
+        self.seen = self.dropped = 0
+        self.held: list[bytes] = []
+        self.pub = self.node.create_publisher(MotorCommands, "/biobiped/motor_commands", qos.COMMAND_OUT)
+        self.node.create_subscription(MotorCommands, "/proxy/motor_commands", self.on_command, qos.COMMAND_IN,
+                                      raw=True)
+        self.node.create_timer(0.001, self.release)
+
+    def on_command(self, data: bytes) -> None:
+        self.seen += 1
+        if self.drop(self.seen):
+            self.dropped += 1
+        elif self.hold():
+            self.held.append(data)
+        else:
+            self.release()
+            self.pub.publish(data)
+
+    def release(self) -> None:
+        if self.held and not self.hold():
+            for data in self.held:
+                self.pub.publish(data)
+            self.held = []
+
+
+def sim_values(watcher: Watcher, name: str, since: float = 0.0) -> dict[str, str]:
+    """The values of the latest diagnostics status ``name`` received after ``since``."""
+    latest = [s for t, s in watcher.diagnostics if t > since and s.name == name]
+    return {v.key: v.value for v in latest[-1].values} if latest else {}
+
+
+def test_lockstep_through_a_proxy_that_drops_commands_neither_deadlocks_nor_steps_on_a_wrong_stamp(ros, tmp_path,
+                                                                                                    config):
+    """Every 7th command lost: the sim waits, republishes its state (reported), the controller answers
+    it again, and the loop goes on; the sim's own bag shows one state per period, each left only on
+    a command stamped with it."""
+    from biobiped_bringup.bags import read_raw
+    from biobiped_bringup.study import params_file
+
+    bag = tmp_path / "bag"
+    stack = Stack(tmp_path, config)
+    stack.file = params_file(tmp_path / "lockstep.yaml", config, {
+        "sim_node": {"sim": {"mode": "lockstep", "lockstep_republish": 0.02, "record": str(bag)}},
+        "planning_node": {"reference": {"source": "excitation"}, "planning": {"excitation": {"cycles": 2}}},
+        "controller_node": {"use_sim_time": True},
+    })
+    watcher = Watcher(ros)
+    proxy = Proxy(ros, drop=lambda k: k % 7 == 3)
+    try:
+        stack.start("planning_node", "biobiped_planning")
+        stack.start("controller_node", "biobiped_control", remap="/biobiped/motor_commands:=/proxy/motor_commands")
+        stack.start("sim_node", "biobiped_sim")
+        target = 0.3
+        ros.spin_until(lambda: float(sim_values(watcher, "biobiped_sim: drives").get("sim_time", 0)) >= target,
+                       timeout=120, what=f"the lockstep loop to reach {target} s through the dropping proxy")
+        values = sim_values(watcher, "biobiped_sim: commands")
+        stack.kill("controller_node")
+        stack.procs["sim_node"].send_signal(signal.SIGINT)      # the sim finishes its bag
+        stack.procs["sim_node"].wait(timeout=30)
+    finally:
+        stack.close()
+    print(f"{proxy.dropped} of {proxy.seen} commands dropped; the sim republished {values['lockstep_republished']} "
+          f"times, ignored {values['stale_lockstep']} stale")
+    assert proxy.dropped >= 30
+    assert int(values["lockstep_republished"]) >= proxy.dropped * 0.8, values   # the drops are reported
+    states = sorted({r[-2] for r in read_raw(bag, ["/biobiped/motor_states"])})
+    commands = {r[-2] for r in read_raw(bag, ["/biobiped/motor_commands"])}
+    period = 1_000_000
+    assert states == list(range(0, states[-1] + period, period)), "one state per period, no gap, no double step"
+    assert states[-1] >= target * 1e9
+    assert set(states[:-1]) <= commands, "each period left only on a command stamped with its state"
+
+
+def test_realtime_trips_the_watchdog_only_when_the_commands_are_held_past_its_timeout(ros, stack):
+    """The proxy holds the command stream for 5 ms (shorter than the 20 ms watchdog): no trip; for
+    80 ms: the sim trips (drives at 0 V, ERROR) and re-enables when the held commands arrive."""
+    from diagnostic_msgs.msg import DiagnosticStatus
+
+    window = {"until": 0.0}
+    proxy = Proxy(ros, hold=lambda: time.monotonic() < window["until"])
+    watcher = Watcher(ros)
+    start_hopping(ros, stack, watcher, remap="/biobiped/motor_commands:=/proxy/motor_commands")
+
+    def trips() -> int:
+        return int(sim_values(watcher, "biobiped_sim: drives").get("watchdog_trips", "0"))
+
+    watcher.quiet()
+    ros.spin_for(0.5)
+    before = trips()
+    for _ in range(5):
+        window["until"] = time.monotonic() + 0.005
+        ros.spin_for(0.3)
+    short = trips() - before
+    window["until"] = time.monotonic() + 0.08
+    held = time.monotonic()
+    ros.spin_until(lambda: trips() > before + short, timeout=5, what="the watchdog to trip on an 80 ms hold")
+    ros.spin_until(lambda: watcher.status("biobiped_sim: drives", DiagnosticStatus.OK[0], held + 0.08), timeout=5,
+                   what="the drives re-enabled once the commands come again")
+    print(f"watchdog trips: {short} over five 5 ms holds, {trips() - before - short} on the 80 ms hold; "
+          f"{proxy.seen} commands through the proxy")
+    assert short == 0, "a hold shorter than the timeout does not trip"

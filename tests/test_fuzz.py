@@ -72,12 +72,15 @@ def test_the_command_decoder_reads_what_rclpy_serialized(msg):
 
 
 warm = None
+warm_encoder = None
 
 
 def setup_module(module):
-    from biobiped_ros.messages import CommandDecoder
+    from biobiped_ros.messages import CommandDecoder, CommandEncoder, StateDecoder
 
     module.warm = CommandDecoder()
+    module.warm_states.update({k: StateDecoder(k) for k in StateDecoder.ARRAYS})
+    module.warm_encoder = CommandEncoder()
 
 
 @FAST
@@ -104,6 +107,87 @@ def test_random_or_damaged_bytes_give_the_decoders_error_or_rclpys_answer(noise,
             continue
         assert list(names_) == list(reference.name) and list(mode) == list(reference.mode)
         assert same(values[0], reference.voltage) and same(values[5], reference.feedforward_voltage)
+
+
+@st.composite
+def state_messages(draw):
+    from sensor_msgs.msg import JointState
+
+    from biobiped_msgs.msg import MotorStates
+
+    kind = draw(st.sampled_from([JointState, MotorStates]))
+    n = draw(st.integers(0, 7))
+    arrays = ("position", "velocity", "effort") if kind is JointState else (
+        "position", "velocity", "current", "voltage", "torque", "energy")
+    msg = kind()
+    msg.header.stamp.sec = draw(st.integers(0, 2**31 - 1))
+    msg.header.stamp.nanosec = draw(st.integers(0, 999_999_999))
+    msg.header.frame_id = draw(st.text(max_size=5))
+    msg.name = draw(st.lists(st.text(max_size=10), min_size=n, max_size=n))
+    for field in arrays:
+        size = draw(st.sampled_from([n, n, n, 0, n + 1]))
+        setattr(msg, field, draw(st.lists(finite, min_size=size, max_size=size)))
+    return msg
+
+
+@FAST
+@given(state_messages(), st.binary(max_size=200), st.integers(0, 199), st.binary(min_size=1, max_size=4))
+def test_the_state_decoder_reads_what_rclpy_serialized_and_refuses_damage_clearly(msg, noise, at, patch):
+    """The controller's decoder of /joint_states and /biobiped/motor_states: rclpy's values (an array
+    not one per name reads as NaNs, which the controller refuses), or a clear MessageError."""
+    from rclpy.serialization import deserialize_message, serialize_message
+
+    from biobiped_ros.messages import MessageError, StateDecoder
+
+    kind = type(msg).__name__
+    data = serialize_message(msg)
+    msg = deserialize_message(data, type(msg))
+    for decoder in (StateDecoder(kind), warm_states[kind]):
+        ns, names_, position, velocity = decoder.decode(data)
+        assert ns == msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        assert list(names_) == list(msg.name)
+        for got, field in ((position, msg.position), (velocity, msg.velocity)):
+            expected = field if len(field) == len(msg.name) else [math.nan] * len(msg.name)
+            assert same(got, expected)
+    for damaged in (noise, data[:at], data[:at] + patch + data[at + len(patch):]):
+        try:
+            ns, names_, position, velocity = StateDecoder(kind).decode(damaged)
+        except MessageError as err:
+            assert str(err)
+            continue
+        try:
+            reference = deserialize_message(damaged, type(msg))
+        except Exception:  # noqa: BLE001
+            continue
+        assert list(names_) == list(reference.name)
+        if len(reference.position) == len(reference.name):
+            assert same(position, reference.position)
+
+
+warm_states: dict = {}
+
+
+@FAST
+@given(motor_commands())
+def test_the_command_encoder_writes_what_rclpy_serializes(msg):
+    """The controller's command bytes are rclpy's serialization of the same command (up to CDR's
+    padding bytes, which rclpy leaves uninitialized): rclpy reads them back to the same message."""
+    from rclpy.serialization import deserialize_message, serialize_message
+
+    from biobiped_msgs.msg import MotorCommands
+    from biobiped_ros.messages import CommandEncoder, command_from_msg, msg_from_command
+
+    command = command_from_msg(msg)
+    ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+    expected = deserialize_message(serialize_message(msg_from_command(command, ns)), MotorCommands)
+    for encoder in (CommandEncoder(), warm_encoder):            # fresh, and one that encoded other layouts
+        data = encoder.encode(command, ns)
+        got = deserialize_message(data, MotorCommands)
+        assert len(data) == len(serialize_message(expected))
+        assert got.header.stamp == expected.header.stamp and list(got.name) == list(expected.name)
+        assert list(got.mode) == list(expected.mode)
+        for field in ("voltage", "position", "velocity", "kp", "kd", "feedforward_voltage"):
+            assert same(getattr(got, field), getattr(expected, field)), field
 
 
 keys = st.sampled_from(["motor.gear_ratio", "structures.vas.stiffness", "structures.vas.attachment",

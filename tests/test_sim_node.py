@@ -176,10 +176,13 @@ def test_realtime_watchdog_zeroes_the_drives_within_the_timeout_and_recovers(ros
     assert all(np.all(np.asarray(m.voltage) == 0.0) for m in after)
     sending["on"] = True
     ros.spin_until(lambda: not sim.loop.watchdog.tripped, what="recovery")
+    recovered_ns = sim.loop.now_ns
     ros.spin_until(lambda: rec.status("biobiped_sim: drives").level == DiagnosticStatus.OK, what="diagnostics OK again")
-    n = len(rec.msgs["/biobiped/motor_states"])
-    ros.spin_until(lambda: len(rec.msgs["/biobiped/motor_states"]) > n + 5, what="states after recovery")
-    assert np.any(np.abs(rec.last("/biobiped/motor_states").voltage) > 0.01)
+    # by stamp: the recorder here shares the sim's executor and may still be taking states of the
+    # tripped stretch (the realtime sim runs on while they queue)
+    ros.spin_until(lambda: max(rec.joint_stamps()) > recovered_ns + 5 * PERIOD_NS, what="states after recovery")
+    after = [m for m in rec.msgs["/biobiped/motor_states"] if stamp_ns(m.header.stamp) > recovered_ns + PERIOD_NS]
+    assert after and all(np.any(np.abs(m.voltage) > 0.01) for m in after), "the drives apply the command again"
 
 
 def test_reset_and_pause_services(ros):

@@ -17,8 +17,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from std_srvs.srv import Trigger
 
-from biobiped_bringup.bags import (TOPICS, TRANSIENT_LOCAL, BagWriter, GapCounter, leading_stamp, message_class,
-                                   rosbags_qos)
+from biobiped_bringup.bags import TOPICS, TRANSIENT_LOCAL, BagWriter, GapCounter, leading_stamp, message_class, rosbags_qos
 from biobiped_ros import qos
 
 

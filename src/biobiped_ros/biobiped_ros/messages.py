@@ -457,8 +457,6 @@ class StateDecoder:
         names = tuple(r.string() for _ in range(r.count(5)))
         for _ in range(self.ARRAYS[self.kind]):
             r.f64s()
-        if r.at != len(data) and len(data) - r.at >= 4:      # CDR pads to 4 at most; more is another type
-            raise MessageError(f"{self.kind}: {len(data) - r.at} bytes after the last field")
         floats = [(at, n) if n == len(names) else (-1, len(names)) for at, n in r.floats[:2]]
         layout = r.layout[2:]
         self._where = np.concatenate([np.arange(a, b) for a, b in layout]) if layout else np.zeros(0, int)
@@ -477,7 +475,9 @@ class StateDecoder:
 class CommandEncoder:
     """Serialized MotorCommands of a plant command, stamped ``ns``: what :func:`msg_from_command`
     and rclpy's serializer give, from a :class:`CdrTemplate` per set of names and modes (a
-    controller sends the same ones every period), with the stamp and six arrays written in place."""
+    controller sends the same ones every period), with the stamp and six arrays written in place.
+    A layout the template cannot be made for (a name with a NUL, which rclpy's reader cuts there)
+    is serialized by rclpy."""
 
     def __init__(self):
         self._key = None
@@ -491,12 +491,19 @@ class CommandEncoder:
             msg = msg_from_command(command, 0)
             fields = {**STAMP_FIELDS, **{f: (k, "<f8", _set(f)) for f, k in zip(MotorCommand.ARRAYS[1:], lengths,
                                                                                 strict=True) if k}}
-            self._template = CdrTemplate(msg, fields)
             self._key = key
-            self._buffer = bytearray(self._template.template)
-            self._f8 = [(f, at, k) for f, (at, k, dt) in self._template.fields.items() if dt == np.dtype("<f8")]
-            self._sec = self._template.fields["sec"][0]
-            self._nanosec = self._template.fields["nanosec"][0]
+            try:
+                self._template = CdrTemplate(msg, fields)
+            except ValueError:
+                self._template = None
+            else:
+                self._buffer = bytearray(self._template.template)
+                self._f8 = [(f, at, k) for f, (at, k, dt) in self._template.fields.items() if dt == np.dtype("<f8")]
+                self._sec = self._template.fields["sec"][0]
+                self._nanosec = self._template.fields["nanosec"][0]
+        if self._template is None:
+            from rclpy.serialization import serialize_message  # noqa: PLC0415
+            return serialize_message(msg_from_command(command, ns))
         buffer = self._buffer
         buffer[self._sec:self._sec + 4] = (ns // 1_000_000_000).to_bytes(4, "little", signed=True)
         buffer[self._nanosec:self._nanosec + 4] = (ns % 1_000_000_000).to_bytes(4, "little")

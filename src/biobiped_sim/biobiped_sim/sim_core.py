@@ -23,9 +23,11 @@ OK, WARN, ERROR = 0, 1, 2          # diagnostic_msgs/DiagnosticStatus levels (as
 APPLY, STALE, HOLD = "apply", "stale", "hold"
 REALTIME_BEHIND = 0.9     # realtime: a real-time factor below this over a diagnostics period is WARN
 MODES = ("lockstep", "realtime", "free")
-#: realtime: at most this many periods are run at once to catch up with the wall clock (a drive's
-#: loop runs on whatever its controller does; a sim later than this is behind, and resynchronises)
-CATCH_UP = 10
+#: realtime: at most this many periods are run at once to catch up with the wall clock — a timer
+#: tick late by up to this many periods costs no sim time; a sim later than that is behind: it gives
+#: the rest up (counted) and resynchronises, rather than burst further (each period it runs at once
+#: is eight more messages for its subscribers to take, while they are behind too)
+CATCH_UP = 3
 
 
 @dataclasses.dataclass(frozen=True)
@@ -199,6 +201,7 @@ class SimLoop:
         self.rejected = 0
         self.last_rejection = ""
         self.stale = 0
+        self.republished = 0             # lockstep: waiting states sent again (their command did not come)
         self.diverged = ""
         self.last_command_ns: int | None = None   # sim time of the period the last valid command was applied in
 
@@ -307,7 +310,8 @@ class SimLoop:
         drives = Status("biobiped_sim: drives", level, message, tuple(values))
         commands = Status("biobiped_sim: commands", WARN if self.rejected else OK,
                           f"{self.rejected} rejected" + (f"; last: {self.last_rejection}" if self.rejected else ""),
-                          (("rejected", str(self.rejected)), ("stale_lockstep", str(self.stale))))
+                          (("rejected", str(self.rejected)), ("stale_lockstep", str(self.stale)),
+                           ("lockstep_republished", str(self.republished))))
         tendons = Status("biobiped_sim: tendons", OK, "slack: " + (", ".join(slack) if slack else "none"))
         return [drives, commands, tendons, self.loop_status()]
 

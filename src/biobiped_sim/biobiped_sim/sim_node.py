@@ -44,9 +44,9 @@ import time
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rclpy.qos import QoSProfile
 from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
+from rclpy.qos import QoSProfile
 from std_srvs.srv import SetBool
 
 from biobiped_model.config import PlantConfig
@@ -268,6 +268,8 @@ class SimNode(Node):
     def on_lockstep_idle(self) -> None:
         """Republishes the waiting state so that a late subscriber can start the loop."""
         if time.monotonic() - self.last_idle_publish >= self.settings.lockstep_republish:
+            if not self.loop.paused:
+                self.loop.republished += 1    # a running loop waited: its command was lost or is late
             self.publish_state()
             self.publish_diagnostics()
 
