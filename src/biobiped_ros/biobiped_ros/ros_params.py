@@ -22,6 +22,7 @@ from typing import Any
 
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -157,7 +158,9 @@ def spin_until(node: Node, done: Callable[[], bool]) -> None:
     costs more than a lockstep period's simulation. A slow timer on the node bounds each wait."""
     executor = SingleThreadedExecutor(context=node.context)
     executor.add_node(node)
-    timer = node.create_timer(SIGNAL_CHECK_PERIOD, lambda: None)
+    # on the steady clock: a node on sim time whose /clock died (the sim was stopped or killed) still
+    # wakes up to see its signal
+    timer = node.create_timer(SIGNAL_CHECK_PERIOD, lambda: None, clock=Clock(clock_type=ClockType.STEADY_TIME))
     try:
         while not done():
             executor.spin_once()
