@@ -27,6 +27,7 @@ bench: bootstrap
 	@bash scripts/run.sh python bench/lockstep.py
 	@bash scripts/run.sh python bench/planning.py
 	@bash scripts/run.sh python bench/design.py
+	@bash scripts/run.sh python bench/realtime.py
 
 clean:
 	rm -rf build install log .stamps
