@@ -21,8 +21,6 @@ from __future__ import annotations
 import argparse
 import os
 import pathlib
-import signal
-import subprocess
 import sys
 import tempfile
 import time
@@ -32,7 +30,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from std_srvs.srv import SetBool
 
-from biobiped_bringup.study import params_file
+from biobiped_bringup.study import Processes, params_file
 from biobiped_model.config import load_plant_config
 from biobiped_ros.executables import resolve_executable
 from biobiped_ros.ros_params import spin_until
@@ -51,19 +49,15 @@ def run_setup(setup: str, seconds: float, warm_up: float, tmp: pathlib.Path) -> 
         "controller_node": {"use_sim_time": False},
     })
     ros_args = ["--ros-args", "--params-file", str(file)]
-    logs = {}
-
-    def start(name: str, argv: list[str]) -> subprocess.Popen:
-        logs[name] = open(tmp / f"{setup}-{name}.log", "w")  # noqa: SIM115
-        return subprocess.Popen(argv, stdout=logs[name], stderr=subprocess.STDOUT)
-
-    procs = {}
+    (tmp / setup).mkdir()
+    children = Processes(tmp / setup, os.environ.copy())      # the study's: logs, checks, stop in reverse
     if setup == "recorder":
-        procs["recorder"] = start("recorder", [str(resolve_executable("biobiped_bringup", "recorder")),
-                                               "--out", str(tmp / f"bag-{setup}")])
+        children.start("recorder", [str(resolve_executable("biobiped_bringup", "recorder")),
+                                    "--out", str(tmp / f"bag-{setup}")])
     for name, package in (("planning_node", "biobiped_planning"), ("controller_node", "biobiped_control"),
                           ("sim_node", "biobiped_sim")):
-        procs[name] = start(name, [str(resolve_executable(package, name)), *ros_args])
+        children.start(name, [str(resolve_executable(package, name)), *ros_args])
+    procs = dict(children.children)
     node = rclpy.create_node(f"bench_realtime_{setup}")
     seen: dict[str, dict] = {}
 
@@ -74,16 +68,11 @@ def run_setup(setup: str, seconds: float, warm_up: float, tmp: pathlib.Path) -> 
 
     node.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, 50)
 
-    def check() -> None:
-        for name, proc in procs.items():
-            if proc.poll() is not None:
-                raise SystemExit(f"{setup}: {name} exited with {proc.returncode}; log {tmp / f'{setup}-{name}.log'}")
-
     def wait(condition, timeout: float, what: str) -> None:
         deadline = time.monotonic() + timeout
 
         def done() -> bool:
-            check()
+            children.check()
             if time.monotonic() > deadline:
                 raise SystemExit(f"{setup}: timed out waiting for {what}")
             return condition()
@@ -111,16 +100,7 @@ def run_setup(setup: str, seconds: float, warm_up: float, tmp: pathlib.Path) -> 
         last = dict(seen["biobiped_sim: loop"]), dict(seen["biobiped_sim: drives"]), dict(seen["biobiped_control: controller"])
     finally:
         node.destroy_node()
-        for proc in procs.values():
-            if proc.poll() is None:
-                proc.send_signal(signal.SIGINT)
-        for proc in procs.values():
-            try:
-                proc.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-        for log in logs.values():
-            log.close()
+        children.stop_all()
     sim_dt = float(last[1]["sim_time"]) - float(first[1]["sim_time"])
     cpu = {n: 100 * ((cpu1[n].user + cpu1[n].system) - (cpu0[n].user + cpu0[n].system)) / wall for n in procs}
     loop = last[0]

@@ -14,14 +14,12 @@ from __future__ import annotations
 import argparse
 import os
 import pathlib
-import signal
-import subprocess
 import tempfile
 import time
 
 import psutil
 
-from biobiped_bringup.study import params_file
+from biobiped_bringup.study import Processes, params_file
 from biobiped_model.config import load_plant_config
 from biobiped_ros.executables import resolve_executable
 
@@ -41,33 +39,22 @@ def main() -> None:
             "controller_node": {"use_sim_time": False},
         })
         ros_args = ["--ros-args", "--params-file", str(file)]
-        procs = {
-            "recorder": subprocess.Popen([str(resolve_executable("biobiped_bringup", "recorder")), "--out", str(tmp / "bag")],
-                                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL),
-            "sim_node": subprocess.Popen([str(resolve_executable("biobiped_sim", "sim_node")), *ros_args],
-                                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL),
-            "planning_node": subprocess.Popen([str(resolve_executable("biobiped_planning", "planning_node")), *ros_args],
-                                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL),
-            "controller_node": subprocess.Popen([str(resolve_executable("biobiped_control", "controller_node")), *ros_args],
-                                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL),
-        }
+        children = Processes(tmp, os.environ.copy())      # the study's: logs, checks, stop in reverse
+        children.start("recorder", [str(resolve_executable("biobiped_bringup", "recorder")), "--out", str(tmp / "bag")])
+        for name, package in (("sim_node", "biobiped_sim"), ("planning_node", "biobiped_planning"),
+                              ("controller_node", "biobiped_control")):
+            children.start(name, [str(resolve_executable(package, name)), *ros_args])
+        procs = dict(children.children)
         samples: dict[str, list[tuple[float, int]]] = {n: [] for n in procs}
         start = time.monotonic()
         try:
             while time.monotonic() - start < args.minutes * 60:
+                children.check()
                 for name, proc in procs.items():
-                    if proc.poll() is not None:
-                        raise SystemExit(f"{name} exited with {proc.returncode}")
                     samples[name].append((time.monotonic() - start, psutil.Process(proc.pid).memory_info().rss))
                 time.sleep(10)
         finally:
-            for proc in procs.values():
-                proc.send_signal(signal.SIGINT)
-            for proc in procs.values():
-                try:
-                    proc.wait(timeout=30)
-                except subprocess.TimeoutExpired:
-                    proc.kill()
+            children.stop_all()
     print(f"{args.minutes:g} min in realtime; RSS after the first minute -> at the end:")
     for name, rows in samples.items():
         first = next((rss for t, rss in rows if t >= 60), rows[0][1])

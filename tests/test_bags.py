@@ -89,14 +89,24 @@ def test_bag_info_and_play_replay_the_recorded_bytes(ros, tmp_path):
     assert stamp_ns(msg.header.stamp) == 10_000_000 and len(msg.position) == 6
 
 
+def start_recorder(bag) -> subprocess.Popen:
+    """The recorder executable as its own process, as `ros2 run` starts it (output captured)."""
+    return subprocess.Popen([str(ros2_run_path("biobiped_bringup", "recorder")), "--out", str(bag)],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=os.environ.copy())
+
+
+def joint_state_talker(ros):
+    """A /joint_states publisher, once the recorder process subscribes to it."""
+    pub = ros.node("talker").create_publisher(JointState, "/joint_states", qos_for("/joint_states"))
+    ros.spin_until(lambda: pub.get_subscription_count() > 0, timeout=60, what="the recorder process")
+    return pub
+
+
 def test_a_recorder_stopped_with_sigint_mid_run_leaves_a_readable_bag(ros, tmp_path):
     bag = tmp_path / "killed"
-    proc = subprocess.Popen([str(ros2_run_path("biobiped_bringup", "recorder")), "--out", str(bag)],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=os.environ.copy())
+    proc = start_recorder(bag)
     try:
-        node = ros.node("talker")
-        pub = node.create_publisher(JointState, "/joint_states", qos_for("/joint_states"))
-        ros.spin_until(lambda: pub.get_subscription_count() > 0, timeout=60, what="the recorder process")
+        pub = joint_state_talker(ros)
         for k in range(200):
             msg = JointState(name=["a"], position=[float(k)])
             msg.header.stamp.nanosec = k * 1000
@@ -124,12 +134,9 @@ def test_a_recorder_killed_with_sigkill_leaves_a_bag_that_is_repaired_losing_at_
     from rosbags.highlevel import AnyReader
 
     bag = tmp_path / "sigkilled"
-    proc = subprocess.Popen([str(ros2_run_path("biobiped_bringup", "recorder")), "--out", str(bag)],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=os.environ.copy())
+    proc = start_recorder(bag)
     try:
-        node = ros.node("talker")
-        pub = node.create_publisher(JointState, "/joint_states", qos_for("/joint_states"))
-        ros.spin_until(lambda: pub.get_subscription_count() > 0, timeout=60, what="the recorder process")
+        pub = joint_state_talker(ros)
         start = time.monotonic()
         sent = 0
         while time.monotonic() - start < 1.5:        # ~1.5 s of a 1 kHz stream stamped with the wall clock

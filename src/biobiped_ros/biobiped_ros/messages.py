@@ -332,6 +332,27 @@ class _CdrReader:
         return out
 
 
+class _Layout:
+    """The layout of the last fully decoded message: its size and the bytes of everything but the
+    stamp and the float64 arrays (frame id, names, counts, modes). A message whose size and those
+    bytes are the same has its numbers where the last one had them."""
+
+    def __init__(self) -> None:
+        self.size = -1
+        self._where = np.zeros(0, int)
+        self._expect = b""
+
+    def matches(self, data: bytes) -> bool:
+        return (len(data) == self.size and data[:2] == b"\x00\x01"
+                and np.frombuffer(data, dtype=np.uint8).take(self._where).tobytes() == self._expect)
+
+    def remember(self, data: bytes, reader: _CdrReader) -> None:
+        layout = reader.layout[2:]                           # all but the stamp
+        self._where = np.concatenate([np.arange(a, b) for a, b in layout]) if layout else np.zeros(0, int)
+        self._expect = np.frombuffer(data, dtype=np.uint8).take(self._where).tobytes()
+        self.size = len(data)
+
+
 class CommandDecoder:
     """Stamp [ns] and plant command of serialized MotorCommands (what a raw subscription takes),
     without building the message object; the plant validates names, lengths, modes and values as
@@ -343,8 +364,7 @@ class CommandDecoder:
     """
 
     def __init__(self):
-        self._size = -1
-        self._where = self._expect = None
+        self._layout = _Layout()
         self._names: tuple[str, ...] = ()
         self._mode = np.zeros(0, np.uint8)
         self._floats: list[tuple[int, int]] = []
@@ -363,15 +383,13 @@ class CommandDecoder:
 
         Raises:
             MessageError: the bytes are not a MotorCommands message."""
-        if len(data) == self._size:
-            raw = np.frombuffer(data, dtype=np.uint8)
-            if raw.take(self._where).tobytes() == self._expect and data[:2] == b"\x00\x01":
-                if self._gather is not None:         # every array one per name: one gather
-                    values = np.frombuffer(data, "<f8", count=(len(data) - 4) // 8, offset=4)[self._gather]
-                    values = values.reshape(len(self._floats), -1)
-                else:
-                    values = [np.frombuffer(data, "<f8", count=n, offset=at).astype(float) for at, n in self._floats]
-                return self._stamp(data), self._names, self._mode, values
+        if self._layout.matches(data):
+            if self._gather is not None:             # every array one per name: one gather
+                values = np.frombuffer(data, "<f8", count=(len(data) - 4) // 8, offset=4)[self._gather]
+                values = values.reshape(len(self._floats), -1)
+            else:
+                values = [np.frombuffer(data, "<f8", count=n, offset=at).astype(float) for at, n in self._floats]
+            return self._stamp(data), self._names, self._mode, values
         r = _CdrReader(data, "MotorCommands")
         r.u32()
         r.u32()                                              # header.stamp: sec, nanosec
@@ -379,10 +397,8 @@ class CommandDecoder:
         names = tuple(r.string() for _ in range(r.count(5)))  # each string takes at least 5 bytes
         mode = r.u8s()
         arrays = [r.f64s() for _ in MotorCommand.ARRAYS[1:]]
-        layout = r.layout[2:]                                # all but the stamp
-        self._where = np.concatenate([np.arange(a, b) for a, b in layout]) if layout else np.zeros(0, int)
-        self._expect = np.frombuffer(data, dtype=np.uint8).take(self._where).tobytes()
-        self._size, self._names, self._mode, self._floats = len(data), names, mode, r.floats
+        self._layout.remember(data, r)
+        self._names, self._mode, self._floats = names, mode, r.floats
         # float64 sequences sit 8-aligned after the 4-byte header: elements of one float64 view
         uniform = len(r.floats) > 0 and all(n == len(names) > 0 for _, n in r.floats)
         self._gather = np.concatenate([np.arange(n) + (at - 4) // 8 for at, n in r.floats]) if uniform else None
@@ -437,19 +453,15 @@ class StateDecoder:
         if kind not in self.ARRAYS:
             raise ValueError(f"StateDecoder: {kind!r}; valid: {', '.join(self.ARRAYS)}")
         self.kind = kind
-        self._size = -1
-        self._where = self._expect = None
+        self._layout = _Layout()
         self._names: tuple[str, ...] = ()
         self._floats: list[tuple[int, int]] = []
 
     def decode(self, data: bytes) -> tuple[int, tuple[str, ...], np.ndarray, np.ndarray]:
         """Raises:
             MessageError: the bytes are not a message of this kind."""
-        if len(data) == self._size and data[:2] == b"\x00\x01":
-            raw = np.frombuffer(data, dtype=np.uint8)
-            if raw.take(self._where).tobytes() == self._expect:
-                return (CommandDecoder._stamp(data), self._names,
-                        *(self._read(data, at, n) for at, n in self._floats))
+        if self._layout.matches(data):
+            return CommandDecoder._stamp(data), self._names, *(self._read(data, at, n) for at, n in self._floats)
         r = _CdrReader(data, self.kind)
         r.u32()
         r.u32()                                              # header.stamp: sec, nanosec
@@ -458,11 +470,8 @@ class StateDecoder:
         for _ in range(self.ARRAYS[self.kind]):
             r.f64s()
         floats = [(at, n) if n == len(names) else (-1, len(names)) for at, n in r.floats[:2]]
-        layout = r.layout[2:]
-        self._where = np.concatenate([np.arange(a, b) for a, b in layout]) if layout else np.zeros(0, int)
-        self._expect = np.frombuffer(data, dtype=np.uint8).take(self._where).tobytes()
-        # the array counts are in the layout too: a message with other lengths takes the full decode
-        self._size, self._names, self._floats = len(data), names, floats
+        self._layout.remember(data, r)     # the array counts are in it: other lengths take the full decode
+        self._names, self._floats = names, floats
         return (CommandDecoder._stamp(data), names, *(self._read(data, at, n) for at, n in floats))
 
     @staticmethod

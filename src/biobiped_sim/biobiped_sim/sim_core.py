@@ -19,6 +19,8 @@ import dataclasses
 import time
 from collections.abc import Callable, Sequence
 
+import numpy as np
+
 OK, WARN, ERROR = 0, 1, 2          # diagnostic_msgs/DiagnosticStatus levels (as bytes 0, 1, 2)
 APPLY, STALE, HOLD = "apply", "stale", "hold"
 REALTIME_BEHIND = 0.9     # realtime: a real-time factor below this over a diagnostics period is WARN
@@ -104,7 +106,7 @@ class Histogram:
 
     def __init__(self, step: float = 1e-5, top: float = 0.05) -> None:
         self.step = step
-        self.counts = [0] * (int(round(top / step)) + 1)
+        self.counts = np.zeros(int(round(top / step)) + 1, np.int64)
         self.count = 0
         self.max = 0.0
 
@@ -117,12 +119,8 @@ class Histogram:
         """The upper edge of the bin holding quantile ``q`` (None when empty; beyond ``top``: the max)."""
         if not self.count:
             return None
-        rank, seen = q * self.count, 0
-        for k, n in enumerate(self.counts):
-            seen += n
-            if seen >= rank and n:
-                return self.max if k == len(self.counts) - 1 else min((k + 1) * self.step, self.max)
-        return self.max
+        k = int(np.searchsorted(np.cumsum(self.counts), max(q * self.count, 1)))
+        return self.max if k >= len(self.counts) - 1 else min((k + 1) * self.step, self.max)
 
     def summary_ms(self, name: str) -> tuple[tuple[str, str], ...]:
         """p50, p99 and max in ms, as diagnostics values named ``name_p50_ms`` etc."""
