@@ -28,6 +28,7 @@ bench: bootstrap
 	@bash scripts/run.sh python bench/planning.py
 	@bash scripts/run.sh python bench/design.py
 	@bash scripts/run.sh python bench/realtime.py
+	@bash scripts/run.sh python bench/render.py
 
 clean:
 	rm -rf build install log .stamps

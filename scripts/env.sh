@@ -19,4 +19,7 @@ if [ "${1:-}" != "--no-install" ] && [ -f "$_bb_top/install/local_setup.bash" ];
   # shellcheck disable=SC1091
   source "$_bb_top/install/local_setup.bash"
 fi
+# MuJoCo's offscreen rendering without a display (biobiped render, the study's pictures): EGL,
+# chosen when mujoco is first imported
+export MUJOCO_GL="${MUJOCO_GL:-egl}"
 unset _bb_top

@@ -28,6 +28,9 @@ import time
 
 from biobiped_ros.executables import resolve_executable
 
+# MuJoCo picks its GL backend when first imported: EGL for the offscreen renderer where no display is
+os.environ.setdefault("MUJOCO_GL", "egl")
+
 
 def repo_root() -> pathlib.Path:
     """The workspace the CLI runs from (where bags/ and runs/ live): $BIOBIPED_ROOT or the cwd."""
@@ -93,6 +96,40 @@ def cmd_bag_repair(args) -> int:
         print(repair(args.bag))
     except (BagError, OSError) as err:
         print(f"biobiped bag-repair: {err}", file=sys.stderr)
+        return 2
+    return 0
+
+
+def cmd_render(args) -> int:
+    """A video of a bag's run (MP4 or GIF by --out's suffix), or a picture of the standing keyframes."""
+    from biobiped_bringup import render  # noqa: PLC0415
+    from biobiped_bringup.bags import BagError  # noqa: PLC0415
+    from biobiped_bringup.runs import load_run  # noqa: PLC0415
+    from biobiped_model.config import load_plant_config  # noqa: PLC0415
+
+    if (args.bag is None) == (args.keyframes is None):
+        print("biobiped render: give a BAG or --keyframes OUT.png", file=sys.stderr)
+        return 2
+    try:
+        config = load_plant_config(args.config) if args.config else load_plant_config()
+        renderer = render.RobotRenderer(config, *args.size)
+        if args.keyframes:
+            import numpy as np  # noqa: PLC0415
+            from PIL import Image  # noqa: PLC0415
+
+            Image.fromarray(np.concatenate([renderer.keyframe(k) for k in ("q_flex", "q_ex")], axis=1)).save(args.keyframes)
+            print(f"wrote {args.keyframes} (q_flex | q_ex)")
+            return 0
+        run = load_run(args.bag)
+        times = render.frame_times(run, args.start, args.stop, args.fps)
+        out = pathlib.Path(args.out) if args.out else pathlib.Path(args.bag).with_suffix(".mp4")
+        from tqdm import tqdm  # noqa: PLC0415
+
+        n = render.write_video(tqdm(renderer.run_frames(run, times), total=len(times), desc="render", unit="frame"),
+                               out, args.fps)
+        print(f"wrote {out}: {n} frames, {times[0]:.2f}..{times[-1]:.2f} s of {args.bag}")
+    except (BagError, ValueError, render.RenderUnavailable) as err:     # ConfigError is a ValueError
+        print(f"biobiped render: {err}", file=sys.stderr)
         return 2
     return 0
 
@@ -364,12 +401,22 @@ def main(argv: list[str] | None = None) -> int:
     play.add_argument("--loop", action="store_true")
     play.add_argument("--topics", nargs="+")
     play.add_argument("--clock", action="store_true", help="also publish /clock from the bag's time")
+    ren = sub.add_parser("render", help="a video of a bag's run (MP4/GIF), or a picture of the standing keyframes")
+    ren.add_argument("bag", nargs="?")
+    ren.add_argument("--out", help="FILE.mp4 or FILE.gif (default: BAG.mp4 beside the bag)")
+    ren.add_argument("--from", dest="start", type=float, default=0.0, help="s from the run's start")
+    ren.add_argument("--to", dest="stop", type=float, default=None, help="s from the run's start (default: its end)")
+    ren.add_argument("--fps", type=float, default=30.0)
+    ren.add_argument("--size", type=int, nargs=2, default=(640, 480), metavar=("W", "H"))
+    ren.add_argument("--config", help="the plant config the bag's robot was built from (default: the installed one)")
+    ren.add_argument("--keyframes", metavar="OUT.png", help="render the standing keyframes q_flex and q_ex instead")
     fix = sub.add_parser("bag-repair", help="rebuild a killed recorder's bag (metadata and MCAP summary)")
     fix.add_argument("bag")
     info = sub.add_parser("bag-info", help="topics, types, counts and duration of a bag")
     info.add_argument("bag")
     sub.add_parser("run", help="run a package's executable, as ros2 run does", add_help=False)
     sub.add_parser("model", help="print the plant model and its standing equilibria", add_help=False)
+    sub.add_parser("view", help="serve the running stack to Foxglove (WebSocket, 127.0.0.1:8765)", add_help=False)
     args, rest = parser.parse_known_args(argv)
     if args.command == "run":
         if len(rest) < 2:
@@ -377,6 +424,11 @@ def main(argv: list[str] | None = None) -> int:
         path = resolve_executable(rest[0], rest[1])
         _loopback()
         os.execv(str(path), [str(path), *rest[2:]])
+    if args.command == "view":
+        from biobiped_bringup.view import main as view_main  # noqa: PLC0415
+
+        _loopback()
+        return view_main(rest)
     if args.command == "model":
         from biobiped_sim.model_info import main as model_main  # noqa: PLC0415
 
@@ -385,7 +437,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"unrecognized arguments: {' '.join(rest)}")
     return {"hop": cmd_hop, "plan": cmd_plan, "sweep": cmd_sweep, "dimension": cmd_dimension,
             "robustness": cmd_robustness, "record": cmd_record, "play": cmd_play, "bag-info": cmd_bag_info,
-            "bag-repair": cmd_bag_repair}[args.command](args)
+            "bag-repair": cmd_bag_repair, "render": cmd_render}[args.command](args)
 
 
 def recorder_main() -> int:

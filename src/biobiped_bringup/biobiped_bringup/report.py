@@ -94,8 +94,35 @@ def _differences(result: dict) -> list[str]:
     return lines + [""]
 
 
-def write_report(out: pathlib.Path, result: dict, runs: dict, frequency: float) -> pathlib.Path:
+def _pictures(out: pathlib.Path, runs: dict, frequency: float, robot) -> list[str]:
+    """The robot seen (biobiped_bringup.render): the Fig. 3 filmstrip of both runs, a video of each
+    and one of both side by side; the report's lines for them, or why there are none."""
+    from biobiped_bringup import render  # noqa: PLC0415
+
+    labels = {"open_loop": "open loop", "model_based": "model based"}
+    try:
+        renderer = render.RobotRenderer(robot)
+    except render.RenderUnavailable as err:
+        return [f"No pictures: {err}. Everything else in this report stands.", ""]
+    try:
+        render.filmstrip(renderer, {labels[r]: run for r, run in runs.items()}, frequency, out / "filmstrip.png")
+        frames = {r: list(renderer.run_frames(run, render.frame_times(run))) for r, run in runs.items()}
+    finally:
+        renderer.close()
+    for r, images in frames.items():
+        render.write_video(images, out / f"{r}.mp4")
+    render.write_video(render.side_by_side(*frames.values()), out / "side_by_side.mp4")
+    return ["![filmstrip](filmstrip.png)", "",
+            "Snapshots over the second cycle of each run with the left foot's vertical GRF beneath, "
+            "as the paper's Fig. 3 (cables orange while taut, grey while slack; a foot in contact red, "
+            "its GRF a green arrow). Videos: [open loop](open_loop.mp4), [model based](model_based.mp4), "
+            "[both side by side](side_by_side.mp4) (left: open loop).", ""]
+
+
+def write_report(out: pathlib.Path, result: dict, runs: dict, frequency: float, robot=None) -> pathlib.Path:
+    """report.md with its plots; with ``robot`` (the simulated robot's PlantConfig) the pictures too."""
     plots = _plots(out, runs, frequency)
+    pictures = _pictures(out, runs, frequency, robot) if robot is not None else []
     r = result["runs"]
     lines = ["# BioBiped1 hopping in place: open-loop excitation vs model-based control", "",
              f"{r['open_loop']['cycles']} cycles at {frequency:g} Hz, "
@@ -104,7 +131,8 @@ def write_report(out: pathlib.Path, result: dict, runs: dict, frequency: float) 
              f"**Conditions**: {result['conditions']['text']}. The planner and controller use the model; "
              f"Step 2 ran on the open loop's /joint_states (measured angles, the driver's τ_e,J estimate); "
              f"the metrics below are from the {result['conditions']['metrics_from'].replace('_', ' ')} topics.", "",
-             *_differences(result), "## Hopping", "", "| | open loop | model based | paper |", "|---|---|---|---|",
+             *_differences(result), *(["## The robot", "", *pictures] if pictures else []),
+             "## Hopping", "", "| | open loop | model based | paper |", "|---|---|---|---|",
              f"| duty factor | {r['open_loop']['duty_factor']:.3f} | {r['model_based']['duty_factor']:.3f} | "
              f"{result['paper']['duty_factor']:.4f} |",
              f"| hop height [m] | {r['open_loop']['hop_height_m']:.3f} | {r['model_based']['hop_height_m']:.3f} | "

@@ -443,7 +443,7 @@ def run_study(cycles: int = 10, frequency: float = 2.0, config: str | None = Non
         "wall_time_s": round(time.monotonic() - t0, 1),
     }
     (out_dir / "metrics.json").write_text(json.dumps(result, indent=2) + "\n")
-    write_report(out_dir, result, runs, frequency)
+    write_report(out_dir, result, runs, frequency, configs.robot)
     print_summary(result, out_dir)
     return result
 

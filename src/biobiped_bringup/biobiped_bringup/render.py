@@ -1,0 +1,217 @@
+"""Pictures of the robot from a run: frames, videos, and the paper's Fig. 3 filmstrip.
+
+MuJoCo's offscreen renderer draws the plant's own model (the MJCF the sim runs) in the state a
+bag recorded: joint angles, motor angles and the trunk height from the run's samples
+(:func:`biobiped_bringup.runs.load_run`), from a fixed side camera (so a pixel row is a height).
+Cables are MuJoCo's spatial tendons: orange while taut, grey and thin while slack (the run's
+``/biobiped/tendon_states``); a foot in contact has its contact points red and an arrow of its
+ground reaction force (``/biobiped/contacts``; 0.25 m per body weight).
+
+Where no display exists MuJoCo needs EGL (``MUJOCO_GL=egl``, set by scripts/env.sh and here
+before MuJoCo is first imported); without a GL context :class:`RenderUnavailable` says why, and
+the study writes its report without pictures. Videos are MP4 (H.264, the ffmpeg inside the
+imageio-ffmpeg wheel) or GIF (Pillow), by the file's suffix.
+"""
+
+from __future__ import annotations
+
+import os
+import pathlib
+from collections.abc import Iterable
+
+import numpy as np
+
+os.environ.setdefault("MUJOCO_GL", "egl")     # before mujoco is imported anywhere in this process
+
+WIDTH, HEIGHT = 640, 480
+FPS = 30
+TAUT_RGBA = (0.95, 0.6, 0.1, 1.0)
+SLACK_RGBA = (0.55, 0.55, 0.55, 0.5)
+CONTACT_RGBA = (1.0, 0.1, 0.1, 1.0)
+FREE_RGBA = (0.35, 0.35, 0.35, 1.0)
+ARROW_PER_WEIGHT = 0.25       # m of arrow per body weight of vertical GRF
+
+
+class RenderUnavailable(RuntimeError):
+    """No OpenGL context could be made (no EGL, no display)."""
+
+
+class RobotRenderer:
+    """The plant's model drawn in given states from a fixed side camera."""
+
+    def __init__(self, config, width: int = WIDTH, height: int = HEIGHT):
+        import mujoco  # noqa: PLC0415
+
+        from biobiped_sim.model import compile_model  # noqa: PLC0415
+
+        self.mujoco = mujoco
+        self.model, self.index, _ = compile_model(config)
+        self.data = mujoco.MjData(self.model)
+        try:
+            self.renderer = mujoco.Renderer(self.model, height, width)
+        except Exception as err:  # noqa: BLE001 -- any GL failure means the same to the caller
+            raise RenderUnavailable(f"no OpenGL context (MUJOCO_GL={os.environ.get('MUJOCO_GL', '')!r}): {err}") from None
+        self.camera = mujoco.MjvCamera()
+        self.camera.lookat[:] = (0.0, 0.0, 0.47)
+        self.camera.distance = 1.5
+        self.camera.azimuth = 90.0
+        self.camera.elevation = -8.0
+        m = self.model
+        self.tendons = {m.tendon(i).name: i for i in range(m.ntendon)}
+        self.width0 = m.tendon_width.copy()
+        self.points = {m.site(i).name: i for i in range(m.nsite)}
+        self.mass = float(m.body_subtreemass[0]) * 9.81
+        mujoco.mj_resetDataKeyframe(m, self.data, 0)
+        mujoco.mj_forward(m, self.data)
+        base = self.points["base"]
+        self.base_z0 = float(self.data.site_xpos[base][2]) - (
+            float(self.data.qpos[self.index.base_qpos]) if self.index.base_qpos is not None else 0.0)
+
+    def close(self) -> None:
+        self.renderer.close()
+
+    def frame(self, q: np.ndarray, theta: np.ndarray, hip_height: float, tendon_names=(), slack=(),
+              in_contact=(False, False), grf=(0.0, 0.0)) -> np.ndarray:
+        """An RGB image (HEIGHT, WIDTH, 3) of the robot in this state."""
+        mujoco, m, d = self.mujoco, self.model, self.data
+        d.qpos[self.index.joint_qpos] = q
+        d.qpos[self.index.motor_qpos] = theta
+        if self.index.base_qpos is not None:
+            d.qpos[self.index.base_qpos] = hip_height - self.base_z0
+        mujoco.mj_forward(m, d)
+        for name, is_slack in zip(tendon_names, slack, strict=False):
+            i = self.tendons.get(name)
+            if i is not None:
+                m.tendon_rgba[i] = SLACK_RGBA if is_slack else TAUT_RGBA
+                m.tendon_width[i] = self.width0[i] * (0.5 if is_slack else 1.0)
+        arrows = []
+        for side, touching, force in zip(("left", "right"), in_contact, grf, strict=True):
+            for point in ("heel", "toe"):
+                m.site_rgba[self.points[f"{side}_{point}"]] = CONTACT_RGBA if touching else FREE_RGBA
+            if touching and force > 0:
+                at = 0.5 * (d.site_xpos[self.points[f"{side}_heel"]] + d.site_xpos[self.points[f"{side}_toe"]])
+                at = np.array([at[0], at[1], 0.0])
+                arrows.append((at, at + [0.0, 0.0, ARROW_PER_WEIGHT * force / self.mass]))
+        return self._draw(arrows)
+
+    def keyframe(self, name: str) -> np.ndarray:
+        """An RGB image of the model in a standing keyframe (``q_flex``, ``q_ex``), every cable taut-coloured."""
+        mujoco, m = self.mujoco, self.model
+        mujoco.mj_resetDataKeyframe(m, self.data, m.key(name).id)
+        mujoco.mj_forward(m, self.data)
+        m.tendon_rgba[:] = TAUT_RGBA
+        for side in ("left", "right"):
+            for point in ("heel", "toe"):
+                m.site_rgba[self.points[f"{side}_{point}"]] = CONTACT_RGBA
+        return self._draw([])
+
+    def _draw(self, arrows) -> np.ndarray:
+        mujoco = self.mujoco
+        self.renderer.update_scene(self.data, self.camera)
+        scene = self.renderer.scene
+        for flag in (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION):
+            scene.flags[flag] = False           # 4x the frame rate on a software renderer
+        for start, end in arrows:
+            if scene.ngeom < scene.maxgeom:
+                geom = scene.geoms[scene.ngeom]
+                mujoco.mjv_initGeom(geom, mujoco.mjtGeom.mjGEOM_ARROW, np.zeros(3), np.zeros(3), np.zeros(9),
+                                    np.array([0.1, 0.8, 0.2, 1.0], np.float32))
+                mujoco.mjv_connector(geom, mujoco.mjtGeom.mjGEOM_ARROW, 0.012, start, end)
+                scene.ngeom += 1
+        return self.renderer.render().copy()
+
+    def run_frames(self, run, times: Iterable[float]) -> Iterable[np.ndarray]:
+        """Frames of a run (:class:`biobiped_bringup.metrics.Run`) at the given times [s from its start]."""
+        t = (run.stamps - run.stamps[0]) * 1e-9
+        for when in times:
+            k = int(np.clip(np.searchsorted(t, when), 0, t.size - 1))
+            yield self.frame(run.q[k], run.theta[k], float(run.height[k]), run.tendon_names, run.slack[k],
+                             run.in_contact[k], run.grf[k])
+
+
+def frame_times(run, start: float = 0.0, stop: float | None = None, fps: float = FPS) -> np.ndarray:
+    """Video frame times [s] within the run (``stop`` None: its end)."""
+    end = (run.stamps[-1] - run.stamps[0]) * 1e-9
+    stop = end if stop is None else min(stop, end)
+    if not 0.0 <= start < stop:
+        raise ValueError(f"render: the span {start:g}..{stop:g} s is not inside the run (0..{end:.3f} s)")
+    return start + np.arange(int(np.floor((stop - start) * fps + 1e-9))) / fps     # [start, stop)
+
+
+def write_video(frames: Iterable[np.ndarray], path: str | pathlib.Path, fps: float = FPS) -> int:
+    """Writes MP4 (``.mp4``) or GIF (``.gif``); returns the number of frames."""
+    path = pathlib.Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if path.suffix.lower() == ".gif":
+        from PIL import Image  # noqa: PLC0415
+
+        images = [Image.fromarray(f) for f in frames]
+        if not images:
+            raise ValueError("render: no frames")
+        images[0].save(path, save_all=True, append_images=images[1:], duration=int(round(1000 / fps)), loop=0)
+        return len(images)
+    if path.suffix.lower() != ".mp4":
+        raise ValueError(f"render: {path.name}: write .mp4 or .gif")
+    import imageio_ffmpeg  # noqa: PLC0415
+
+    writer = None
+    n = 0
+    for f in frames:
+        if writer is None:
+            writer = imageio_ffmpeg.write_frames(str(path), (f.shape[1], f.shape[0]), fps=fps, codec="libx264",
+                                                 pix_fmt_out="yuv420p", macro_block_size=8, quality=7)
+            writer.send(None)
+        writer.send(np.ascontiguousarray(f))
+        n += 1
+    if writer is None:
+        raise ValueError("render: no frames")
+    writer.close()
+    return n
+
+
+def side_by_side(*streams: Iterable[np.ndarray]) -> Iterable[np.ndarray]:
+    """Frames of several videos next to one another."""
+    for frames in zip(*streams, strict=False):
+        yield np.concatenate(frames, axis=1)
+
+
+def filmstrip(renderer: RobotRenderer, runs: dict, frequency: float, path: str | pathlib.Path,
+              cycle: int = 1, snapshots: int = 8) -> pathlib.Path:
+    """The paper's Fig. 3 for each run: snapshots of the robot over one hop cycle (``cycle``, from
+    0) and the left foot's vertical GRF beneath them, the snapshot instants marked on it."""
+    import matplotlib  # noqa: PLC0415
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt  # noqa: PLC0415
+
+    period = 1.0 / frequency
+    instants = cycle * period + np.arange(snapshots) * period / snapshots
+    fig, axes = plt.subplots(2 * len(runs), snapshots, figsize=(2.0 * snapshots, 4.4 * len(runs)),
+                             gridspec_kw={"height_ratios": [3, 1.4] * len(runs)})
+    axes = np.atleast_2d(axes)
+    for r, (label, run) in enumerate(runs.items()):
+        for k, image in enumerate(renderer.run_frames(run, instants)):
+            ax = axes[2 * r, k]
+            crop = image[:, image.shape[1] // 5: 4 * image.shape[1] // 5]
+            ax.imshow(crop)
+            ax.set_xticks([])
+            ax.set_yticks([])
+            ax.set_title(f"{instants[k] - cycle * period:.3f} s", fontsize=8)
+        axes[2 * r, 0].set_ylabel(label)
+        gs = axes[2 * r + 1, 0].get_gridspec()
+        for ax in axes[2 * r + 1]:
+            ax.remove()
+        grf_ax = fig.add_subplot(gs[2 * r + 1, :])
+        t = (run.stamps - run.stamps[0]) * 1e-9
+        window = (t >= cycle * period) & (t <= (cycle + 1) * period)
+        grf_ax.plot(t[window] - cycle * period, run.grf[window, 0], color="tab:blue")
+        for when in instants:
+            grf_ax.axvline(when - cycle * period, color="0.6", lw=0.8, ls="--")
+        grf_ax.set_xlim(0, period)
+        grf_ax.set_ylabel("left GRF z [N]")
+        grf_ax.set_xlabel(f"time in cycle {cycle + 1} [s]")
+    fig.tight_layout()
+    path = pathlib.Path(path)
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path

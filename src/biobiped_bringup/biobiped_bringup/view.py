@@ -1,0 +1,231 @@
+"""``biobiped view``: the running stack in Foxglove, over Foxglove's WebSocket protocol.
+
+A node subscribes raw to the stack's topics (:data:`biobiped_bringup.bags.TOPICS`) and forwards
+each message's CDR bytes unchanged on a channel of the same name, with its ``ros2msg`` schema
+(rosbags' message definitions, the same the bags carry). It also draws the robot as a 3-D scene
+in Foxglove's own schemas — ``/biobiped/scene`` (foxglove.SceneUpdate: the trunk a cube; thigh,
+shank and foot lines per leg; each cable a line, orange taut, grey slack; a foot in contact red)
+in the frame ``world`` — at ``--scene-rate`` from the latest ground-truth joint and motor states,
+trunk height, tendon and contact states, with the plant's own model (MuJoCo's forward kinematics
+of the MJCF the sim runs). The server binds to 127.0.0.1 unless ``--host`` says otherwise.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+
+import numpy as np
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+SCENE_TOPIC = "/biobiped/scene"
+TAUT = (0.95, 0.6, 0.1, 1.0)
+SLACK = (0.55, 0.55, 0.55, 0.6)
+
+
+class Scene:
+    """The robot as a foxglove.SceneUpdate, from the plant's model and a state."""
+
+    def __init__(self, config):
+        import mujoco  # noqa: PLC0415
+
+        from biobiped_sim.model import compile_model  # noqa: PLC0415
+
+        self.mujoco = mujoco
+        self.model, self.index, _ = compile_model(config)
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        mujoco.mj_resetDataKeyframe(m, self.data, 0)
+        mujoco.mj_forward(m, self.data)
+        self.site = {m.site(i).name: i for i in range(m.nsite)}
+        self.base_z0 = float(self.data.site_xpos[self.site["base"]][2]) - (
+            float(self.data.qpos[self.index.base_qpos]) if self.index.base_qpos is not None else 0.0)
+        self.cables = [(m.tendon(i).name, m.tendon_adr[i], m.tendon_num[i]) for i in range(m.ntendon)
+                       if m.wrap_type[m.tendon_adr[i]] == mujoco.mjtWrap.mjWRAP_SITE]
+        self.trunk = m.body("trunk").id
+        self.chains = {side: [m.body(f"{side}_{segment}").id for segment in ("thigh", "shank", "foot")]
+                       for side in ("left", "right")}
+
+    def update(self, q, theta, hip_height, tendon_names=(), slack=(), in_contact=(False, False), stamp_ns=0):
+        from foxglove.messages import (  # noqa: PLC0415
+            Color,
+            CubePrimitive,
+            LinePrimitive,
+            LinePrimitiveLineType,
+            Point3,
+            Pose,
+            Quaternion,
+            SceneEntity,
+            SceneUpdate,
+            Timestamp,
+            Vector3,
+        )
+
+        mujoco, m, d = self.mujoco, self.model, self.data
+        d.qpos[self.index.joint_qpos] = q
+        d.qpos[self.index.motor_qpos] = theta
+        if self.index.base_qpos is not None:
+            d.qpos[self.index.base_qpos] = hip_height - self.base_z0
+        mujoco.mj_kinematics(m, d)
+
+        def point(p) -> Point3:
+            return Point3(x=float(p[0]), y=float(p[1]), z=float(p[2]))
+
+        def color(rgba) -> Color:
+            return Color(r=rgba[0], g=rgba[1], b=rgba[2], a=rgba[3])
+
+        slack_of = dict(zip(tendon_names, slack, strict=False))
+        lines = []
+        for side, touching in zip(("left", "right"), in_contact, strict=True):
+            bodies = self.chains[side]
+            points = [point(d.xpos[b]) for b in bodies] + [point(d.site_xpos[self.site[f"{side}_toe"]])]
+            lines.append(LinePrimitive(type=LinePrimitiveLineType.LineStrip, thickness=0.025, points=points,
+                                       color=color((1.0, 0.15, 0.15, 1.0) if touching else (0.5, 0.5, 0.55, 1.0))))
+        for name, adr, num in self.cables:
+            points = [point(d.site_xpos[m.wrap_objid[adr + k]]) for k in range(num)]
+            lines.append(LinePrimitive(type=LinePrimitiveLineType.LineStrip, thickness=0.006, points=points,
+                                       color=color(SLACK if slack_of.get(name, False) else TAUT)))
+        w, x, y, z = d.xquat[self.trunk]
+        trunk = CubePrimitive(pose=Pose(position=Vector3(x=float(d.xpos[self.trunk][0]), y=float(d.xpos[self.trunk][1]),
+                                                         z=float(d.xpos[self.trunk][2])),
+                                        orientation=Quaternion(x=float(x), y=float(y), z=float(z), w=float(w))),
+                              size=Vector3(x=0.12, y=0.25, z=0.2), color=color((0.3, 0.45, 0.7, 1.0)))
+        stamp = Timestamp(sec=int(stamp_ns // 1_000_000_000), nsec=int(stamp_ns % 1_000_000_000))
+        return SceneUpdate(entities=[SceneEntity(timestamp=stamp, frame_id="world", id="biobiped1", lines=lines,
+                                                 cubes=[trunk])])
+
+
+def ros2msg_schemas(topics: dict[str, str]) -> dict[str, tuple[str, bytes]]:
+    """topic -> (type name, ros2msg definition with its dependencies), as the bags' MCAP carries them."""
+    from biobiped_bringup.bags import typestore  # noqa: PLC0415
+
+    store = typestore()
+    return {t: (name, store.generate_msgdef(name, ros_version=2)[0].encode()) for t, name in topics.items()}
+
+
+class LiveView:
+    """The node and the Foxglove server (:func:`foxglove.start_server`)."""
+
+    def __init__(self, node, config, host: str = "127.0.0.1", port: int = 8765, scene_rate: float = 30.0,
+                 topics: dict[str, str] | None = None):
+        import foxglove  # noqa: PLC0415
+        from foxglove.channels import SceneUpdateChannel  # noqa: PLC0415
+
+        from biobiped_bringup.bags import TOPICS, message_class  # noqa: PLC0415
+        from biobiped_bringup.recorder import qos_for  # noqa: PLC0415
+        from biobiped_ros.messages import StateDecoder  # noqa: PLC0415
+
+        self.node = node
+        self.topics = dict(topics or TOPICS)
+        self.server = foxglove.start_server(name="biobiped", host=host, port=port)
+        self.channels = {}
+        for topic, (name, definition) in ros2msg_schemas(self.topics).items():
+            self.channels[topic] = foxglove.Channel(topic, message_encoding="cdr",
+                                                    schema=foxglove.Schema(name=name, encoding="ros2msg", data=definition))
+            node.create_subscription(message_class(self.topics[topic]), topic,
+                                     lambda data, t=topic: self.on_message(t, data), qos_for(topic), raw=True)
+        self.scene_channel = SceneUpdateChannel(SCENE_TOPIC)
+        self.scene = Scene(config)
+        self.decoders = {t: StateDecoder(k) for t, k in (("/biobiped/ground_truth/joint_states", "JointState"),
+                                                          ("/biobiped/ground_truth/motor_states", "MotorStates"),
+                                                          ("/joint_states", "JointState"),
+                                                          ("/biobiped/motor_states", "MotorStates"))}
+        self.latest: dict[str, object] = {}
+        self.scenes = 0
+        node.create_timer(1.0 / scene_rate, self.publish_scene)
+
+    @property
+    def port(self) -> int:
+        return self.server.port
+
+    def on_message(self, topic: str, data: bytes) -> None:
+        from biobiped_bringup.recorder import leading_stamp  # noqa: PLC0415
+
+        stamp = leading_stamp(data)
+        self.channels[topic].log(bytes(data), log_time=stamp if stamp is not None else time.time_ns())
+        self.latest[topic] = data
+
+    def _state(self):
+        from rclpy.serialization import deserialize_message  # noqa: PLC0415
+
+        from biobiped_bringup.bags import message_class  # noqa: PLC0415
+
+        truth = "/biobiped/ground_truth/joint_states" in self.latest
+        jt = "/biobiped/ground_truth/joint_states" if truth else "/joint_states"
+        mt = "/biobiped/ground_truth/motor_states" if truth else "/biobiped/motor_states"
+        if jt not in self.latest or mt not in self.latest or "/biobiped/base_odometry" not in self.latest:
+            return None
+        ns, _, q, _ = self.decoders[jt].decode(self.latest[jt])
+        _, _, theta, _ = self.decoders[mt].decode(self.latest[mt])
+        odom = deserialize_message(self.latest["/biobiped/base_odometry"], message_class(self.topics["/biobiped/base_odometry"]))
+        names, slack, contact = (), (), (False, False)
+        if "/biobiped/tendon_states" in self.latest:
+            t = deserialize_message(self.latest["/biobiped/tendon_states"], message_class(self.topics["/biobiped/tendon_states"]))
+            names, slack = tuple(t.name), tuple(t.slack)
+        if "/biobiped/contacts" in self.latest:
+            c = deserialize_message(self.latest["/biobiped/contacts"], message_class(self.topics["/biobiped/contacts"]))
+            contact = tuple(bool(v) for v in c.in_contact)
+        return q, theta, odom.pose.pose.position.z, names, slack, contact, ns
+
+    def publish_scene(self) -> None:
+        state = self._state()
+        if state is None:
+            return
+        *args, ns = state
+        if not all(np.all(np.isfinite(a)) for a in args[:2]):
+            return
+        self.scene_channel.log(self.scene.update(*args, stamp_ns=ns), log_time=ns)
+        self.scenes += 1
+
+    def close(self) -> None:
+        self.server.stop()
+
+
+def arguments():
+    """The command line of ``biobiped view``."""
+    import argparse  # noqa: PLC0415
+
+    parser = argparse.ArgumentParser(prog="biobiped view", description=__doc__.splitlines()[0])
+    parser.add_argument("--host", default="127.0.0.1", help="the address to listen on (default: loopback only)")
+    parser.add_argument("--port", type=int, default=8765)
+    parser.add_argument("--scene-rate", type=float, default=30.0, help="Hz of the 3-D scene")
+    parser.add_argument("--config", help="the plant config (default: the installed one)")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``biobiped view [--host H] [--port P] [--scene-rate HZ] [--config FILE]`` (and the node
+    executable ``viewer``): serve the stack to Foxglove until SIGINT/SIGTERM."""
+    import rclpy  # noqa: PLC0415
+    from rclpy.signals import SignalHandlerOptions  # noqa: PLC0415
+
+    from biobiped_model.config import load_plant_config  # noqa: PLC0415
+    from biobiped_ros.ros_params import spin_until, stop_on_signals  # noqa: PLC0415
+
+    parser = arguments()
+    args = parser.parse_args(argv)
+    if not 0 < args.scene_rate <= 200:
+        parser.error(f"--scene-rate {args.scene_rate:g}: give 0 < Hz <= 200")
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    stop = stop_on_signals()
+    node = rclpy.create_node("biobiped_view")
+    try:
+        view = LiveView(node, load_plant_config(args.config) if args.config else load_plant_config(), args.host,
+                        args.port, args.scene_rate)
+    except (OSError, RuntimeError, ValueError) as err:
+        print(f"biobiped view: {err}", file=sys.stderr)
+        return 2
+    print(f"Foxglove: open ws://{args.host}:{view.port} (Foxglove > Open connection > Foxglove WebSocket)", flush=True)
+    try:
+        spin_until(node, stop.is_set)
+    finally:
+        view.close()
+        node.destroy_node()
+        rclpy.shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

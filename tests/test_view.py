@@ -1,0 +1,153 @@
+"""The live view (biobiped_bringup.view): a WebSocket client speaking Foxglove's protocol connects to
+the server on a free loopback port, subscribes to /joint_states and the 3-D scene, and gets
+messages that decode — the CDR with rclpy, the scene with protobuf from the schema the server
+advertised; the server listens on 127.0.0.1 only."""
+
+from __future__ import annotations
+
+import asyncio
+import base64
+import json
+import struct
+import threading
+import time
+
+import numpy as np
+import psutil
+import pytest
+
+
+class Client(threading.Thread):
+    """A Foxglove WebSocket client in its own thread: advertised channels and received messages."""
+
+    def __init__(self, port: int, topics: list[str]):
+        super().__init__(daemon=True)
+        self.port, self.topics = port, topics
+        self.channels: dict[str, dict] = {}
+        self.messages: dict[str, list[bytes]] = {t: [] for t in topics}
+        self.subprotocol = None
+        self.error: BaseException | None = None
+        self.done = threading.Event()
+
+    def run(self) -> None:
+        try:
+            asyncio.run(self._run())
+        except BaseException as err:  # noqa: BLE001 -- reported by the test
+            self.error = err
+
+    async def _run(self) -> None:
+        import websockets
+
+        async with websockets.connect(f"ws://127.0.0.1:{self.port}",
+                                      subprotocols=["foxglove.sdk.v1", "foxglove.websocket.v1"]) as ws:
+            self.subprotocol = ws.subprotocol
+            subscribed: dict[int, str] = {}
+            deadline = time.monotonic() + 30
+            while not self.done.is_set() and time.monotonic() < deadline:
+                try:
+                    raw = await asyncio.wait_for(ws.recv(), timeout=0.2)
+                except TimeoutError:
+                    continue
+                if isinstance(raw, str):
+                    msg = json.loads(raw)
+                    if msg.get("op") == "advertise":
+                        wanted = []
+                        for channel in msg["channels"]:
+                            self.channels[channel["topic"]] = channel
+                            if channel["topic"] in self.topics:
+                                sub_id = len(subscribed) + 1
+                                subscribed[sub_id] = channel["topic"]
+                                wanted.append({"id": sub_id, "channelId": channel["id"]})
+                        if wanted:
+                            await ws.send(json.dumps({"op": "subscribe", "subscriptions": wanted}))
+                elif raw[0] == 0x01:                       # message data: op, subscription id, log time, payload
+                    sub_id, _ = struct.unpack_from("<IQ", raw, 1)
+                    if sub_id in subscribed:
+                        self.messages[subscribed[sub_id]].append(bytes(raw[13:]))
+
+
+def decode_protobuf(channel: dict, payload: bytes):
+    from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+
+    files = descriptor_pb2.FileDescriptorSet.FromString(base64.b64decode(channel["schema"]))
+    pool = descriptor_pool.DescriptorPool()
+    for f in files.file:
+        pool.Add(f)
+    cls = message_factory.GetMessageClass(pool.FindMessageTypeByName(channel["schemaName"]))
+    return cls.FromString(payload)
+
+
+@pytest.fixture
+def view(ros, config):
+    from biobiped_bringup.view import LiveView
+
+    node = ros.node("live_view")
+    v = LiveView(node, config, port=0, scene_rate=50.0)
+    yield v
+    v.close()
+
+
+def test_a_foxglove_client_gets_joint_states_and_the_scene_on_loopback(ros, config, view):
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+
+    from biobiped_bringup.bags import TOPICS, message_class
+    from biobiped_ros import qos
+    from biobiped_ros.messages import STATE_TOPICS, StateMessages
+    from biobiped_sim.plant import Plant
+
+    listening = [c for c in psutil.Process().net_connections("tcp") if c.status == psutil.CONN_LISTEN
+                 and c.laddr.port == view.port]
+    assert listening and all(c.laddr.ip == "127.0.0.1" for c in listening), listening
+
+    plant = Plant(config)
+    plant.reset("q_flex")
+    plant.set_command(plant.hold_command("q_flex"))
+    states = StateMessages(plant)
+    talker = ros.node("state_talker")
+    pubs = {name: talker.create_publisher(message_class(TOPICS[topic]), topic, qos.STATE)
+            for name, (topic, _) in STATE_TOPICS.items()}
+    ros.spin_until(lambda: all(p.get_subscription_count() > 0 for p in pubs.values()), timeout=30,
+                   what="the view's subscriptions")
+    client = Client(view.port, ["/joint_states", "/biobiped/scene"])
+    client.start()
+    k = 0
+
+    def enough() -> bool:
+        return len(client.messages["/joint_states"]) >= 5 and len(client.messages["/biobiped/scene"]) >= 2
+
+    deadline = time.monotonic() + 30
+    while not enough():
+        assert time.monotonic() < deadline, (client.error, {t: len(m) for t, m in client.messages.items()})
+        assert client.error is None, client.error
+        plant.advance()
+        k += 1
+        for name, data in states.serialize(k * 1_000_000).items():
+            pubs[name].publish(data)
+        ros.spin_for(0.005)
+    client.done.set()
+    client.join(timeout=10)
+    assert client.subprotocol in ("foxglove.sdk.v1", "foxglove.websocket.v1")
+    joint = client.channels["/joint_states"]
+    assert joint["encoding"] == "cdr" and joint["schemaEncoding"] == "ros2msg"
+    assert joint["schemaName"] == "sensor_msgs/msg/JointState" and "float64[] position" in joint["schema"]
+    msg = deserialize_message(client.messages["/joint_states"][-1], JointState)
+    assert list(msg.name) == ["left_hip", "left_knee", "left_ankle", "right_hip", "right_knee", "right_ankle"]
+    assert np.all(np.isfinite(msg.position)) and 0 < msg.header.stamp.nanosec <= k * 1_000_000
+    scene = client.channels["/biobiped/scene"]
+    assert scene["schemaName"] == "foxglove.SceneUpdate" and scene["encoding"] == "protobuf"
+    update = decode_protobuf(scene, client.messages["/biobiped/scene"][-1])
+    entity = update.entities[0]
+    assert entity.frame_id == "world" and len(entity.cubes) == 1
+    assert len(entity.lines) == 2 + 8                         # two legs, eight cables
+    trunk_z = entity.cubes[0].pose.position.z
+    assert 0.3 < trunk_z < 0.8, trunk_z                        # the trunk stands where the robot does
+    every = {t for t in TOPICS}
+    assert every | {"/biobiped/scene"} <= set(client.channels), "every stack topic is advertised"
+
+
+def test_the_view_listens_on_loopback_unless_asked():
+    from biobiped_bringup.view import arguments
+
+    assert arguments().parse_args([]).host == "127.0.0.1"
+    assert arguments().parse_args(["--host", "0.0.0.0"]).host == "0.0.0.0"      # only when asked
