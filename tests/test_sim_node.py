@@ -176,12 +176,15 @@ def test_realtime_watchdog_zeroes_the_drives_within_the_timeout_and_recovers(ros
     assert all(np.all(np.asarray(m.voltage) == 0.0) for m in after)
     sending["on"] = True
     ros.spin_until(lambda: not sim.loop.watchdog.tripped, what="recovery")
-    recovered_ns = sim.loop.now_ns
+    recovered_ns, trips = sim.loop.now_ns, sim.loop.watchdog.trips
     ros.spin_until(lambda: rec.status("biobiped_sim: drives").level == DiagnosticStatus.OK, what="diagnostics OK again")
     # by stamp: the recorder here shares the sim's executor and may still be taking states of the
-    # tripped stretch (the realtime sim runs on while they queue)
+    # tripped stretch (the realtime sim runs on while they queue); and up to a later trip, if this
+    # loaded process let a 20 ms gap open between two of its own 4 ms commands
     ros.spin_until(lambda: max(rec.joint_stamps()) > recovered_ns + 5 * PERIOD_NS, what="states after recovery")
-    after = [m for m in rec.msgs["/biobiped/motor_states"] if stamp_ns(m.header.stamp) > recovered_ns + PERIOD_NS]
+    until = sim.loop.watchdog.trip_ns if sim.loop.watchdog.trips > trips else None
+    after = [m for m in rec.msgs["/biobiped/motor_states"] if recovered_ns + PERIOD_NS < stamp_ns(m.header.stamp)
+             and (until is None or stamp_ns(m.header.stamp) <= until)]
     assert after and all(np.any(np.abs(m.voltage) > 0.01) for m in after), "the drives apply the command again"
 
 

@@ -36,10 +36,12 @@ class RenderUnavailable(RuntimeError):
     """No OpenGL context could be made (no EGL, no display)."""
 
 
-class RobotRenderer:
-    """The plant's model drawn in given states from a fixed side camera."""
+class PosedModel:
+    """The plant's compiled model (the MJCF the sim runs) put into a recorded state: joint angles,
+    motor angles and the trunk height (the rig's slide). The renderer and the live view's scene
+    draw from it."""
 
-    def __init__(self, config, width: int = WIDTH, height: int = HEIGHT):
+    def __init__(self, config):
         import mujoco  # noqa: PLC0415
 
         from biobiped_sim.model import compile_model  # noqa: PLC0415
@@ -47,6 +49,29 @@ class RobotRenderer:
         self.mujoco = mujoco
         self.model, self.index, _ = compile_model(config)
         self.data = mujoco.MjData(self.model)
+        m = self.model
+        self.points = {m.site(i).name: i for i in range(m.nsite)}
+        mujoco.mj_resetDataKeyframe(m, self.data, 0)
+        mujoco.mj_forward(m, self.data)
+        slide = float(self.data.qpos[self.index.base_qpos]) if self.index.base_qpos is not None else 0.0
+        self.base_z0 = float(self.data.site_xpos[self.points["base"]][2]) - slide   # hip height at slide 0
+
+    def pose(self, q: np.ndarray, theta: np.ndarray, hip_height: float) -> None:
+        """Positions of every body, site and cable path for this state (``mj_fwdPosition``; no dynamics)."""
+        d = self.data
+        d.qpos[self.index.joint_qpos] = q
+        d.qpos[self.index.motor_qpos] = theta
+        if self.index.base_qpos is not None:
+            d.qpos[self.index.base_qpos] = hip_height - self.base_z0
+        self.mujoco.mj_fwdPosition(self.model, d)
+
+
+class RobotRenderer(PosedModel):
+    """The plant's model drawn in given states from a fixed side camera."""
+
+    def __init__(self, config, width: int = WIDTH, height: int = HEIGHT):
+        super().__init__(config)
+        mujoco = self.mujoco
         try:
             self.renderer = mujoco.Renderer(self.model, height, width)
         except Exception as err:  # noqa: BLE001 -- any GL failure means the same to the caller
@@ -59,13 +84,7 @@ class RobotRenderer:
         m = self.model
         self.tendons = {m.tendon(i).name: i for i in range(m.ntendon)}
         self.width0 = m.tendon_width.copy()
-        self.points = {m.site(i).name: i for i in range(m.nsite)}
         self.mass = float(m.body_subtreemass[0]) * 9.81
-        mujoco.mj_resetDataKeyframe(m, self.data, 0)
-        mujoco.mj_forward(m, self.data)
-        base = self.points["base"]
-        self.base_z0 = float(self.data.site_xpos[base][2]) - (
-            float(self.data.qpos[self.index.base_qpos]) if self.index.base_qpos is not None else 0.0)
 
     def close(self) -> None:
         self.renderer.close()
@@ -73,12 +92,8 @@ class RobotRenderer:
     def frame(self, q: np.ndarray, theta: np.ndarray, hip_height: float, tendon_names=(), slack=(),
               in_contact=(False, False), grf=(0.0, 0.0)) -> np.ndarray:
         """An RGB image (HEIGHT, WIDTH, 3) of the robot in this state."""
-        mujoco, m, d = self.mujoco, self.model, self.data
-        d.qpos[self.index.joint_qpos] = q
-        d.qpos[self.index.motor_qpos] = theta
-        if self.index.base_qpos is not None:
-            d.qpos[self.index.base_qpos] = hip_height - self.base_z0
-        mujoco.mj_forward(m, d)
+        m, d = self.model, self.data
+        self.pose(q, theta, hip_height)
         for name, is_slack in zip(tendon_names, slack, strict=False):
             i = self.tendons.get(name)
             if i is not None:

@@ -26,24 +26,16 @@ SLACK = (0.55, 0.55, 0.55, 0.6)
 
 
 class Scene:
-    """The robot as a foxglove.SceneUpdate, from the plant's model and a state."""
+    """The robot as a foxglove.SceneUpdate, from the plant's model in a state."""
 
     def __init__(self, config):
-        import mujoco  # noqa: PLC0415
+        from biobiped_bringup.render import PosedModel  # noqa: PLC0415
 
-        from biobiped_sim.model import compile_model  # noqa: PLC0415
-
-        self.mujoco = mujoco
-        self.model, self.index, _ = compile_model(config)
-        self.data = mujoco.MjData(self.model)
-        m = self.model
-        mujoco.mj_resetDataKeyframe(m, self.data, 0)
-        mujoco.mj_forward(m, self.data)
-        self.site = {m.site(i).name: i for i in range(m.nsite)}
-        self.base_z0 = float(self.data.site_xpos[self.site["base"]][2]) - (
-            float(self.data.qpos[self.index.base_qpos]) if self.index.base_qpos is not None else 0.0)
+        self.posed = PosedModel(config)
+        m = self.posed.model
+        wrap_site = self.posed.mujoco.mjtWrap.mjWRAP_SITE
         self.cables = [(m.tendon(i).name, m.tendon_adr[i], m.tendon_num[i]) for i in range(m.ntendon)
-                       if m.wrap_type[m.tendon_adr[i]] == mujoco.mjtWrap.mjWRAP_SITE]
+                       if m.wrap_type[m.tendon_adr[i]] == wrap_site]
         self.trunk = m.body("trunk").id
         self.chains = {side: [m.body(f"{side}_{segment}").id for segment in ("thigh", "shank", "foot")]
                        for side in ("left", "right")}
@@ -63,12 +55,8 @@ class Scene:
             Vector3,
         )
 
-        mujoco, m, d = self.mujoco, self.model, self.data
-        d.qpos[self.index.joint_qpos] = q
-        d.qpos[self.index.motor_qpos] = theta
-        if self.index.base_qpos is not None:
-            d.qpos[self.index.base_qpos] = hip_height - self.base_z0
-        mujoco.mj_kinematics(m, d)
+        self.posed.pose(q, theta, hip_height)
+        m, d, site = self.posed.model, self.posed.data, self.posed.points
 
         def point(p) -> Point3:
             return Point3(x=float(p[0]), y=float(p[1]), z=float(p[2]))
@@ -80,7 +68,7 @@ class Scene:
         lines = []
         for side, touching in zip(("left", "right"), in_contact, strict=True):
             bodies = self.chains[side]
-            points = [point(d.xpos[b]) for b in bodies] + [point(d.site_xpos[self.site[f"{side}_toe"]])]
+            points = [point(d.xpos[b]) for b in bodies] + [point(d.site_xpos[site[f"{side}_toe"]])]
             lines.append(LinePrimitive(type=LinePrimitiveLineType.LineStrip, thickness=0.025, points=points,
                                        color=color((1.0, 0.15, 0.15, 1.0) if touching else (0.5, 0.5, 0.55, 1.0))))
         for name, adr, num in self.cables:
