@@ -35,12 +35,12 @@ def stamp_ns(stamp) -> int:
 class Stack:
     """sim_node (realtime), planning_node (excitation) and controller_node as processes."""
 
-    def __init__(self, tmp_path, config):
+    def __init__(self, tmp_path, config, watchdog: float = WATCHDOG):
         from biobiped_bringup.study import params_file
 
         self.tmp = tmp_path
         self.file = params_file(tmp_path / "params.yaml", config, {
-            "sim_node": {"sim": {"mode": "realtime", "watchdog_timeout": WATCHDOG, "initial_keyframe": "q_flex",
+            "sim_node": {"sim": {"mode": "realtime", "watchdog_timeout": watchdog, "initial_keyframe": "q_flex",
                                  "start_paused": True}, "use_sim_time": False},
             "planning_node": {"reference": {"source": "excitation"}, "planning": {"excitation": {"cycles": 40}}},
             "controller_node": {"use_sim_time": False, "controller": {"stale_periods": STALE}},
@@ -362,15 +362,25 @@ def test_lockstep_through_a_proxy_that_drops_commands_neither_deadlocks_nor_step
     assert set(states[:-1]) <= commands, "each period left only on a command stamped with its state"
 
 
-def test_realtime_trips_the_watchdog_only_when_the_commands_are_held_past_its_timeout(ros, stack):
-    """The proxy holds the command stream for 5 ms (shorter than the 20 ms watchdog): no trip; for
-    80 ms: the sim trips (drives at 0 V, ERROR) and re-enables when the held commands arrive."""
+@pytest.fixture
+def stack_100ms(tmp_path, config):
+    s = Stack(tmp_path, config, watchdog=0.1)
+    yield s
+    s.close()
+
+
+def test_realtime_trips_the_watchdog_only_when_the_commands_are_held_past_its_timeout(ros, stack_100ms):
+    """With a 100 ms watchdog, the proxy holds the command stream five times for 25 ms: no trip; once
+    for 400 ms: the sim trips (drives at 0 V, ERROR) and re-enables when the held commands arrive.
+    The timeout is well above the 20 ms default here: on this loaded 2-core machine the command
+    stream's own gaps come near 20 ms now and then (a fresh clone's CI tripped once during 5 ms holds
+    with the default), and what is tested is the hold against the timeout, not the machine's jitter."""
     from diagnostic_msgs.msg import DiagnosticStatus
 
     window = {"until": 0.0}
     proxy = Proxy(ros, hold=lambda: time.monotonic() < window["until"])
     watcher = Watcher(ros)
-    start_hopping(ros, stack, watcher, remap="/biobiped/motor_commands:=/proxy/motor_commands")
+    start_hopping(ros, stack_100ms, watcher, remap="/biobiped/motor_commands:=/proxy/motor_commands")
 
     def trips() -> int:
         return int(sim_values(watcher, "biobiped_sim: drives").get("watchdog_trips", "0"))
@@ -379,14 +389,14 @@ def test_realtime_trips_the_watchdog_only_when_the_commands_are_held_past_its_ti
     ros.spin_for(0.5)
     before = trips()
     for _ in range(5):
-        window["until"] = time.monotonic() + 0.005
+        window["until"] = time.monotonic() + 0.025
         ros.spin_for(0.3)
     short = trips() - before
-    window["until"] = time.monotonic() + 0.08
+    window["until"] = time.monotonic() + 0.4
     held = time.monotonic()
-    ros.spin_until(lambda: trips() > before + short, timeout=5, what="the watchdog to trip on an 80 ms hold")
-    ros.spin_until(lambda: watcher.status("biobiped_sim: drives", DiagnosticStatus.OK[0], held + 0.08), timeout=5,
+    ros.spin_until(lambda: trips() > before + short, timeout=5, what="the watchdog to trip on a 400 ms hold")
+    ros.spin_until(lambda: watcher.status("biobiped_sim: drives", DiagnosticStatus.OK[0], held + 0.4), timeout=5,
                    what="the drives re-enabled once the commands come again")
-    print(f"watchdog trips: {short} over five 5 ms holds, {trips() - before - short} on the 80 ms hold; "
+    print(f"watchdog trips: {short} over five 25 ms holds, {trips() - before - short} on the 400 ms hold; "
           f"{proxy.seen} commands through the proxy")
     assert short == 0, "a hold shorter than the timeout does not trip"
