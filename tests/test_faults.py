@@ -142,6 +142,16 @@ def start_hopping(ros, stack: Stack, watcher: Watcher, remap: str = "") -> None:
     ros.spin_for(0.5)
 
 
+def after_trip(watcher: Watcher, since: float, trip_ns: int) -> str:
+    """What the sim did around a trip: the drive reports and the states' voltages and speeds."""
+    lines = [f"{s.message} {dict((v.key, v.value) for v in s.values)}"
+             for t, s in watcher.diagnostics if t > since and s.name == "biobiped_sim: drives"][:8]
+    lines += [f"{stamp_ns(m.header.stamp) / 1e9:.3f} s: u {[round(v, 2) for v in m.voltage]} "
+              f"theta_dot {[round(v, 1) for v in m.velocity]}"
+              for t, m in watcher.states if t > since and abs(stamp_ns(m.header.stamp) - trip_ns) < 100_000_000][::5]
+    return "\n".join(lines)
+
+
 @pytest.fixture
 def hogs():
     """Starts one busy process per core on demand (the machine under CPU load); stops them after."""
@@ -195,18 +205,17 @@ def test_a_killed_controller_trips_the_sim_watchdog_and_a_restarted_one_takes_ov
     # the sim does not stall: it goes on publishing after the trip (the issue's stalled sim)
     ros.spin_until(lambda: any(stamp_ns(m.header.stamp) > trip_ns + 200_000_000 for _, m in watcher.states),
                    timeout=10, what="states 200 ms of sim time after the trip")
-    if not loaded:
-        # Idle, the first state after the trip shows 0 V applied. (Under load one run showed applied
-        # voltages for 266 ms of sim time after the trip: not explained yet; the drive's current
-        # window, which clamps u at high motor speed, is the first suspect — docs/faults.md.)
-        first_zero = min(stamp_ns(m.header.stamp) for t, m in watcher.states
-                         if t > killed and all(v == 0.0 for v in m.voltage))
-        assert first_zero * 1e-9 <= values["last_trip_sim_time"] + 0.0015
+    # The first state after the trip shows 0 V applied, idle or loaded. (Before the sim judged the
+    # commands' stamps after a trip, a loaded run showed applied voltages for 266 ms of sim time
+    # after it, a fresh clone's CI 81 ms: commands queued during a stall re-enabled the drives.)
+    first_zero = min(stamp_ns(m.header.stamp) for t, m in watcher.states
+                     if t > killed and all(v == 0.0 for v in m.voltage))
+    assert first_zero * 1e-9 <= values["last_trip_sim_time"] + 0.0015, after_trip(watcher, killed, trip_ns)
     ros.spin_until(lambda: watcher.status("biobiped_sim: drives", DiagnosticStatus.ERROR[0], killed), timeout=5,
                    what="the sim's ERROR diagnostics")
     ros.spin_for(0.3)
     # by stamp: this process may still be taking states of before the trip (the realtime sim runs on)
-    assert loaded or not any(stamp_ns(m.header.stamp) > trip_ns and any(abs(v) > 1e-6 for v in m.voltage)
+    assert not any(stamp_ns(m.header.stamp) > trip_ns and any(abs(v) > 1e-6 for v in m.voltage)
                              for t, m in watcher.states if t > killed), "no drive runs without a controller"
     hogs.stop()
     restarted = time.monotonic()

@@ -56,6 +56,35 @@ def test_realtime_applies_every_command_and_the_watchdog_trips_after_its_timeout
     assert loop.watchdog.trip_ns == loop.now_ns
 
 
+def test_after_a_trip_only_a_command_answering_a_state_of_the_trip_or_later_re_enables():
+    """Commands that waited in the queue while the sim's process stalled answer states from before
+    the silence: applying one would drive the robot on an old command until the next trip."""
+    clock = Clock()
+    loop = SimLoop("realtime", MS, 0.02, 100, clock=clock)
+    assert loop.gate(0) == APPLY and loop.applied() is False
+    for _ in range(5):
+        loop.advanced()
+    clock.t += 1.2                                              # the stall
+    assert loop.tick()[1] != "" and loop.watchdog.trip_ns == 5 * MS
+    assert loop.gate(3 * MS) == STALE and loop.gate(4 * MS) == STALE and loop.stale_after_trip == 2
+    assert loop.watchdog.tripped
+    loop.advanced()
+    assert loop.gate(5 * MS) == APPLY and loop.applied() is True  # answers the trip's own state
+    assert loop.gate(2 * MS) == APPLY                            # re-enabled: stamps are not judged
+    statuses = {s.name: dict(s.values) for s in loop.statuses([])}
+    assert statuses["biobiped_sim: commands"]["stale_after_trip"] == "2"
+
+
+def test_a_reset_after_a_trip_lets_the_restarted_periods_stamps_re_enable():
+    clock = Clock()
+    loop = SimLoop("realtime", MS, 0.02, 100, clock=clock)
+    for _ in range(500):
+        loop.advanced()
+    loop.tick()                                                 # no command yet: trips at 0.5 s
+    loop.reset()
+    assert loop.gate(0) == APPLY and loop.applied() is True
+
+
 def test_free_mode_never_trips():
     clock = Clock()
     loop = SimLoop("free", MS, 0.02, 100, clock=clock)

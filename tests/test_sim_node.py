@@ -156,9 +156,9 @@ def test_realtime_watchdog_zeroes_the_drives_within_the_timeout_and_recovers(ros
     sending = {"on": True}
     command = hold(sim.plant)
 
-    def send():
+    def send():     # stamped with the newest state, as the controller answers it
         if sending["on"]:
-            rec.commands.publish(msg_from_command(command, 0))
+            rec.commands.publish(msg_from_command(command, stamp_ns(rec.msgs["/joint_states"][-1].header.stamp) if rec.msgs["/joint_states"] else 0))
 
     commander.create_timer(0.004, send)
     ros.spin_until(lambda: not sim.loop.watchdog.tripped and len(rec.msgs["/joint_states"]) > 200, what="commanded running")

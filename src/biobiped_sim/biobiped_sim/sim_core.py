@@ -9,7 +9,11 @@ command and tick; tests/test_sim_core.py drives it with plain numbers and a fake
   (STALE), and one that comes while paused is held until the pause ends (HOLD).
 - **realtime** and **free**: every valid command is applied and held; in realtime a command older
   than the watchdog timeout trips it (:class:`Watchdog`): every drive to 0 V and ERROR
-  diagnostics until a fresh valid command arrives.
+  diagnostics until a fresh valid command arrives — one stamped with a state of the trip's period
+  or later. A command stamped before the trip is STALE (counted): it answers a state from before
+  the silence, e.g. one that waited in the queue while the sim's process stalled, and re-enabling
+  on it would drive the robot with an old command until the watchdog trips again (what a fresh
+  clone's CI once showed: a 1.2 s stall, a trip, the queued commands, 81 ms of sim time driven).
 """
 
 from __future__ import annotations
@@ -199,6 +203,8 @@ class SimLoop:
         self.rejected = 0
         self.last_rejection = ""
         self.stale = 0
+        self.stale_after_trip = 0        # realtime: commands stamped before the trip, not applied
+        self._fresh_ns = 0               # realtime, tripped: the oldest stamp that re-enables
         self.republished = 0             # lockstep: waiting states sent again (their command did not come)
         self.diverged = ""
         self.last_command_ns: int | None = None   # sim time of the period the last valid command was applied in
@@ -210,6 +216,7 @@ class SimLoop:
     def reset(self) -> None:
         """Back to period 0 (the plant was reset)."""
         self.period_index = 0
+        self._fresh_ns = 0
         self.diverged = ""
         self.rate.restart(0)
         self.timing.restart()
@@ -218,8 +225,12 @@ class SimLoop:
     # ------------------------------------------------------------------ commands
     def gate(self, stamp_ns: int) -> str:
         """What to do with a decoded command stamped ``stamp_ns``: APPLY, STALE (lockstep, not the
-        stamp the sim waits on: counted) or HOLD (lockstep while paused: keep it for the resume)."""
+        stamp the sim waits on; realtime with the watchdog tripped, stamped before the trip: counted)
+        or HOLD (lockstep while paused: keep it for the resume)."""
         if self.mode != "lockstep":
+            if self.watchdog.tripped and stamp_ns < self._fresh_ns:
+                self.stale_after_trip += 1
+                return STALE
             return APPLY
         if stamp_ns != self.now_ns:
             self.stale += 1
@@ -252,6 +263,8 @@ class SimLoop:
         if self.paused:
             return False, ""
         tripped = self.watchdog.check(self.now_ns) if self.mode == "realtime" else ""
+        if tripped:
+            self._fresh_ns = self.now_ns
         return True, tripped
 
     def due(self) -> int:
@@ -309,6 +322,7 @@ class SimLoop:
         commands = Status("biobiped_sim: commands", WARN if self.rejected else OK,
                           f"{self.rejected} rejected" + (f"; last: {self.last_rejection}" if self.rejected else ""),
                           (("rejected", str(self.rejected)), ("stale_lockstep", str(self.stale)),
+                           ("stale_after_trip", str(self.stale_after_trip)),
                            ("lockstep_republished", str(self.republished))))
         tendons = Status("biobiped_sim: tendons", OK, "slack: " + (", ".join(slack) if slack else "none"))
         return [drives, commands, tendons, self.loop_status()]

@@ -246,9 +246,12 @@ class SimNode(Node):
             return
         gate = self.loop.gate(ns)
         if gate == STALE:
-            self.get_logger().warning(
-                f"lockstep: command stamped {ns / 1e9:.6f} s but the sim waits at {self.now_ns / 1e9:.6f} s; "
-                "ignored", throttle_duration_sec=1.0)
+            if self.loop.mode == "lockstep":
+                why = f"lockstep: command stamped {ns / 1e9:.6f} s but the sim waits at {self.now_ns / 1e9:.6f} s"
+            else:
+                why = (f"watchdog: command stamped {ns / 1e9:.6f} s, before the trip; the drives stay at 0 V "
+                       "until a command answers a newer state")
+            self.get_logger().warning(f"{why}; ignored", throttle_duration_sec=1.0)
             return
         if gate == HOLD:
             self.pending = data
