@@ -158,7 +158,8 @@ def test_realtime_watchdog_zeroes_the_drives_within_the_timeout_and_recovers(ros
 
     def send():     # stamped with the newest state, as the controller answers it
         if sending["on"]:
-            rec.commands.publish(msg_from_command(command, stamp_ns(rec.msgs["/joint_states"][-1].header.stamp) if rec.msgs["/joint_states"] else 0))
+            states = rec.msgs["/joint_states"]
+            rec.commands.publish(msg_from_command(command, stamp_ns(states[-1].header.stamp) if states else 0))
 
     commander.create_timer(0.004, send)
     ros.spin_until(lambda: not sim.loop.watchdog.tripped and len(rec.msgs["/joint_states"]) > 200, what="commanded running")
