@@ -63,3 +63,20 @@ if [ "$(cat "$stamps/build" 2>/dev/null)" != "$src_hash" ] || [ ! -f install/loc
   say "built: $(grep -c 'Finished <<<' log/colcon-build.txt) packages"
   echo "$src_hash" > "$stamps/build"
 fi
+
+# 5. Foxglove's own MCAP and ROS 2 message parsers (npm, pinned in tests/foxglove/package-lock.json)
+#    for tests/test_foxglove.py: the machine's Node.js and npm, from the npm registry only.
+node_hash="$(cat tests/foxglove/package.json tests/foxglove/package-lock.json | sha256sum | cut -c1-16)"
+if [ "$(cat "$stamps/node" 2>/dev/null)" != "$node_hash" ] || [ ! -d tests/foxglove/node_modules ]; then
+  if command -v npm >/dev/null 2>&1; then
+    say "installing Foxglove's parsers for the tests (npm ci in tests/foxglove)"
+    if ! npm ci --prefix tests/foxglove --no-audit --no-fund --ignore-scripts --loglevel=error > log/npm-ci.txt 2>&1; then
+      tail -n 20 log/npm-ci.txt >&2
+      say "npm ci failed; the whole output is in log/npm-ci.txt"
+      exit 1
+    fi
+    echo "$node_hash" > "$stamps/node"
+  else
+    say "no npm on this machine: tests/test_foxglove.py (Foxglove's own parsers) will fail until Node.js >= 18 is installed"
+  fi
+fi

@@ -158,3 +158,20 @@ def test_the_study_plans_from_the_recorded_joint_angles_alone(tmp_path):
     assert np.corrcoef(plan.joint_torque[:, 1], paper_route.joint_torque[:, 1])[0, 1] > 0.8
     with pytest.raises(Exception, match="--reference 'torques'"):
         run_study(cycles=2, in_process=True, out=str(tmp_path / "bad"), root=tmp_path, reference="torques")
+
+
+def test_the_study_bags_open_in_foxglove_s_parsers_with_the_robot_s_scene(studies):
+    """The ROS path's bags are the sim's own (its tap writes the scene); the in-process bags have
+    the same scene; both read by Foxglove's own MCAP and ROS 2 parsers."""
+    from foxglove_parsers import check_scene_bag, read_with_foxglove
+
+    from biobiped_bringup.bags import bag_info
+
+    for mode in ("ros", "in_process"):
+        bag = studies[mode][0] / "bags" / "model_based"
+        periods = next(t.count for t in bag_info(bag).topics if t.topic == "/joint_states")
+        check_scene_bag(bag, periods)
+    ros = read_with_foxglove(studies["ros"][0] / "bags" / "model_based")["scene"]
+    local = read_with_foxglove(studies["in_process"][0] / "bags" / "model_based")["scene"]
+    assert [f["stamp"] for f in ros] == [f["stamp"] for f in local]
+    np.testing.assert_allclose([f["trunkZ"] for f in ros], [f["trunkZ"] for f in local], atol=1e-12)

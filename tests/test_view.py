@@ -1,12 +1,12 @@
 """The live view (biobiped_bringup.view): a WebSocket client speaking Foxglove's protocol connects to
 the server on a free loopback port, subscribes to /joint_states and the 3-D scene, and gets
-messages that decode — the CDR with rclpy, the scene with protobuf from the schema the server
-advertised; the server listens on 127.0.0.1 only."""
+messages that decode — the stack's CDR with rclpy, the scene (foxglove_msgs/msg/SceneUpdate, ROS 2
+CDR) with rosbags from nothing but the schema the server advertised; the server listens on 127.0.0.1
+only."""
 
 from __future__ import annotations
 
 import asyncio
-import base64
 import json
 import struct
 import threading
@@ -66,15 +66,20 @@ class Client(threading.Thread):
                         self.messages[subscribed[sub_id]].append(bytes(raw[13:]))
 
 
-def decode_protobuf(channel: dict, payload: bytes):
-    from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+def decode_with_schema(channel: dict, payload: bytes):
+    """A ros2msg channel's message decoded with a type store built from its advertised schema alone."""
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
-    files = descriptor_pb2.FileDescriptorSet.FromString(base64.b64decode(channel["schema"]))
-    pool = descriptor_pool.DescriptorPool()
-    for f in files.file:
-        pool.Add(f)
-    cls = message_factory.GetMessageClass(pool.FindMessageTypeByName(channel["schemaName"]))
-    return cls.FromString(payload)
+    store = get_typestore(Stores.EMPTY)
+    name, text = channel["schemaName"], channel["schema"]
+    types, parts = {}, text.split("=" * 80 + "\n")
+    types.update(get_types_from_msg(parts[0], name))
+    for part in parts[1:]:
+        head, _, body = part.partition("\n")
+        package, _, short = head.removeprefix("MSG: ").partition("/")
+        types.update(get_types_from_msg(body, f"{package}/msg/{short.split('/')[-1]}"))
+    store.register(types)
+    return store.deserialize_cdr(payload, name)
 
 
 @pytest.fixture
@@ -117,11 +122,13 @@ def test_a_foxglove_client_gets_joint_states_and_the_scene_on_loopback(ros, conf
         return len(client.messages["/joint_states"]) >= 5 and len(client.messages["/biobiped/scene"]) >= 2
 
     deadline = time.monotonic() + 30
+    heights = {}
     while not enough():
         assert time.monotonic() < deadline, (client.error, {t: len(m) for t, m in client.messages.items()})
         assert client.error is None, client.error
         plant.advance()
         k += 1
+        heights[k * 1_000_000] = plant.base_height()
         for name, data in states.serialize(k * 1_000_000).items():
             pubs[name].publish(data)
         ros.spin_for(0.005)
@@ -135,13 +142,17 @@ def test_a_foxglove_client_gets_joint_states_and_the_scene_on_loopback(ros, conf
     assert list(msg.name) == ["left_hip", "left_knee", "left_ankle", "right_hip", "right_knee", "right_ankle"]
     assert np.all(np.isfinite(msg.position)) and 0 < msg.header.stamp.nanosec <= k * 1_000_000
     scene = client.channels["/biobiped/scene"]
-    assert scene["schemaName"] == "foxglove.SceneUpdate" and scene["encoding"] == "protobuf"
-    update = decode_protobuf(scene, client.messages["/biobiped/scene"][-1])
+    assert scene["schemaName"] == "foxglove_msgs/msg/SceneUpdate" and scene["encoding"] == "cdr"
+    assert scene["schemaEncoding"] == "ros2msg"
+    update = decode_with_schema(scene, client.messages["/biobiped/scene"][-1])
     entity = update.entities[0]
     assert entity.frame_id == "world" and len(entity.cubes) == 1
     assert len(entity.lines) == 2 + 8                         # two legs, eight cables
     trunk_z = entity.cubes[0].pose.position.z
-    assert 0.3 < trunk_z < 0.8, trunk_z                        # the trunk stands where the robot does
+    stamp = entity.timestamp.sec * 1_000_000_000 + entity.timestamp.nanosec
+    # the state it was posed from: the trunk where the plant had it then
+    assert trunk_z == pytest.approx(heights[stamp], abs=1e-9), (trunk_z, heights[stamp])
+    assert len(entity.arrows) == 2 and all(a.shaft_length > 0.05 for a in entity.arrows)   # standing: both GRFs
     every = {t for t in TOPICS}
     assert every | {"/biobiped/scene"} <= set(client.channels), "every stack topic is advertised"
 

@@ -148,17 +148,28 @@ def cmd_play(args) -> int:
     except BagError as err:
         print(f"biobiped play: {err}", file=sys.stderr)
         return 2
+    classes, unplayable = {}, []
+    for t in info.topics:
+        if not args.topics or t.topic in args.topics:
+            try:
+                classes[t.topic] = message_class(t.type)
+            except (ImportError, AttributeError):
+                unplayable.append(f"{t.topic} ({t.type})")
+    if unplayable and args.topics:
+        print(f"biobiped play: no ROS message package installed for {', '.join(unplayable)}", file=sys.stderr)
+        return 2
+    if unplayable:    # e.g. the scene: Foxglove reads it from the bag; no ROS package for its type here
+        print(f"not played (no ROS message package installed for the type): {', '.join(unplayable)}", flush=True)
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     stop = stop_on_signals()
     node = Player()
-    for t in info.topics:
-        if not args.topics or t.topic in args.topics:
-            # made now, not on first use, so that subscribers have matched before the first message
-            node.publishers_[t.topic] = node.create_publisher(message_class(t.type), t.topic, qos_for(t.topic))
+    for topic, kind in classes.items():
+        # made now, not on first use, so that subscribers have matched before the first message
+        node.publishers_[topic] = node.create_publisher(kind, topic, qos_for(topic))
     time.sleep(0.5)   # discovery
     print(f"playing {args.bag} ({info.duration:.3f} s) at {args.rate:g}x" + (" in a loop" if args.loop else ""), flush=True)
     try:
-        sent = play(args.bag, node.publish_raw, args.rate, args.loop, args.topics,
+        sent = play(args.bag, node.publish_raw, args.rate, args.loop, list(classes),
                     node.publish_clock if args.clock else None, should_stop=stop.is_set)
         print(f"{'stopped after' if stop.is_set() else 'played'} {sent} messages", flush=True)
     except BagError as err:

@@ -140,9 +140,12 @@ def run_in_process(configs: Configs | PlantConfig, trajectory, controller_cfg, p
     from biobiped_bringup.closed_loop import run_closed_loop  # noqa: PLC0415
     from biobiped_bringup.recorder import qos_for  # noqa: PLC0415
     from biobiped_control.controller import Controller  # noqa: PLC0415
+    from biobiped_ros import qos  # noqa: PLC0415
+    from biobiped_ros.bag_writer import SCENE_TOPIC, SCENE_TOPICS  # noqa: PLC0415
     from biobiped_ros.messages import STATE_TOPICS, StateMessages, msg_from_command  # noqa: PLC0415
     from biobiped_ros.trajectory_msgs import to_msg  # noqa: PLC0415
     from biobiped_sim.plant import Plant  # noqa: PLC0415
+    from biobiped_sim.scene import SCENE_RATE, RobotScene  # noqa: PLC0415
     from biobiped_sim.sensors import Sensors  # noqa: PLC0415
 
     if isinstance(configs, PlantConfig):
@@ -153,13 +156,18 @@ def run_in_process(configs: Configs | PlantConfig, trajectory, controller_cfg, p
     sensors = Sensors(configs.robot, configs.model, plant.readout_layout())
     controller = Controller(controller_cfg, configs.model, trajectory)
     topics = {t: ty for t, ty in TOPICS.items() if t != "/diagnostics"}
-    writer = BagWriter(bag, topics, {t: rosbags_qos(qos_for(t)) for t in topics})
+    writer = BagWriter(bag, {**topics, **SCENE_TOPICS},
+                       {**{t: rosbags_qos(qos_for(t)) for t in topics}, SCENE_TOPIC: rosbags_qos(qos.STATE)})
     period = configs.robot.simulation.control_period
     every = max(1, periods // 10)
+    scene, scene_every = RobotScene(plant.model), max(1, int(round(1.0 / (SCENE_RATE * period))))
+    layout, structures = plant.readout_layout(), plant.index.structure_names
 
     def on_state(ns: int, truth, measured) -> None:
         for name, data in messages.serialize(ns, measured, truth).items():       # serialized, in the sim's order
             writer.write(STATE_TOPICS[name][0], ns, data)
+        if (ns // int(round(period * 1e9))) % scene_every == 0:                  # the sim node's scenes, as its tap
+            writer.write(SCENE_TOPIC, ns, scene.from_readout(plant.data, truth, layout, structures, ns))
 
     def on_command(ns: int, command, fault: str) -> None:
         writer.write("/biobiped/motor_commands", ns, serialize_message(msg_from_command(command, ns)))

@@ -3,11 +3,11 @@
 A node subscribes raw to the stack's topics (:data:`biobiped_bringup.bags.TOPICS`) and forwards
 each message's CDR bytes unchanged on a channel of the same name, with its ``ros2msg`` schema
 (rosbags' message definitions, the same the bags carry). It also draws the robot as a 3-D scene
-in Foxglove's own schemas — ``/biobiped/scene`` (foxglove.SceneUpdate: the trunk a cube; thigh,
-shank and foot lines per leg; each cable a line, orange taut, grey slack; a foot in contact red)
-in the frame ``world`` — at ``--scene-rate`` from the latest ground-truth joint and motor states,
-trunk height, tendon and contact states, with the plant's own model (MuJoCo's forward kinematics
-of the MJCF the sim runs). The server binds to 127.0.0.1 unless ``--host`` says otherwise.
+in Foxglove's own schema — ``/biobiped/scene`` (foxglove_msgs/msg/SceneUpdate as ROS 2 CDR, the
+scene the sim's bags carry: :mod:`biobiped_sim.scene`) — at ``--scene-rate`` from the latest
+ground-truth joint and motor states, trunk height, tendon and contact states, posed with the
+plant's own model (MuJoCo's forward kinematics of the MJCF the sim runs). The server binds to
+127.0.0.1 unless ``--host`` says otherwise.
 """
 
 from __future__ import annotations
@@ -20,69 +20,26 @@ import numpy as np
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-SCENE_TOPIC = "/biobiped/scene"
-TAUT = (0.95, 0.6, 0.1, 1.0)
-SLACK = (0.55, 0.55, 0.55, 0.6)
+from biobiped_ros.bag_writer import SCENE_TOPIC
 
 
 class Scene:
-    """The robot as a foxglove.SceneUpdate, from the plant's model in a state."""
+    """The robot's scene (:class:`biobiped_sim.scene.RobotScene`) posed from recorded states with
+    the plant's own model (:class:`biobiped_bringup.render.PosedModel`)."""
 
     def __init__(self, config):
         from biobiped_bringup.render import PosedModel  # noqa: PLC0415
+        from biobiped_sim.scene import RobotScene  # noqa: PLC0415
 
         self.posed = PosedModel(config)
-        m = self.posed.model
-        wrap_site = self.posed.mujoco.mjtWrap.mjWRAP_SITE
-        self.cables = [(m.tendon(i).name, m.tendon_adr[i], m.tendon_num[i]) for i in range(m.ntendon)
-                       if m.wrap_type[m.tendon_adr[i]] == wrap_site]
-        self.trunk = m.body("trunk").id
-        self.chains = {side: [m.body(f"{side}_{segment}").id for segment in ("thigh", "shank", "foot")]
-                       for side in ("left", "right")}
+        self.scene = RobotScene(self.posed.model)
 
-    def update(self, q, theta, hip_height, tendon_names=(), slack=(), in_contact=(False, False), stamp_ns=0):
-        from foxglove.messages import (  # noqa: PLC0415
-            Color,
-            CubePrimitive,
-            LinePrimitive,
-            LinePrimitiveLineType,
-            Point3,
-            Pose,
-            Quaternion,
-            SceneEntity,
-            SceneUpdate,
-            Timestamp,
-            Vector3,
-        )
-
+    def update(self, q, theta, hip_height, tendon_names=(), slack=(), in_contact=(False, False), grf=None,
+               stamp_ns=0) -> bytes:
+        """The scene of this state, serialized (ROS 2 CDR of foxglove_msgs/msg/SceneUpdate)."""
         self.posed.pose(q, theta, hip_height)
-        m, d, site = self.posed.model, self.posed.data, self.posed.points
-
-        def point(p) -> Point3:
-            return Point3(x=float(p[0]), y=float(p[1]), z=float(p[2]))
-
-        def color(rgba) -> Color:
-            return Color(r=rgba[0], g=rgba[1], b=rgba[2], a=rgba[3])
-
-        slack_of = dict(zip(tendon_names, slack, strict=False))
-        lines = []
-        for side, touching in zip(("left", "right"), in_contact, strict=True):
-            bodies = self.chains[side]
-            points = [point(d.xpos[b]) for b in bodies] + [point(d.site_xpos[site[f"{side}_toe"]])]
-            lines.append(LinePrimitive(type=LinePrimitiveLineType.LineStrip, thickness=0.025, points=points,
-                                       color=color((1.0, 0.15, 0.15, 1.0) if touching else (0.5, 0.5, 0.55, 1.0))))
-        for name, adr, num in self.cables:
-            points = [point(d.site_xpos[m.wrap_objid[adr + k]]) for k in range(num)]
-            lines.append(LinePrimitive(type=LinePrimitiveLineType.LineStrip, thickness=0.006, points=points,
-                                       color=color(SLACK if slack_of.get(name, False) else TAUT)))
-        w, x, y, z = d.xquat[self.trunk]
-        trunk = CubePrimitive(pose=Pose(position=Vector3(x=float(d.xpos[self.trunk][0]), y=float(d.xpos[self.trunk][1]),
-                                                         z=float(d.xpos[self.trunk][2])),
-                                        orientation=Quaternion(x=float(x), y=float(y), z=float(z), w=float(w))),
-                              size=Vector3(x=0.12, y=0.25, z=0.2), color=color((0.3, 0.45, 0.7, 1.0)))
-        stamp = Timestamp(sec=int(stamp_ns // 1_000_000_000), nsec=int(stamp_ns % 1_000_000_000))
-        return SceneUpdate(entities=[SceneEntity(timestamp=stamp, frame_id="world", id="biobiped1", lines=lines,
-                                                 cubes=[trunk])])
+        return self.scene.serialize(self.posed.data, dict(zip(tendon_names, slack, strict=False)), in_contact,
+                                    grf, stamp_ns)
 
 
 def ros2msg_schemas(topics: dict[str, str]) -> dict[str, tuple[str, bytes]]:
@@ -99,22 +56,23 @@ class LiveView:
     def __init__(self, node, config, host: str = "127.0.0.1", port: int = 8765, scene_rate: float = 30.0,
                  topics: dict[str, str] | None = None):
         import foxglove  # noqa: PLC0415
-        from foxglove.channels import SceneUpdateChannel  # noqa: PLC0415
 
         from biobiped_bringup.bags import TOPICS, message_class  # noqa: PLC0415
         from biobiped_bringup.recorder import qos_for  # noqa: PLC0415
+        from biobiped_ros.bag_writer import SCENE_TOPICS  # noqa: PLC0415
         from biobiped_ros.messages import StateDecoder  # noqa: PLC0415
 
         self.node = node
         self.topics = dict(topics or TOPICS)
         self.server = foxglove.start_server(name="biobiped", host=host, port=port)
         self.channels = {}
-        for topic, (name, definition) in ros2msg_schemas(self.topics).items():
+        for topic, (name, definition) in ros2msg_schemas({**self.topics, **SCENE_TOPICS}).items():
             self.channels[topic] = foxglove.Channel(topic, message_encoding="cdr",
                                                     schema=foxglove.Schema(name=name, encoding="ros2msg", data=definition))
+        for topic in self.topics:
             node.create_subscription(message_class(self.topics[topic]), topic,
                                      lambda data, t=topic: self.on_message(t, data), qos_for(topic), raw=True)
-        self.scene_channel = SceneUpdateChannel(SCENE_TOPIC)
+        self.scene_channel = self.channels[SCENE_TOPIC]
         self.scene = Scene(config)
         self.decoders = {t: StateDecoder(k) for t, k in (("/biobiped/ground_truth/joint_states", "JointState"),
                                                           ("/biobiped/ground_truth/motor_states", "MotorStates"),
@@ -148,14 +106,15 @@ class LiveView:
         ns, _, q, _ = self.decoders[jt].decode(self.latest[jt])
         _, _, theta, _ = self.decoders[mt].decode(self.latest[mt])
         odom = deserialize_message(self.latest["/biobiped/base_odometry"], message_class(self.topics["/biobiped/base_odometry"]))
-        names, slack, contact = (), (), (False, False)
+        names, slack, contact, grf = (), (), (False, False), None
         if "/biobiped/tendon_states" in self.latest:
             t = deserialize_message(self.latest["/biobiped/tendon_states"], message_class(self.topics["/biobiped/tendon_states"]))
             names, slack = tuple(t.name), tuple(t.slack)
         if "/biobiped/contacts" in self.latest:
             c = deserialize_message(self.latest["/biobiped/contacts"], message_class(self.topics["/biobiped/contacts"]))
             contact = tuple(bool(v) for v in c.in_contact)
-        return q, theta, odom.pose.pose.position.z, names, slack, contact, ns
+            grf = np.array([[f.x, f.y, f.z] for f in c.force]) if len(c.force) == len(contact) else None
+        return q, theta, odom.pose.pose.position.z, names, slack, contact, grf, ns
 
     def publish_scene(self) -> None:
         state = self._state()

@@ -29,6 +29,10 @@ TOPICS = {
     "/biobiped/ground_truth/motor_states": "biobiped_msgs/msg/MotorStates",
     "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
 }
+#: The robot's 3-D scene (biobiped_sim.scene): written into the bags the sim and the in-process study
+#: write, served by the live view; not a ROS topic (no ROS package for its type is installed).
+SCENE_TOPIC = "/biobiped/scene"
+SCENE_TOPICS = {SCENE_TOPIC: "foxglove_msgs/msg/SceneUpdate"}
 TRANSIENT_LOCAL = {"/biobiped/trajectory"}
 #: The writer closes its open MCAP chunk (and hands it to the operating system) when it holds this
 #: much wall time or this many bytes, so a killed recorder loses at most that (:func:`repair`): the
@@ -43,9 +47,12 @@ class BagError(ValueError):
 
 
 def typestore():
-    """rosbags' Jazzy type store with biobiped_msgs registered from the installed .msg files."""
+    """rosbags' Jazzy type store with biobiped_msgs registered from the installed .msg files, and
+    foxglove_msgs (:mod:`biobiped_ros.foxglove_msgs`)."""
     from ament_index_python.packages import get_package_share_directory  # noqa: PLC0415
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore  # noqa: PLC0415
+
+    from biobiped_ros import foxglove_msgs  # noqa: PLC0415
 
     store = get_typestore(Stores.ROS2_JAZZY)
     share = pathlib.Path(get_package_share_directory("biobiped_msgs")) / "msg"
@@ -53,6 +60,7 @@ def typestore():
     for path in sorted(share.glob("*.msg")):
         types.update(get_types_from_msg(path.read_text(), f"biobiped_msgs/msg/{path.stem}"))
     store.register(types)
+    foxglove_msgs.register(store)
     return store
 
 

@@ -19,7 +19,8 @@ Modes (parameter ``sim.mode``):
   late still gets it; the copies carry the same stamp).
 - ``realtime``: paced to the wall clock at the control rate, holding the last command like a
   drive; a command older than ``sim.watchdog_timeout`` trips the watchdog: every drive goes to
-  0 V and ``/diagnostics`` goes ERROR, until a fresh valid command arrives.
+  0 V and ``/diagnostics`` goes ERROR, until a fresh valid command arrives (one stamped with a
+  state of the trip's period or later).
 - ``free``: as fast as possible, holding the last command.
 
 Publishes what the robot's sensors deliver on ``/joint_states`` and ``/biobiped/motor_states``
@@ -27,6 +28,11 @@ Publishes what the robot's sensors deliver on ``/joint_states`` and ``/biobiped/
 estimate of tau_e,J from the measured angles with the nominal model) and the exact state on
 ``/biobiped/ground_truth/joint_states`` and ``/biobiped/ground_truth/motor_states`` (what the
 metrics use; a controller never subscribes to them).
+
+With ``sim.record``, the sim writes a bag of its own traffic (:class:`biobiped_ros.bag_writer.Tap`)
+and ``sim.scene_rate`` times per second of sim time the robot as a 3-D scene on
+``/biobiped/scene`` (:mod:`biobiped_sim.scene`: foxglove_msgs/SceneUpdate, for Foxglove), drawn
+from the simulated robot's own bodies — a camera on the rig, not something a controller reads.
 
 Parameters: every plant key of ``config/biobiped1.yaml`` (section ``/**``: the nominal model)
 plus ``robot.*``, the simulated robot (defaults: the model; the node's section sets what differs:
@@ -55,10 +61,11 @@ from biobiped_msgs.msg import MotorCommands
 from biobiped_msgs.msg import MotorTrajectory as MotorTrajectoryMsg
 from biobiped_msgs.srv import ResetToKeyframe
 from biobiped_ros import qos
-from biobiped_ros.bag_writer import TOPICS, BagError, Tap, leading_stamp, rosbags_qos
+from biobiped_ros.bag_writer import SCENE_TOPIC, SCENE_TOPICS, TOPICS, BagError, Tap, leading_stamp, rosbags_qos
 from biobiped_ros.messages import STATE_TOPICS, CommandDecoder, MessageError, StateMessages, stamp
 from biobiped_ros.ros_params import declare_config, on_change, run_node
 from biobiped_sim.plant import CommandError, MotorCommand, Plant, PlantDiverged
+from biobiped_sim.scene import SCENE_RATE, RobotScene
 from biobiped_sim.sensors import Sensors
 from biobiped_sim.sim_core import HOLD, STALE, SimLoop
 
@@ -81,6 +88,9 @@ class SimSettings:
     record: str = param("", doc="a new bag's path: the sim records into it what it publishes, the commands it "
                                 "receives, /diagnostics and /biobiped/trajectory (an in-process tap, as "
                                 "rosbag2's composable recorder); empty: nothing recorded")
+    scene_rate: float = param(SCENE_RATE, unit="Hz", low=0.0, high=1000.0,
+                              doc="with record: scenes of the robot per second of sim time into the bag "
+                                  "(/biobiped/scene, foxglove_msgs/SceneUpdate, for Foxglove's 3-D panel); 0: none")
 
 
 class SimNode(Node):
@@ -99,6 +109,7 @@ class SimNode(Node):
         self.messages = StateMessages(self.plant)
         self.sensors = Sensors(self.plant_config, self.model_config, self.plant.readout_layout())
         self._truth = self.plant.readout()
+        self._layout = self.plant.readout_layout()
         self._measured = self._truth.copy()
         self._measured_at = -1          # the period the measurement is of (republishing does not measure again)
         period_ns = int(round(self.plant_config.simulation.control_period * 1e9))
@@ -145,12 +156,16 @@ class SimNode(Node):
         diagnostics and the plan as their publishers offer them (docs/architecture.md, "Topics")."""
         offered: dict[str, QoSProfile] = {STATE_TOPICS[name][0]: pub.qos_profile for name, pub in self.state_publishers}
         offered.update({"/biobiped/motor_commands": qos.COMMAND_OUT, "/diagnostics": qos.DIAGNOSTICS,
-                        "/biobiped/trajectory": qos.TRAJECTORY})
+                        "/biobiped/trajectory": qos.TRAJECTORY, SCENE_TOPIC: qos.STATE})
         try:
-            tap = Tap(path, TOPICS, {t: rosbags_qos(q) for t, q in offered.items()})
+            tap = Tap(path, {**TOPICS, **SCENE_TOPICS}, {t: rosbags_qos(q) for t, q in offered.items()})
         except (BagError, OSError) as err:
             raise ValueError(f"sim.record: {err}") from None
         self._tap_topics = {name: topic for name, (topic, _) in STATE_TOPICS.items()}
+        self._scene, self._scene_at = None, -1
+        if self.settings.scene_rate > 0:
+            self._scene = RobotScene(self.plant.model)
+            self._scene_every = max(1, int(round(1.0 / (self.settings.scene_rate * self.plant_config.simulation.control_period))))
         for topic, kind, profile in (("/diagnostics", DiagnosticArray, qos.DIAGNOSTICS),
                                      ("/biobiped/trajectory", MotorTrajectoryMsg, qos.TRAJECTORY)):
             self.create_subscription(kind, topic, lambda data, t=topic: self._tap_in(t, data), profile, raw=True)
@@ -209,6 +224,11 @@ class SimNode(Node):
             ns, put, topics = self.now_ns, self.tap.put, self._tap_topics
             for name, data in m.items():
                 put(topics[name], ns, data)
+            k = self.loop.period_index
+            if self._scene is not None and k % self._scene_every == 0 and self._scene_at != k:
+                self._scene_at = k
+                put(SCENE_TOPIC, ns, self._scene.from_readout(self.plant.data, self._truth, self._layout,
+                                                              self.plant.index.structure_names, ns))
         self.last_idle_publish = time.monotonic()
 
     def advance(self) -> bool:
