@@ -28,7 +28,7 @@ import time
 import psutil
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
-from std_srvs.srv import SetBool
+from std_srvs.srv import SetBool, Trigger
 
 from biobiped_bringup.study import Processes, params_file
 from biobiped_model.config import load_plant_config
@@ -91,6 +91,13 @@ def run_setup(setup: str, seconds: float, warm_up: float, tmp: pathlib.Path) -> 
         wait(future.done, 10, "the sim to run")
         t0 = time.monotonic()
         wait(lambda: time.monotonic() - t0 > warm_up, warm_up + 10, "the warm-up")
+        # the percentiles of the measured span alone (not the start-up's first answers)
+        reset = node.create_client(Trigger, "/sim_node/reset_statistics")
+        wait(reset.service_is_ready, 10, "the sim's statistics service")
+        future = reset.call_async(Trigger.Request())
+        wait(future.done, 10, "the statistics reset")
+        seen.pop("biobiped_sim: loop", None)
+        wait(lambda: "biobiped_sim: loop" in seen, 10, "loop diagnostics after the reset")
         cpu0 = {n: p.cpu_times() for n, p in ((n, psutil.Process(p.pid)) for n, p in procs.items())}
         first = dict(seen["biobiped_sim: loop"]), dict(seen["biobiped_sim: drives"]), dict(seen["biobiped_control: controller"])
         t1 = time.monotonic()

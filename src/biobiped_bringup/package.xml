@@ -14,6 +14,7 @@
   <exec_depend>biobiped_planning</exec_depend>
   <exec_depend>biobiped_control</exec_depend>
   <exec_depend>std_srvs</exec_depend>
+  <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <test_depend>python3-pytest</test_depend>
   <export>

@@ -233,6 +233,8 @@ def run_over_ros(configs: Configs, planning_cfg, controller_cfg, periods: int, b
                  label: str, work: pathlib.Path, source: str, source_path: str = "", plan_out: str = "") -> None:
     import rclpy  # noqa: PLC0415
     from diagnostic_msgs.msg import DiagnosticArray  # noqa: PLC0415
+    from lifecycle_msgs.msg import State  # noqa: PLC0415
+    from lifecycle_msgs.srv import GetState  # noqa: PLC0415
     from std_srvs.srv import SetBool  # noqa: PLC0415
 
     from biobiped_ros.executables import resolve_executable  # noqa: PLC0415
@@ -261,13 +263,16 @@ def run_over_ros(configs: Configs, planning_cfg, controller_cfg, periods: int, b
     target_ns = int(round(periods * period * 1e9))
     rclpy.init(args=["--ros-args", "-p", "use_sim_time:=false"])
     monitor = rclpy.create_node("biobiped_hop_monitor")
-    latest = {"ns": -1}
+    latest = {"ns": -1, "matched": False}
 
     def on_diagnostics(msg: DiagnosticArray) -> None:     # the sim's, every 0.1 s of sim time
         for status in msg.status:
+            values = {kv.key: kv.value for kv in status.values}
             if status.name == "biobiped_sim: drives":
-                values = {kv.key: kv.value for kv in status.values}
                 latest["ns"] = max(latest["ns"], int(round(float(values.get("sim_time", "-1")) * 1e9)))
+            elif status.name == "biobiped_sim: commands":
+                latest["matched"] = (int(values.get("command_writers_matched", "0")) >= 1
+                                     and int(values.get("state_readers_matched", "0")) >= 1)
 
     monitor.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, 50)
     try:
@@ -275,11 +280,24 @@ def run_over_ros(configs: Configs, planning_cfg, controller_cfg, periods: int, b
         procs.start("controller_node", [str(resolve_executable("biobiped_control", "controller_node")), *ros_args])
         procs.start("sim_node", [str(resolve_executable("biobiped_sim", "sim_node")), *ros_args])
 
+        get_state = monitor.create_client(GetState, "/controller_node/get_state")
+        asked = {"future": None}
+
+        def active() -> bool:       # the controller's lifecycle state, asked again until it is active
+            future = asked["future"]
+            if future is not None and future.done():
+                if future.result() is not None and future.result().current_state.id == State.PRIMARY_STATE_ACTIVE:
+                    return True
+                asked["future"] = future = None
+            if future is None and get_state.service_is_ready():
+                asked["future"] = get_state.call_async(GetState.Request())
+            return False
+
         def linked() -> bool:
-            return (monitor.count_subscribers("/joint_states") >= 1 and monitor.count_publishers("/joint_states") >= 1
-                    and monitor.count_publishers("/biobiped/motor_commands") >= 1
-                    and monitor.count_subscribers("/biobiped/motor_commands") >= 1
-                    and monitor.count_publishers("/biobiped/trajectory") >= 1)
+            # matched, not only listed (the sim's diagnostics count its matched endpoints), and the
+            # controller active: a command it sent before either would be lost, and the loop would
+            # start with the sim republishing its first state until one arrives (0.2-2.2 s here)
+            return latest["matched"] and active()
 
         deadline = time.monotonic() + 90
         while not linked():
@@ -288,8 +306,8 @@ def run_over_ros(configs: Configs, planning_cfg, controller_cfg, periods: int, b
             if time.monotonic() > deadline:
                 raise StudyError(f"{label}: the nodes did not find each other within 90 s; logs in {logs}")
         # The sim waits at t = 0 (lockstep) for a command stamped 0, and republishes its state until
-        # one comes: a controller whose subscriptions match later still starts the loop, and the
-        # sim's bag holds exactly what it published and received.
+        # one comes (a controller that still lost its first command would start the loop all the
+        # same), and the sim's bag holds exactly what it published and received.
         resume = monitor.create_client(SetBool, "/sim_node/set_paused")
         while not resume.wait_for_service(timeout_sec=0.1):
             procs.check()

@@ -122,6 +122,7 @@ class ControllerNode(LifecycleNode):
         self._timers = [self.create_timer(1.0 / self.cfg.rate, self.on_timer),
                         self.create_timer(0.1, self.publish_diagnostics)]
         self.get_logger().info(f"active: following a {self.trajectory.kind} trajectory of {self.trajectory.duration:.3f} s")
+        self.publish_diagnostics()     # now, not at the first tick: on sim time a paused sim gives none
         return result
 
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -139,6 +140,13 @@ class ControllerNode(LifecycleNode):
         result = super().on_shutdown(state)
         self._destroy_entities()
         return result
+
+    def hot_entities(self) -> tuple[list, list]:
+        """What the 1 kHz loop waits on while active (biobiped_ros.ros_params.spin_until): the two
+        state subscriptions, /clock when on sim time, the rate timer; the rest is polled."""
+        if not self.active or not self._subs or not self._timers:
+            return [], []
+        return self._subs[:2] + [s for s in self.subscriptions if s.topic_name == "/clock"], self._timers[:1]
 
     def _destroy_entities(self) -> None:
         """Destroys what configure created: subscriptions and publishers (and any timers)."""

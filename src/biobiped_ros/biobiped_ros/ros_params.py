@@ -16,8 +16,9 @@ import math
 import signal
 import sys
 import threading
+import time
 import typing
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import Any
 
 import rclpy
@@ -149,21 +150,126 @@ def flush_publishers(node: Node, timeout: float = 2.0) -> bool:
     return all([pub.wait_for_all_acked(Duration(seconds=timeout)) for pub in node.publishers])
 
 
+class HotWait:
+    """One wait on a node's hot path — the few subscriptions and timers a 1 kHz loop runs on
+    (``node.hot_entities()``) — and their callbacks called directly.
+
+    rclpy's SingleThreadedExecutor rebuilds its wait set from every entity of the node on each wake:
+    the parameter and lifecycle services, every QoS event handler, all timers; with two state
+    messages, a command and a timer per period that costs more than the period's own work in the
+    controller (py-spy during the study: over half of its samples in the executor's wait-set code).
+    This waits on the hot entities alone; the caller runs the executor over everything (hot
+    entities included: nothing is missed) without waiting every :data:`HOT_POLL_PERIOD`.
+    Uses rclpy's own wait-set binding (``rclpy.impl``; rclpy is pinned in requirements.lock)."""
+
+    def __init__(self, context) -> None:
+        from rclpy.impl.implementation_singleton import rclpy_implementation  # noqa: PLC0415
+
+        self.context = context
+        self._rclpy = rclpy_implementation
+        self._sizes: tuple[int, int] | None = None
+        self._wait_set = None
+
+    def wait(self, subscriptions: Sequence, timers: Sequence, timeout_s: float) -> int:
+        """Waits up to ``timeout_s`` for one of them, then runs every ready one; how many ran."""
+        from rclpy.exceptions import InvalidHandle  # noqa: PLC0415
+
+        entered = []
+        try:
+            with self.context.handle:
+                for entity in (*subscriptions, *timers):
+                    entity.handle.__enter__()
+                    entered.append(entity.handle)
+                sizes = (len(subscriptions), len(timers))
+                if sizes != self._sizes:
+                    self._wait_set = self._rclpy.WaitSet(sizes[0], 0, sizes[1], 0, 0, 0, self.context.handle)
+                    self._sizes = sizes
+                ws = self._wait_set
+                ws.clear_entities()
+                for sub in subscriptions:
+                    ws.add_subscription(sub.handle)
+                for tmr in timers:
+                    ws.add_timer(tmr.handle)
+                ws.wait(max(0, int(timeout_s * 1e9)))
+                subs_ready = ws.get_ready_entities("subscription")
+                timers_ready = ws.get_ready_entities("timer") if timers else ()
+                ready = []
+                for tmr in timers:
+                    if tmr.handle.pointer in timers_ready and tmr.handle.is_timer_ready():
+                        tmr.handle.call_timer()
+                        ready.append((tmr.callback, None))
+                for sub in subscriptions:
+                    if sub.handle.pointer in subs_ready:
+                        taken = sub.handle.take_message(sub.msg_type, sub.raw)
+                        if taken is not None:
+                            ready.append((sub.callback, taken[0]))
+        except InvalidHandle:          # an entity was destroyed meanwhile: the executor's turn next
+            return 0
+        finally:
+            for handle in reversed(entered):
+                handle.__exit__(None, None, None)
+        for callback, message in ready:
+            callback() if message is None else callback(message)
+        return len(ready)
+
+
+#: s: how often the hot path (:class:`HotWait`) lets the executor run everything else that is ready
+HOT_POLL_PERIOD = 0.01
+HOT_POLL_LIMIT = 200      # callbacks per poll at most (a burst of service calls waits for the next)
+
+
+def _drain(executor, limit: int = HOT_POLL_LIMIT) -> None:
+    """Runs every callback ``executor`` has ready now, without waiting (at most ``limit``)."""
+    from rclpy.executors import ConditionReachedException, ShutdownException, TimeoutException  # noqa: PLC0415
+
+    ran = False
+    for _ in range(limit):
+        try:
+            handler, _, _ = executor.wait_for_ready_callbacks(timeout_sec=0)
+        except TimeoutException:
+            # rclpy 7.1 raises it after every callback of a zero-timeout wait, not only when nothing
+            # was ready: stop only at a wait that found nothing
+            if not ran:
+                return
+            ran = False
+            continue
+        except (ShutdownException, ConditionReachedException):
+            return
+        ran = True
+        handler()
+        if handler.exception() is not None:
+            raise handler.exception()
+
+
 def spin_until(node: Node, done: Callable[[], bool]) -> None:
     """Spins ``node`` until ``done()`` (checked after each callback, and at least every
     :data:`SIGNAL_CHECK_PERIOD`, when a signal is handled too).
 
     One executor with the node added once, waiting without a timeout: ``rclpy.spin_once(node,
     timeout_sec=...)`` adds and removes the node and makes a timeout timer on every call, which
-    costs more than a lockstep period's simulation. A slow timer on the node bounds each wait."""
+    costs more than a lockstep period's simulation. A slow timer on the node bounds each wait.
+    A node with ``hot_entities()`` (subscriptions, timers) is spun on those with :class:`HotWait`
+    while it returns any, and the executor runs the rest every :data:`HOT_POLL_PERIOD`."""
     executor = SingleThreadedExecutor(context=node.context)
     executor.add_node(node)
     # on the steady clock: a node on sim time whose /clock died (the sim was stopped or killed) still
     # wakes up to see its signal
     timer = node.create_timer(SIGNAL_CHECK_PERIOD, lambda: None, clock=Clock(clock_type=ClockType.STEADY_TIME))
+    hot = getattr(node, "hot_entities", None)
+    waiter = HotWait(node.context) if hot is not None else None
+    next_poll = 0.0
     try:
         while not done():
-            executor.spin_once()
+            subscriptions, timers = hot() if hot is not None else ((), ())
+            if not subscriptions and not timers:
+                executor.spin_once()
+                continue
+            now = time.monotonic()
+            if now >= next_poll:
+                _drain(executor)
+                next_poll = now + HOT_POLL_PERIOD
+            else:
+                waiter.wait(subscriptions, timers, next_poll - now)
     finally:
         node.destroy_timer(timer)
         executor.remove_node(node)

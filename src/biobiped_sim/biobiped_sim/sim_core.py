@@ -160,6 +160,12 @@ class Timing:
         self._recent.clear()
         self._latest = None
 
+    def clear(self) -> None:
+        """Every statistic back to none: what follows is measured on its own (``~/reset_statistics``)."""
+        self.period, self.latency = Histogram(), Histogram()
+        self.missed = self.late = 0
+        self.restart()
+
     def published(self, stamp_ns: int) -> None:
         if stamp_ns == self._latest:
             return                           # a republished copy
@@ -302,9 +308,10 @@ class SimLoop:
             self._schedule = (self.clock(), self.period_index)
 
     # ------------------------------------------------------------------ diagnostics
-    def statuses(self, slack: Sequence[str], hardware_id: str = "biobiped1_sim") -> list[Status]:
-        """drives (enabled / watchdog / diverged), commands (rejected, stale), tendons (slack),
-        loop (rate)."""
+    def statuses(self, slack: Sequence[str], hardware_id: str = "biobiped1_sim",
+                 links: Sequence[tuple[str, str]] = ()) -> list[Status]:
+        """drives (enabled / watchdog / diverged), commands (rejected, stale; ``links``: the node's
+        matched endpoints), tendons (slack), loop (rate)."""
         wd = self.watchdog
         if self.diverged:
             level, message = ERROR, f"plant diverged: {self.diverged}"
@@ -323,7 +330,7 @@ class SimLoop:
                           f"{self.rejected} rejected" + (f"; last: {self.last_rejection}" if self.rejected else ""),
                           (("rejected", str(self.rejected)), ("stale_lockstep", str(self.stale)),
                            ("stale_after_trip", str(self.stale_after_trip)),
-                           ("lockstep_republished", str(self.republished))))
+                           ("lockstep_republished", str(self.republished)), *links))
         tendons = Status("biobiped_sim: tendons", OK, "slack: " + (", ".join(slack) if slack else "none"))
         return [drives, commands, tendons, self.loop_status()]
 

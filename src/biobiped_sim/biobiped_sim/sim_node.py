@@ -10,7 +10,8 @@ Publishes (sim time stamps; all reliable, volatile):
 Each period in this order: motor states and joint states (what a controller steps on), then the
 clock, tendons, contacts and odometry (while the controller computes).
 Subscribes ``/biobiped/motor_commands`` (reliable, depth 100).
-Services: ``~/reset`` (biobiped_msgs/ResetToKeyframe), ``~/set_paused`` (std_srvs/SetBool).
+Services: ``~/reset`` (biobiped_msgs/ResetToKeyframe), ``~/set_paused`` (std_srvs/SetBool),
+``~/reset_statistics`` (std_srvs/Trigger: the loop's timing statistics start afresh).
 
 Modes (parameter ``sim.mode``):
 - ``lockstep``: the state of control period k is published stamped t_k; the sim advances to k+1
@@ -53,7 +54,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
-from std_srvs.srv import SetBool
+from std_srvs.srv import SetBool, Trigger
 
 from biobiped_model.config import PlantConfig
 from biobiped_model.params import param
@@ -62,7 +63,7 @@ from biobiped_msgs.msg import MotorTrajectory as MotorTrajectoryMsg
 from biobiped_msgs.srv import ResetToKeyframe
 from biobiped_ros import qos
 from biobiped_ros.bag_writer import SCENE_TOPIC, SCENE_TOPICS, TOPICS, BagError, Tap, leading_stamp, rosbags_qos
-from biobiped_ros.messages import STATE_TOPICS, CommandDecoder, MessageError, StateMessages, stamp
+from biobiped_ros.messages import MEASURED, STATE_TOPICS, CommandDecoder, MessageError, StateMessages, stamp
 from biobiped_ros.ros_params import declare_config, on_change, run_node
 from biobiped_sim.plant import CommandError, MotorCommand, Plant, PlantDiverged
 from biobiped_sim.scene import SCENE_RATE, RobotScene
@@ -132,10 +133,11 @@ class SimNode(Node):
         self.pub_diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", qos.DIAGNOSTICS)
         # raw: the serialized bytes, decoded straight into a plant command
         self.decode_command = CommandDecoder()
-        self.create_subscription(MotorCommands, "/biobiped/motor_commands", self.on_command, qos.COMMAND_IN,
-                                 raw=True)
+        self.command_sub = self.create_subscription(MotorCommands, "/biobiped/motor_commands", self.on_command,
+                                                    qos.COMMAND_IN, raw=True)
         self.create_service(ResetToKeyframe, "~/reset", self.on_reset)
         self.create_service(SetBool, "~/set_paused", self.on_set_paused)
+        self.create_service(Trigger, "~/reset_statistics", self.on_reset_statistics)
         self.pending = None           # lockstep: a command for t_k received while paused (bytes)
         self.tap = self._open_tap(self.settings.record) if self.settings.record else None
         self._reset(self.settings.initial_keyframe)
@@ -150,6 +152,12 @@ class SimNode(Node):
         self.get_logger().info(
             f"sim_node: {mode}, control period {period_ns / 1e6:g} ms = {self.plant.substeps} physics "
             f"steps, keyframe {self.settings.initial_keyframe}, contact {self.plant_config.contact.model}")
+
+    def hot_entities(self) -> tuple[list, list]:
+        """What the loop waits on (biobiped_ros.ros_params.spin_until): the commands, and in realtime
+        and free mode the period timer; services, the lockstep idle timer and the tap's
+        subscriptions are polled."""
+        return [self.command_sub], ([] if self.loop.mode == "lockstep" else [self.timer])
 
     def _open_tap(self, path: str) -> Tap:
         """The in-process recording: its own streams with their publishers' QoS; commands,
@@ -317,6 +325,14 @@ class SimNode(Node):
             response.message = str(err.args[0])
         return response
 
+    def on_reset_statistics(self, request: Trigger.Request, response: Trigger.Response):
+        """The loop's timing statistics (period, latency, missed, late, behind) start afresh."""
+        self.loop.timing.clear()
+        self.loop.behind = 0
+        response.success = True
+        response.message = f"timing statistics reset at {self.now_ns / 1e9:.3f} s of sim time"
+        return response
+
     def on_set_paused(self, request: SetBool.Request, response: SetBool.Response):
         self.loop.set_paused(bool(request.data))
         if not self.loop.paused:
@@ -330,6 +346,14 @@ class SimNode(Node):
         return response
 
     # ----------------------------------------------------------------- diagnostics
+    def _links(self) -> tuple[tuple[str, str], ...]:
+        """Matched DDS endpoints (not the graph's list: a listed writer may not be matched yet, and
+        what it writes before the match is lost): command writers matched to the sim's reader, and
+        the fewest readers matched to its motor and joint state writers."""
+        states = [pub.get_subscription_count() for name, pub in self.state_publishers if name in MEASURED]
+        return (("command_writers_matched", str(self.command_sub.get_publisher_count())),
+                ("state_readers_matched", str(min(states) if states else 0)))
+
     def publish_diagnostics(self) -> None:
         tendons = self.plant.tendon_states()
         slack = [n for n, s in zip(tendons.name, tendons.slack, strict=True) if s]
@@ -338,7 +362,7 @@ class SimNode(Node):
         array.status = [DiagnosticStatus(level=bytes([s.level]), name=s.name, message=s.message,
                                          hardware_id="biobiped1_sim",
                                          values=[KeyValue(key=k, value=v) for k, v in s.values])
-                        for s in self.loop.statuses(slack)]
+                        for s in self.loop.statuses(slack, links=self._links())]
         self.pub_diagnostics.publish(array)
 
 

@@ -1,0 +1,75 @@
+"""The nodes' 1 kHz hot path (biobiped_ros.ros_params.spin_until with ``hot_entities``,
+HotWait): hot subscriptions and timers are run from their own small wait set, everything else by
+the executor every HOT_POLL_PERIOD — and nothing is lost, run twice or starved: every message of a
+hot and of a polled subscription arrives once and in order, a service call is answered, and the
+node can drop its hot set (the executor alone then) and take it back."""
+
+from __future__ import annotations
+
+import os
+import time
+
+
+def test_hot_and_polled_entities_all_run_once_in_order(monkeypatch):
+    import rclpy
+    from rclpy.node import Node
+    from std_msgs.msg import UInt32
+    from std_srvs.srv import Trigger
+
+    from biobiped_ros import ros_params
+    from biobiped_ros.ros_params import spin_until
+
+    waits = []
+    original = ros_params.HotWait.wait
+    monkeypatch.setattr(ros_params.HotWait, "wait", lambda self, s, t, timeout: waits.append(1) or original(self, s, t, timeout))
+
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(os.environ["ROS_DOMAIN_ID"]))
+    try:
+        class HotNode(Node):
+            def __init__(self):
+                super().__init__("hot_path_test", context=context)
+                self.sent = 0
+                self.hot, self.polled, self.answers = [], [], []
+                self.pub_hot = self.create_publisher(UInt32, "/hot_path/hot", 1000)
+                self.pub_polled = self.create_publisher(UInt32, "/hot_path/polled", 1000)
+                self.sub_hot = self.create_subscription(UInt32, "/hot_path/hot", self.on_hot, 1000)
+                self.polled_at_last_hot = None
+                self.create_subscription(UInt32, "/hot_path/polled", lambda m: self.polled.append(m.data), 1000)
+                self.create_service(Trigger, "~/ping", lambda req, res: setattr(res, "success", True) or res)
+                self.client = self.create_client(Trigger, "~/ping")
+                self.future = None
+                self.tick = self.create_timer(0.002, self.on_tick)
+                self.hot_on = True
+
+            def on_tick(self):
+                if self.sent < 400:
+                    self.sent += 1
+                    self.pub_hot.publish(UInt32(data=self.sent))
+                    self.pub_polled.publish(UInt32(data=self.sent))
+                if self.future is None and self.client.service_is_ready():
+                    self.future = self.client.call_async(Trigger.Request())
+                self.hot_on = not (150 <= self.sent < 250)       # a stretch without a hot set
+
+            def on_hot(self, m):
+                self.hot.append(m.data)
+                if m.data == 400:
+                    self.polled_at_last_hot = len(self.polled)
+
+            def hot_entities(self):
+                return ([self.sub_hot], [self.tick]) if self.hot_on else ([], [])
+
+        node = HotNode()
+        deadline = time.monotonic() + 60
+        spin_until(node, lambda: time.monotonic() > deadline or (
+            len(node.hot) == len(node.polled) == 400 and node.future is not None and node.future.done()))
+        assert node.hot == list(range(1, 401)), "every hot message once, in order"
+        assert node.polled == list(range(1, 401)), "every polled message once, in order"
+        assert node.future.done() and node.future.result().success, "the service was answered"
+        assert len(waits) > 100, "the hot path ran"
+        # the polled stream keeps up: everything ready runs at each poll, not one callback per poll
+        # (400 messages at one per 2 ms; a poll every 10 ms leaves a handful behind at most)
+        assert node.polled_at_last_hot >= 380, node.polled_at_last_hot
+        node.destroy_node()
+    finally:
+        rclpy.shutdown(context=context)
