@@ -14,6 +14,9 @@ export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( 100 + $$ % 100 ))}"
 export PYTHONUNBUFFERED=1
+# Fast DDS defaults: a 10 ms writer heartbeat, so readers acknowledge (and repair) within ~10 ms
+# instead of Fast DDS's default 3 s (config/fastdds.xml says why)
+export FASTRTPS_DEFAULT_PROFILES_FILE="${FASTRTPS_DEFAULT_PROFILES_FILE:-$_bb_top/config/fastdds.xml}"
 if [ "${1:-}" != "--no-install" ] && [ -f "$_bb_top/install/local_setup.bash" ]; then
   # local_setup (not setup): the venv is not a colcon prefix (ROS_ON_PIP.md).
   # shellcheck disable=SC1091
