@@ -197,19 +197,27 @@ def test_a_killed_controller_trips_the_sim_watchdog_and_a_restarted_one_takes_ov
     ros.spin_until(lambda: any(t > killed and s.name == "biobiped_sim: drives" and s.level[0] == DiagnosticStatus.ERROR[0]
                                and any(v.key == "last_trip_sim_time" for v in s.values) for t, s in watcher.diagnostics),
                    timeout=5, what="the sim's ERROR diagnostics with the trip")
-    report = next(s for t, s in watcher.diagnostics if t > killed and s.name == "biobiped_sim: drives"
-                  and s.level[0] == DiagnosticStatus.ERROR[0])
-    values = {v.key: float(v.value) for v in report.values if v.key.endswith("sim_time")}
+    first = next(s for t, s in watcher.diagnostics if t > killed and s.name == "biobiped_sim: drives"
+                 and s.level[0] == DiagnosticStatus.ERROR[0])
+    first_trip_ns = int(round(float(next(v.value for v in first.values if v.key == "last_trip_sim_time")) * 1e9))
+    # the sim does not stall: it goes on publishing after the trip (the issue's stalled sim)
+    ros.spin_until(lambda: any(stamp_ns(m.header.stamp) > first_trip_ns + 200_000_000 for _, m in watcher.states),
+                   timeout=10, what="states 200 ms of sim time after the trip")
+    ros.spin_for(0.3)
+    # The trip that stopped the drives is the last one: under load the starved controller can make
+    # the watchdog trip just before the kill takes effect, and its next (fresh) commands rightly
+    # re-enable the drives until the kill; with the controller dead nothing re-enables them again.
+    report = max((s for t, s in watcher.diagnostics if t > killed and s.name == "biobiped_sim: drives"
+                  and s.level[0] == DiagnosticStatus.ERROR[0]),
+                 key=lambda s: int(next(v.value for v in s.values if v.key == "watchdog_trips")))
+    values = {v.key: float(v.value) for v in report.values if v.key.endswith("sim_time") or v.key == "watchdog_trips"}
     assert values["last_trip_sim_time"] - values["last_command_sim_time"] <= WATCHDOG + 0.0015, values
     trip_ns = int(round(values["last_trip_sim_time"] * 1e9))
-    # the sim does not stall: it goes on publishing after the trip (the issue's stalled sim)
-    ros.spin_until(lambda: any(stamp_ns(m.header.stamp) > trip_ns + 200_000_000 for _, m in watcher.states),
-                   timeout=10, what="states 200 ms of sim time after the trip")
-    # The first state after the trip shows 0 V applied, idle or loaded. (Before the sim judged the
+    # The first state after that trip shows 0 V applied, idle or loaded. (Before the sim judged the
     # commands' stamps after a trip, a loaded run showed applied voltages for 266 ms of sim time
     # after it, a fresh clone's CI 81 ms: commands queued during a stall re-enabled the drives.)
     first_zero = min(stamp_ns(m.header.stamp) for t, m in watcher.states
-                     if t > killed and all(v == 0.0 for v in m.voltage))
+                     if stamp_ns(m.header.stamp) >= trip_ns and all(v == 0.0 for v in m.voltage))
     assert first_zero * 1e-9 <= values["last_trip_sim_time"] + 0.0015, after_trip(watcher, killed, trip_ns)
     ros.spin_until(lambda: watcher.status("biobiped_sim: drives", DiagnosticStatus.ERROR[0], killed), timeout=5,
                    what="the sim's ERROR diagnostics")
