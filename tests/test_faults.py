@@ -235,6 +235,10 @@ def test_a_killed_controller_trips_the_sim_watchdog_and_a_restarted_one_takes_ov
     # re-enabled the drives.) Under load it is printed, not asserted: three runs on fresh machines
     # (266, 267 and ~320 ms of sim time) applied voltage after a single trip with no command
     # re-enabling the drives, and the cause is not found (docs/faults.md, open items).
+    # one sim publishing: in realtime it never sends a stamp twice (no reset yet), so a repeated stamp
+    # means a second publisher on this domain (a process an earlier test left running?)
+    stamps = [stamp_ns(m.header.stamp) for _, m in watcher.states]
+    assert len(stamps) == len(set(stamps)), f"{len(stamps) - len(set(stamps))} motor states share a stamp: two sims?"
     after = [m for t, m in watcher.states if stamp_ns(m.header.stamp) >= trip_ns + 1_500_000]
     driven = [stamp_ns(m.header.stamp) for m in after if not at_zero_volts(config, m)]
     print(f"after the trip: {len(after)} states, {len(driven)} with a drive not at 0 V"
