@@ -68,17 +68,13 @@ class Client(threading.Thread):
 
 def decode_with_schema(channel: dict, payload: bytes):
     """A ros2msg channel's message decoded with a type store built from its advertised schema alone."""
-    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+    from rosbags.typesys import Stores, get_typestore
+
+    from biobiped_ros.foxglove_msgs import types_from_schema
 
     store = get_typestore(Stores.EMPTY)
-    name, text = channel["schemaName"], channel["schema"]
-    types, parts = {}, text.split("=" * 80 + "\n")
-    types.update(get_types_from_msg(parts[0], name))
-    for part in parts[1:]:
-        head, _, body = part.partition("\n")
-        package, _, short = head.removeprefix("MSG: ").partition("/")
-        types.update(get_types_from_msg(body, f"{package}/msg/{short.split('/')[-1]}"))
-    store.register(types)
+    name = channel["schemaName"]
+    store.register(types_from_schema(name, channel["schema"]))
     return store.deserialize_cdr(payload, name)
 
 

@@ -145,7 +145,7 @@ def run_in_process(configs: Configs | PlantConfig, trajectory, controller_cfg, p
     from biobiped_ros.messages import STATE_TOPICS, StateMessages, msg_from_command  # noqa: PLC0415
     from biobiped_ros.trajectory_msgs import to_msg  # noqa: PLC0415
     from biobiped_sim.plant import Plant  # noqa: PLC0415
-    from biobiped_sim.scene import SCENE_RATE, RobotScene  # noqa: PLC0415
+    from biobiped_sim.scene import SCENE_RATE, RobotScene, scene_periods  # noqa: PLC0415
     from biobiped_sim.sensors import Sensors  # noqa: PLC0415
 
     if isinstance(configs, PlantConfig):
@@ -160,7 +160,7 @@ def run_in_process(configs: Configs | PlantConfig, trajectory, controller_cfg, p
                        {**{t: rosbags_qos(qos_for(t)) for t in topics}, SCENE_TOPIC: rosbags_qos(qos.STATE)})
     period = configs.robot.simulation.control_period
     every = max(1, periods // 10)
-    scene, scene_every = RobotScene(plant.model), max(1, int(round(1.0 / (SCENE_RATE * period))))
+    scene, scene_every = RobotScene(plant.model), scene_periods(SCENE_RATE, period)
     layout, structures = plant.readout_layout(), plant.index.structure_names
 
     def on_state(ns: int, truth, measured) -> None:

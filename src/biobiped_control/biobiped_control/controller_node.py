@@ -68,6 +68,7 @@ class ControllerNode(LifecycleNode):
         self.next_trajectory: MotorTrajectory | None = None
         self.active = False
         self._subs, self._timers = [], []
+        self._hot: tuple[list, list] = ([], [])    # what hot_entities() returns while active
         self.command_pub = None
         self.diagnostics_pub = None
         # The state and command messages as raw CDR, decoded and encoded without message objects
@@ -121,6 +122,7 @@ class ControllerNode(LifecycleNode):
         self.active = True
         self._timers = [self.create_timer(1.0 / self.cfg.rate, self.on_timer),
                         self.create_timer(0.1, self.publish_diagnostics)]
+        self._hot = (self._subs[:2] + [s for s in self.subscriptions if s.topic_name == "/clock"], self._timers[:1])
         self.get_logger().info(f"active: following a {self.trajectory.kind} trajectory of {self.trajectory.duration:.3f} s")
         self.publish_diagnostics()     # now, not at the first tick: on sim time a paused sim gives none
         return result
@@ -144,9 +146,7 @@ class ControllerNode(LifecycleNode):
     def hot_entities(self) -> tuple[list, list]:
         """What the 1 kHz loop waits on while active (biobiped_ros.ros_params.spin_until): the two
         state subscriptions, /clock when on sim time, the rate timer; the rest is polled."""
-        if not self.active or not self._subs or not self._timers:
-            return [], []
-        return self._subs[:2] + [s for s in self.subscriptions if s.topic_name == "/clock"], self._timers[:1]
+        return self._hot if self.active else ([], [])
 
     def _destroy_entities(self) -> None:
         """Destroys what configure created: subscriptions and publishers (and any timers)."""
@@ -158,6 +158,7 @@ class ControllerNode(LifecycleNode):
             if pub is not None:
                 self.destroy_lifecycle_publisher(pub)
         self._timers, self._subs = [], []
+        self._hot = ([], [])
         self.command_pub = self.diagnostics_pub = None
 
     def stop(self, why: str) -> None:
@@ -167,6 +168,7 @@ class ControllerNode(LifecycleNode):
         for timer in self._timers:
             self.destroy_timer(timer)
         self._timers = []
+        self._hot = ([], [])
         if self.command_pub is not None and was_active:
             joints = self.pairing.joints
             self.command_pub.publish(self.encoder.encode(safe_command(self.names), joints.ns if joints else 0))

@@ -354,24 +354,29 @@ uint8[] data
 """
 
 
-def sections() -> dict[str, str]:
-    """type name (``pkg/msg/Name``) -> its own definition, for every foxglove_msgs type in :data:`DEFINITION`."""
-    parts = DEFINITION.split(SEPARATOR + "\n")
-    out = {SCENE_TYPE: parts[0]}
+def sections(name: str = SCENE_TYPE, text: str | None = None) -> dict[str, str]:
+    """type name (``pkg/msg/Name``) -> its own definition, for each type of a merged ``ros2msg``
+    schema (``name``'s own first, then each ``MSG:`` section; :data:`DEFINITION` by default)."""
+    parts = (DEFINITION if text is None else text).split(SEPARATOR + "\n")
+    out = {name: parts[0]}
     for part in parts[1:]:
         head, _, body = part.partition("\n")
-        name = head.removeprefix("MSG: ")
-        if name.startswith("foxglove_msgs/"):
-            package, _, short = name.partition("/")
-            out[f"{package}/msg/{short}"] = body
+        package, _, short = head.removeprefix("MSG: ").partition("/")
+        out[f"{package}/msg/{short.split('/')[-1]}"] = body
     return out
+
+
+def types_from_schema(name: str, text: str) -> dict:
+    """rosbags' types of every message in a merged ``ros2msg`` schema (as an MCAP channel or a
+    Foxglove server advertises it)."""
+    from rosbags.typesys import get_types_from_msg  # noqa: PLC0415
+
+    types = {}
+    for type_name, body in sections(name, text).items():
+        types.update(get_types_from_msg(body, type_name))
+    return types
 
 
 def register(store) -> None:
     """Adds the foxglove_msgs types to a rosbags type store (geometry_msgs and builtin_interfaces it has)."""
-    from rosbags.typesys import get_types_from_msg  # noqa: PLC0415
-
-    types = {}
-    for name, body in sections().items():
-        types.update(get_types_from_msg(body, name))
-    store.register(types)
+    store.register({k: v for k, v in types_from_schema(SCENE_TYPE, DEFINITION).items() if k.startswith("foxglove_msgs/")})

@@ -20,7 +20,7 @@ import numpy as np
 from biobiped_ros.bag_writer import SCENE_TOPIC, typestore
 from biobiped_ros.foxglove_msgs import SCENE_TYPE
 
-__all__ = ["SCENE_RATE", "SCENE_TOPIC", "SCENE_TYPE", "RobotScene"]
+__all__ = ["SCENE_RATE", "SCENE_TOPIC", "SCENE_TYPE", "RobotScene", "scene_periods"]
 
 SCENE_RATE = 30.0                  # Hz of sim time: the scenes a bag carries (a video's frame rate)
 TAUT = (0.95, 0.6, 0.1, 1.0)
@@ -32,6 +32,11 @@ GRF = (0.1, 0.75, 0.2, 1.0)
 TRUNK_SIZE = (0.12, 0.25, 0.2)     # m, drawn (the trunk's inertia is the model's, not this box's)
 METRES_PER_WEIGHT = 0.25           # GRF arrow length per body weight
 SIDES = ("left", "right")
+
+
+def scene_periods(rate: float, control_period: float) -> int:
+    """Control periods between two scenes at ``rate`` [Hz of sim time] (at least 1)."""
+    return max(1, int(round(1.0 / (rate * control_period))))
 
 
 class RobotScene:

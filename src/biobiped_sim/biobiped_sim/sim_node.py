@@ -66,7 +66,7 @@ from biobiped_ros.bag_writer import SCENE_TOPIC, SCENE_TOPICS, TOPICS, BagError,
 from biobiped_ros.messages import MEASURED, STATE_TOPICS, CommandDecoder, MessageError, StateMessages, stamp
 from biobiped_ros.ros_params import declare_config, on_change, run_node
 from biobiped_sim.plant import CommandError, MotorCommand, Plant, PlantDiverged
-from biobiped_sim.scene import SCENE_RATE, RobotScene
+from biobiped_sim.scene import SCENE_RATE, RobotScene, scene_periods
 from biobiped_sim.sensors import Sensors
 from biobiped_sim.sim_core import HOLD, STALE, SimLoop
 
@@ -173,7 +173,7 @@ class SimNode(Node):
         self._scene, self._scene_at = None, -1
         if self.settings.scene_rate > 0:
             self._scene = RobotScene(self.plant.model)
-            self._scene_every = max(1, int(round(1.0 / (self.settings.scene_rate * self.plant_config.simulation.control_period))))
+            self._scene_every = scene_periods(self.settings.scene_rate, self.plant_config.simulation.control_period)
         for topic, kind, profile in (("/diagnostics", DiagnosticArray, qos.DIAGNOSTICS),
                                      ("/biobiped/trajectory", MotorTrajectoryMsg, qos.TRAJECTORY)):
             self.create_subscription(kind, topic, lambda data, t=topic: self._tap_in(t, data), profile, raw=True)
