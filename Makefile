@@ -29,6 +29,7 @@ bench: bootstrap
 	@bash scripts/run.sh python bench/design.py
 	@bash scripts/run.sh python bench/realtime.py
 	@bash scripts/run.sh python bench/render.py
+	@bash scripts/run.sh python bench/bags.py
 
 clean:
 	rm -rf build install log .stamps

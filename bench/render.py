@@ -5,7 +5,8 @@ offscreen render of the same model and size in the same run, and the wall time o
 
 The run: the 2 Hz open-loop excitation in process (no ROS), written to a temporary bag and read
 back as the study's report reads it. Timed: ``render.write_video`` of every frame at 30 fps
-(state set, scene, render, H.264 encode) and, as the baseline, ``mujoco.Renderer.render`` of a
+(state set, scene, render, H.264 encode) with the videos' multisampling (render.VIDEO_SAMPLES) and
+with the stills' (render.STILL_SAMPLES), and, as the baseline, ``mujoco.Renderer.render`` of a
 fixed state (the renderer's default scene flags) as many times.
 """
 
@@ -40,8 +41,12 @@ def main() -> None:
         run_in_process(config, excitation(Plant(config), 2.0, args.cycles), controller_config(None, "pd", []), periods,
                        tmp / "bag", "bench")
         run = load_run(tmp / "bag")
-        renderer = render.RobotRenderer(config)
+        renderer = render.RobotRenderer(config, samples=render.STILL_SAMPLES)
         times = render.frame_times(run)
+        start = time.perf_counter()
+        render.write_video(renderer.run_frames(run, times), tmp / "still_samples.mp4")
+        still = time.perf_counter() - start
+        renderer.set_samples(render.VIDEO_SAMPLES)
         start = time.perf_counter()
         n = render.write_video(renderer.run_frames(run, times), tmp / "run.mp4")
         video = time.perf_counter() - start
@@ -57,7 +62,9 @@ def main() -> None:
         renderer.close()
         bare.close()
     print(f"{args.cycles}-cycle video ({n} frames, {render.WIDTH}x{render.HEIGHT}, 30 fps): {video:.1f} s, "
-          f"{n / video:.1f} frames/s (aim: the 10-cycle video <= 30 s)")
+          f"{n / video:.1f} frames/s (aim: the 10-cycle video <= 30 s); {render.VIDEO_SAMPLES} multisamples")
+    print(f"the same with {render.STILL_SAMPLES} multisamples (the filmstrip's): {still:.1f} s; ratio "
+          f"{still / video:.2f}")
     print(f"bare mujoco.Renderer, same model and size, shadows and reflections on: {n / baseline:.1f} frames/s; "
           f"ratio video / bare {baseline / video:.2f}")
 

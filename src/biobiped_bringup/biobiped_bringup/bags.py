@@ -101,10 +101,12 @@ def bag_info(path: str | pathlib.Path) -> BagInfo:
     return BagInfo(path, topics, start or 0, end or 0)
 
 
-def _iterate(path: pathlib.Path, topics: Iterable[str] | None, deserialize: bool):
+def _iterate(path: pathlib.Path, topics: Iterable[str] | None, deserialize: bool, types: dict | None = None):
     reader = _reader(path)
     try:
         with reader:
+            if types is not None:       # the definitions this bag's messages are read with
+                types.update(reader.typestore.fielddefs)
             wanted = set(topics) if topics is not None else None
             connections = [c for c in reader.connections if wanted is None or c.topic in wanted]
             if wanted is not None:
@@ -127,9 +129,10 @@ def read_messages(path: str | pathlib.Path, topics: Iterable[str] | None = None)
         yield topic, timestamp, message
 
 
-def read_raw(path: str | pathlib.Path, topics: Iterable[str] | None = None):
-    """Yields (topic, type, log time [ns], CDR bytes) in log-time order."""
-    yield from _iterate(pathlib.Path(path), topics, False)
+def read_raw(path: str | pathlib.Path, topics: Iterable[str] | None = None, types: dict | None = None):
+    """Yields (topic, type, log time [ns], CDR bytes) in log-time order; ``types``, if given, is
+    filled with the bag's message definitions (a rosbags typestore's ``fielddefs``)."""
+    yield from _iterate(pathlib.Path(path), topics, False, types)
 
 
 class GapCounter:

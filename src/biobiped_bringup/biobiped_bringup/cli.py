@@ -112,7 +112,9 @@ def cmd_render(args) -> int:
         return 2
     try:
         config = load_plant_config(args.config) if args.config else load_plant_config()
-        renderer = render.RobotRenderer(config, *args.size)
+        renderer = render.RobotRenderer(config, *args.size,
+                                        samples=args.samples if args.samples is not None
+                                        else render.STILL_SAMPLES if args.keyframes else render.VIDEO_SAMPLES)
         if args.keyframes:
             import numpy as np  # noqa: PLC0415
             from PIL import Image  # noqa: PLC0415
@@ -419,6 +421,8 @@ def main(argv: list[str] | None = None) -> int:
     ren.add_argument("--to", dest="stop", type=float, default=None, help="s from the run's start (default: its end)")
     ren.add_argument("--fps", type=float, default=30.0)
     ren.add_argument("--size", type=int, nargs=2, default=(640, 480), metavar=("W", "H"))
+    ren.add_argument("--samples", type=int, default=None,
+                     help="multisamples a pixel (default: 0 for a video, 4 for --keyframes; see render.VIDEO_SAMPLES)")
     ren.add_argument("--config", help="the plant config the bag's robot was built from (default: the installed one)")
     ren.add_argument("--keyframes", metavar="OUT.png", help="render the standing keyframes q_flex and q_ex instead")
     fix = sub.add_parser("bag-repair", help="rebuild a killed recorder's bag (metadata and MCAP summary)")

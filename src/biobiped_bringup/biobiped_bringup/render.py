@@ -25,6 +25,16 @@ os.environ.setdefault("MUJOCO_GL", "egl")     # before mujoco is imported anywhe
 
 WIDTH, HEIGHT = 640, 480
 FPS = 30
+#: multisampling of the offscreen buffer: stills (the filmstrip) at MuJoCo's default of 4 samples a
+#: pixel; video frames at 1 (none) — on a software renderer (Mesa's llvmpipe) 4x multisampling took
+#: 2.5x the CPU per frame (35 vs 14 ms at 640x480, ``scripts/run.sh python bench/render.py``), and a
+#: moving robot's stair-stepped edges matter less than in a still
+STILL_SAMPLES, VIDEO_SAMPLES = 4, 0
+#: libx264's speed preset for the videos. The study writes three (each run, and both side by side) while
+#: it draws them, on two cores: ``ultrafast`` encoded those 5-s videos in 0.85 s (4.5 MB), ``veryfast``
+#: in 1.9 s (1.8 MB), ``medium`` (ffmpeg's default) ~5 ms a frame; at the quality set (CRF 15) the
+#: picture is the same to the eye, the files larger
+X264_PRESET = "ultrafast"
 TAUT_RGBA = (0.95, 0.6, 0.1, 1.0)
 SLACK_RGBA = (0.55, 0.55, 0.55, 0.5)
 CONTACT_RGBA = (1.0, 0.1, 0.1, 1.0)
@@ -69,14 +79,12 @@ class PosedModel:
 class RobotRenderer(PosedModel):
     """The plant's model drawn in given states from a fixed side camera."""
 
-    def __init__(self, config, width: int = WIDTH, height: int = HEIGHT):
+    def __init__(self, config, width: int = WIDTH, height: int = HEIGHT, samples: int = STILL_SAMPLES):
         super().__init__(config)
-        mujoco = self.mujoco
-        try:
-            self.renderer = mujoco.Renderer(self.model, height, width)
-        except Exception as err:  # noqa: BLE001 -- any GL failure means the same to the caller
-            raise RenderUnavailable(f"no OpenGL context (MUJOCO_GL={os.environ.get('MUJOCO_GL', '')!r}): {err}") from None
-        self.camera = mujoco.MjvCamera()
+        self.size = (height, width)
+        self.renderer = None
+        self.set_samples(samples)
+        self.camera = self.mujoco.MjvCamera()
         self.camera.lookat[:] = (0.0, 0.0, 0.47)
         self.camera.distance = 1.5
         self.camera.azimuth = 90.0
@@ -86,8 +94,25 @@ class RobotRenderer(PosedModel):
         self.width0 = m.tendon_width.copy()
         self.mass = float(m.body_subtreemass[0]) * 9.81
 
+    def set_samples(self, samples: int) -> None:
+        """Draws from now on with ``samples`` multisamples a pixel (0 or 1: none); a new GL context."""
+        mujoco, quality = self.mujoco, self.model.vis.quality
+        if self.renderer is not None:
+            self.renderer.close()
+            self.renderer = None
+        given, quality.offsamples = quality.offsamples, max(0, int(samples))
+        try:
+            self.renderer = mujoco.Renderer(self.model, *self.size)
+        except Exception as err:  # noqa: BLE001 -- any GL failure means the same to the caller
+            raise RenderUnavailable(f"no OpenGL context (MUJOCO_GL={os.environ.get('MUJOCO_GL', '')!r}): {err}") from None
+        finally:
+            quality.offsamples = given
+        self.samples = max(0, int(samples))
+
     def close(self) -> None:
-        self.renderer.close()
+        if self.renderer is not None:
+            self.renderer.close()
+            self.renderer = None
 
     def frame(self, q: np.ndarray, theta: np.ndarray, hip_height: float, tendon_names=(), slack=(),
               in_contact=(False, False), grf=(0.0, 0.0)) -> np.ndarray:
@@ -153,35 +178,59 @@ def frame_times(run, start: float = 0.0, stop: float | None = None, fps: float =
     return start + np.arange(int(np.floor((stop - start) * fps + 1e-9))) / fps     # [start, stop)
 
 
+class VideoWriter:
+    """One video file, written a frame at a time as frames come: MP4 (``.mp4``; H.264 by the ffmpeg
+    inside the imageio-ffmpeg wheel, which encodes in its own process while this one draws the next
+    frame) or GIF (``.gif``; Pillow, kept until :meth:`close`)."""
+
+    def __init__(self, path: str | pathlib.Path, fps: float = FPS):
+        self.path = pathlib.Path(path)
+        self.fps = fps
+        self.frames = 0
+        suffix = self.path.suffix.lower()
+        if suffix not in (".mp4", ".gif"):
+            raise ValueError(f"render: {self.path.name}: write .mp4 or .gif")
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._gif: list | None = [] if suffix == ".gif" else None
+        self._pipe = None
+
+    def add(self, frame: np.ndarray) -> None:
+        if self._gif is not None:
+            from PIL import Image  # noqa: PLC0415
+
+            self._gif.append(Image.fromarray(frame))
+        else:
+            if self._pipe is None:
+                import imageio_ffmpeg  # noqa: PLC0415
+
+                self._pipe = imageio_ffmpeg.write_frames(
+                    str(self.path), (frame.shape[1], frame.shape[0]), fps=self.fps, codec="libx264",
+                    pix_fmt_out="yuv420p", macro_block_size=8, quality=7, output_params=["-preset", X264_PRESET])
+                self._pipe.send(None)
+            self._pipe.send(np.ascontiguousarray(frame))
+        self.frames += 1
+
+    def close(self) -> int:
+        """Finishes the file; the number of frames. No frame: nothing is written, ValueError."""
+        if not self.frames:
+            raise ValueError("render: no frames")
+        if self._gif is not None:
+            images, self._gif = self._gif, []
+            if images:
+                images[0].save(self.path, save_all=True, append_images=images[1:],
+                               duration=int(round(1000 / self.fps)), loop=0)
+        elif self._pipe is not None:
+            pipe, self._pipe = self._pipe, None
+            pipe.close()
+        return self.frames
+
+
 def write_video(frames: Iterable[np.ndarray], path: str | pathlib.Path, fps: float = FPS) -> int:
     """Writes MP4 (``.mp4``) or GIF (``.gif``); returns the number of frames."""
-    path = pathlib.Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    if path.suffix.lower() == ".gif":
-        from PIL import Image  # noqa: PLC0415
-
-        images = [Image.fromarray(f) for f in frames]
-        if not images:
-            raise ValueError("render: no frames")
-        images[0].save(path, save_all=True, append_images=images[1:], duration=int(round(1000 / fps)), loop=0)
-        return len(images)
-    if path.suffix.lower() != ".mp4":
-        raise ValueError(f"render: {path.name}: write .mp4 or .gif")
-    import imageio_ffmpeg  # noqa: PLC0415
-
-    writer = None
-    n = 0
+    writer = VideoWriter(path, fps)
     for f in frames:
-        if writer is None:
-            writer = imageio_ffmpeg.write_frames(str(path), (f.shape[1], f.shape[0]), fps=fps, codec="libx264",
-                                                 pix_fmt_out="yuv420p", macro_block_size=8, quality=7)
-            writer.send(None)
-        writer.send(np.ascontiguousarray(f))
-        n += 1
-    if writer is None:
-        raise ValueError("render: no frames")
-    writer.close()
-    return n
+        writer.add(f)
+    return writer.close()
 
 
 def side_by_side(*streams: Iterable[np.ndarray]) -> Iterable[np.ndarray]:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import pathlib
 
 import numpy as np
@@ -106,12 +107,22 @@ def _pictures(out: pathlib.Path, runs: dict, frequency: float, robot) -> list[st
         return [f"No pictures: {err}. Everything else in this report stands.", ""]
     try:
         render.filmstrip(renderer, {labels[r]: run for r, run in runs.items()}, frequency, out / "filmstrip.png")
-        frames = {r: list(renderer.run_frames(run, render.frame_times(run))) for r, run in runs.items()}
+        # The videos: each frame of both runs drawn once, and handed to the three encoders (each in
+        # its own ffmpeg process, encoding while the next frame is drawn).
+        renderer.set_samples(render.VIDEO_SAMPLES)
+        writers = {r: render.VideoWriter(out / f"{r}.mp4") for r in runs}
+        both = render.VideoWriter(out / "side_by_side.mp4")
+        streams = [renderer.run_frames(run, render.frame_times(run)) for run in runs.values()]
+        for frames in itertools.zip_longest(*streams):
+            for writer, frame in zip(writers.values(), frames, strict=True):
+                if frame is not None:
+                    writer.add(frame)
+            if all(f is not None for f in frames):
+                both.add(np.concatenate(frames, axis=1))
+        for writer in (*writers.values(), both):
+            writer.close()
     finally:
         renderer.close()
-    for r, images in frames.items():
-        render.write_video(images, out / f"{r}.mp4")
-    render.write_video(render.side_by_side(*frames.values()), out / "side_by_side.mp4")
     return ["![filmstrip](filmstrip.png)", "",
             "Snapshots over the second cycle of each run with the left foot's vertical GRF beneath, "
             "as the paper's Fig. 3 (cables orange while taut, grey while slack; a foot in contact red, "

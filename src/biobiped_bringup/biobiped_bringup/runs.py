@@ -6,7 +6,8 @@ import pathlib
 
 import numpy as np
 
-from biobiped_bringup.bags import BagError, read_messages
+from biobiped_bringup.bags import BagError, read_messages, read_raw
+from biobiped_bringup.columns import columns
 from biobiped_bringup.metrics import Run
 from biobiped_model.config import joint_names, motor_names
 
@@ -15,7 +16,94 @@ def _stamp(msg) -> int:
     return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
 
 
+TRUTH_TOPICS = ("/biobiped/ground_truth/joint_states", "/biobiped/ground_truth/motor_states")
+STREAMS = ("/joint_states", "/biobiped/motor_states", "/biobiped/contacts", "/biobiped/base_odometry",
+           "/biobiped/tendon_states", "/biobiped/motor_commands", *TRUTH_TOPICS)
+
+
 def load_run(bag: str | pathlib.Path, duration: float | None = None) -> Run:
+    """The aligned samples of a bag, as :func:`load_run_messages`: read as columns
+    (:mod:`biobiped_bringup.columns`) where every stream has one layout, else message by message."""
+    types: dict = {}
+    raw: dict[str, list[bytes]] = {t: [] for t in STREAMS}
+    kinds: dict[str, str] = {}
+    for topic, kind, _, data in read_raw(bag, list(STREAMS), types):
+        raw[topic].append(data)
+        kinds[topic] = kind
+    tables = {t: columns(raw[t], kinds[t], types) if raw[t] else None for t in STREAMS}
+    needed = [t for t in STREAMS if t not in TRUTH_TOPICS and t != "/biobiped/motor_commands"]
+    truth = all(tables[t] is not None for t in TRUTH_TOPICS)
+    if any(tables[t] is None for t in needed) or (raw["/biobiped/motor_commands"] and tables[
+            "/biobiped/motor_commands"] is None) or (not truth and any(raw[t] for t in TRUTH_TOPICS)):
+        return load_run_messages(bag, duration)
+    return _from_columns(bag, tables, truth, duration)
+
+
+def _from_columns(bag, tables: dict, ground_truth: bool, duration: float | None) -> Run:
+    joint_topic, motor_topic = TRUTH_TOPICS if ground_truth else ("/joint_states", "/biobiped/motor_states")
+    first = {}                       # topic -> (sorted unique stamps, the first message of each)
+    for topic, table in tables.items():
+        if table is not None:
+            first[topic] = np.unique(table.stamps(), return_index=True)
+    common = first["/joint_states"][0]
+    for topic in ("/biobiped/motor_states", "/biobiped/contacts", "/biobiped/base_odometry", "/biobiped/tendon_states",
+                  joint_topic, motor_topic):
+        common = np.intersect1d(common, first[topic][0], assume_unique=True)
+    if common.size < 2:
+        raise BagError(f"{bag}: fewer than 2 control periods have every state stream")
+    stamps = common.astype(np.int64)
+    if duration is not None:
+        stamps = stamps[stamps - stamps[0] <= int(round(duration * 1e9))]
+    joints, motors = list(joint_names()), list(motor_names())
+
+    def rows(topic):                 # each stamp's first message
+        unique, index = first[topic]
+        return index[np.searchsorted(unique, stamps)]
+
+    def ordered(topic, field, names):
+        table = tables[topic]
+        index = {n: i for i, n in enumerate(table.constants[("name",)])}
+        return table.values[(field,)][rows(topic)][:, [index[n] for n in names]].astype(float)
+
+    ff = np.zeros((stamps.size, 6))
+    commands = tables["/biobiped/motor_commands"]
+    if commands is not None:
+        unique, index = first["/biobiped/motor_commands"]
+        at = np.searchsorted(unique, stamps)
+        has = (at < unique.size) & (unique[np.minimum(at, unique.size - 1)] == stamps)
+        order = {n: i for i, n in enumerate(commands.constants[("name",)])}
+        columns_ = [order[n] for n in motors]
+        picked = index[at[has]]
+        mode = commands.values[("mode",)][picked][:, columns_]
+        ff[has] = np.where(mode == 1, commands.values[("feedforward_voltage",)][picked][:, columns_], 0.0)
+    contacts, tendons = tables["/biobiped/contacts"], tables["/biobiped/tendon_states"]
+    n_feet = contacts.values[("in_contact",)].shape[1]
+    return Run(
+        stamps=stamps,
+        q=ordered(joint_topic, "position", joints),
+        q_dot=ordered(joint_topic, "velocity", joints),
+        effort=ordered(joint_topic, "effort", joints),
+        theta=ordered(motor_topic, "position", motors),
+        theta_dot=ordered(motor_topic, "velocity", motors),
+        voltage=ordered(motor_topic, "voltage", motors),
+        current=ordered(motor_topic, "current", motors),
+        energy=ordered(motor_topic, "energy", motors),
+        in_contact=contacts.values[("in_contact",)][rows("/biobiped/contacts")].astype(bool),
+        grf=np.stack([contacts.values[("force", i, "z")] for i in range(n_feet)], axis=1)[rows("/biobiped/contacts")]
+        if n_feet else np.zeros((stamps.size, 0)),
+        height=tables["/biobiped/base_odometry"].values[("pose", "pose", "position", "z")][
+            rows("/biobiped/base_odometry")].astype(float),
+        tendon_names=tuple(tendons.constants[("name",)]),
+        tendon_force=tendons.values[("force",)][rows("/biobiped/tendon_states")].astype(float),
+        slack=tendons.values[("slack",)][rows("/biobiped/tendon_states")].astype(bool),
+        feedforward=ff,
+        measured_q=ordered("/joint_states", "position", joints),
+        measured_effort=ordered("/joint_states", "effort", joints),
+        source="ground_truth" if ground_truth else "measured",
+    )
+
+
+def load_run_messages(bag: str | pathlib.Path, duration: float | None = None) -> Run:
     """The aligned samples of a bag, up to ``duration`` [s] after the first (the run's planned
     length: a controller stopped a period late must not change the metrics). The robot's state
     comes from the ground-truth topics where the bag has them (a simulated run), else from what the

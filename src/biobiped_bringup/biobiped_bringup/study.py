@@ -205,10 +205,34 @@ class Processes:
                 tail = (self.logs / f"{name}.log").read_text()[-2000:]
                 raise StudyError(f"{name} exited with code {proc.returncode}; its log ends:\n{tail}")
 
-    def stop(self, name: str, sig=signal.SIGINT, timeout: float = 30.0) -> None:
+    def cpu_seconds(self) -> dict[str, float]:
+        """CPU time (user + system) each running child has used so far [s]."""
+        import psutil  # noqa: PLC0415
+
+        out = {}
+        for name, proc in self.children:
+            try:
+                times = psutil.Process(proc.pid).cpu_times()
+            except psutil.Error:          # exited meanwhile: check() says so
+                continue
+            out[name] = times.user + times.system
+        return out
+
+    def send(self, name: str, sig) -> None:
+        """Sends ``sig`` to the child ``name`` if it runs, without waiting."""
         for n, proc in self.children:
             if n == name and proc.poll() is None:
                 proc.send_signal(sig)
+
+    def wait(self, name: str, timeout: float = 30.0) -> None:
+        """Waits for the child ``name`` to exit (signalled already); killed after ``timeout``."""
+        self.stop(name, None, timeout)
+
+    def stop(self, name: str, sig=signal.SIGINT, timeout: float = 30.0) -> None:
+        for n, proc in self.children:
+            if n == name and proc.poll() is None:
+                if sig is not None:
+                    proc.send_signal(sig)
                 try:
                     proc.wait(timeout=timeout)
                 except subprocess.TimeoutExpired:
@@ -229,123 +253,161 @@ def params_file(path: pathlib.Path, model: PlantConfig, sections: dict) -> pathl
     return path
 
 
-def run_over_ros(configs: Configs, planning_cfg, controller_cfg, periods: int, bag: pathlib.Path,
-                 label: str, work: pathlib.Path, source: str, source_path: str = "", plan_out: str = "") -> None:
-    import rclpy  # noqa: PLC0415
-    from diagnostic_msgs.msg import DiagnosticArray  # noqa: PLC0415
-    from lifecycle_msgs.msg import State  # noqa: PLC0415
-    from lifecycle_msgs.srv import GetState  # noqa: PLC0415
-    from std_srvs.srv import SetBool  # noqa: PLC0415
+class RosRun:
+    """One run of the study over ROS 2: sim_node (lockstep, recording its bag), planning_node and
+    controller_node as child processes in a ROS domain of their own, and this process watching the
+    sim's diagnostics. :meth:`start` starts nodes (all, or some ahead of time: the next run's sim and
+    controller start while this one stops, in their own domain so that nothing crosses); :meth:`run`
+    starts what is not running yet, waits for the nodes to link, runs the loop to its end, stops the
+    nodes and prints the loop's speed and its CPU per control period."""
 
-    from biobiped_ros.executables import resolve_executable  # noqa: PLC0415
-    from biobiped_ros.ros_params import spin_until  # noqa: PLC0415
+    NODES = (("planning_node", "biobiped_planning"), ("controller_node", "biobiped_control"),
+             ("sim_node", "biobiped_sim"))
 
-    env = dict(os.environ)
-    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    logs = work / f"logs-{label}"
-    logs.mkdir(parents=True, exist_ok=True)
-    flat_controller = params.unflatten(params.flatten(controller_cfg))
-    # The model in /** (planner, controller); the robot in the sim's own robot.* section. The sim
-    # records the bag itself (sim.record, its in-process tap): what it publishes, the commands it
-    # receives, /diagnostics and the plan — a recorder process taking eight 1 kHz streams through
-    # DDS took more CPU than the sim and the controller together (bench/realtime.py).
-    file = params_file(work / f"params-{label}.yaml", configs.model, {
-        "sim_node": {"sim": {"mode": "lockstep", "initial_keyframe": "q_flex", "start_paused": True,
-                             "record": str(bag)},
-                     "robot": params.unflatten(params.flatten(configs.robot))},
-        "planning_node": {"reference": {"source": source, "path": source_path, "output": plan_out},
-                          "planning": params.unflatten(params.flatten(planning_cfg))},
-        "controller_node": {"use_sim_time": True, "controller": flat_controller},
-    })
-    ros_args = ["--ros-args", "--params-file", str(file)]
-    procs = Processes(logs, env)
-    period = configs.robot.simulation.control_period
-    target_ns = int(round(periods * period * 1e9))
-    rclpy.init(args=["--ros-args", "-p", "use_sim_time:=false"])
-    monitor = rclpy.create_node("biobiped_hop_monitor")
-    latest = {"ns": -1, "matched": False}
+    def __init__(self, configs: Configs, planning_cfg, controller_cfg, periods: int, bag: pathlib.Path, label: str,
+                 work: pathlib.Path, source: str, source_path: str = "", plan_out: str = "", domain: int | None = None):
+        self.env = dict(os.environ)
+        self.env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+        self.domain = int(self.env.get("ROS_DOMAIN_ID", "0")) if domain is None else int(domain)
+        self.env["ROS_DOMAIN_ID"] = str(self.domain)
+        self.label, self.periods = label, periods
+        self.logs = work / f"logs-{label}"
+        self.logs.mkdir(parents=True, exist_ok=True)
+        flat_controller = params.unflatten(params.flatten(controller_cfg))
+        # The model in /** (planner, controller); the robot in the sim's own robot.* section. The sim
+        # records the bag itself (sim.record, its in-process tap): what it publishes, the commands it
+        # receives, /diagnostics and the plan — a recorder process taking eight 1 kHz streams through
+        # DDS took more CPU than the sim and the controller together (bench/realtime.py).
+        file = params_file(work / f"params-{label}.yaml", configs.model, {
+            "sim_node": {"sim": {"mode": "lockstep", "initial_keyframe": "q_flex", "start_paused": True,
+                                 "record": str(bag)},
+                         "robot": params.unflatten(params.flatten(configs.robot))},
+            "planning_node": {"reference": {"source": source, "path": source_path, "output": plan_out},
+                              "planning": params.unflatten(params.flatten(planning_cfg))},
+            "controller_node": {"use_sim_time": True, "controller": flat_controller},
+        })
+        self.ros_args = ["--ros-args", "--params-file", str(file)]
+        self.procs = Processes(self.logs, self.env)
+        self.period = configs.robot.simulation.control_period
+        self.began: float | None = None
 
-    def on_diagnostics(msg: DiagnosticArray) -> None:     # the sim's, every 0.1 s of sim time
-        for status in msg.status:
-            values = {kv.key: kv.value for kv in status.values}
-            if status.name == "biobiped_sim: drives":
-                latest["ns"] = max(latest["ns"], int(round(float(values.get("sim_time", "-1")) * 1e9)))
-            elif status.name == "biobiped_sim: commands":
-                latest["matched"] = (int(values.get("command_writers_matched", "0")) >= 1
-                                     and int(values.get("state_readers_matched", "0")) >= 1)
+    def start(self, *names: str) -> None:
+        """Starts these nodes (all when none is named) unless they run already."""
+        from biobiped_ros.executables import resolve_executable  # noqa: PLC0415
 
-    monitor.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, 50)
-    try:
-        procs.start("planning_node", [str(resolve_executable("biobiped_planning", "planning_node")), *ros_args])
-        procs.start("controller_node", [str(resolve_executable("biobiped_control", "controller_node")), *ros_args])
-        procs.start("sim_node", [str(resolve_executable("biobiped_sim", "sim_node")), *ros_args])
+        running = {n for n, _ in self.procs.children}
+        for name, package in self.NODES:
+            if (not names or name in names) and name not in running:
+                self.began = time.monotonic() if self.began is None else self.began
+                self.procs.start(name, [str(resolve_executable(package, name)), *self.ros_args])
 
-        get_state = monitor.create_client(GetState, "/controller_node/get_state")
-        asked = {"future": None}
+    def stop(self) -> None:
+        self.procs.stop_all()
 
-        def active() -> bool:       # the controller's lifecycle state, asked again until it is active
-            future = asked["future"]
-            if future is not None and future.done():
-                if future.result() is not None and future.result().current_state.id == State.PRIMARY_STATE_ACTIVE:
-                    return True
-                asked["future"] = future = None
-            if future is None and get_state.service_is_ready():
-                asked["future"] = get_state.call_async(GetState.Request())
-            return False
+    def run(self) -> None:
+        import rclpy  # noqa: PLC0415
+        from diagnostic_msgs.msg import DiagnosticArray  # noqa: PLC0415
+        from lifecycle_msgs.msg import State  # noqa: PLC0415
+        from lifecycle_msgs.srv import GetState  # noqa: PLC0415
+        from std_srvs.srv import SetBool  # noqa: PLC0415
 
-        def linked() -> bool:
-            # matched, not only listed (the sim's diagnostics count its matched endpoints), and the
-            # controller active: a command it sent before either would be lost, and the loop would
-            # start with the sim republishing its first state until one arrives (0.2-2.2 s here)
-            return latest["matched"] and active()
+        from biobiped_ros.ros_params import spin_until  # noqa: PLC0415
 
-        deadline = time.monotonic() + 90
-        while not linked():
-            rclpy.spin_once(monitor, timeout_sec=0.05)
-            procs.check()
-            if time.monotonic() > deadline:
-                raise StudyError(f"{label}: the nodes did not find each other within 90 s; logs in {logs}")
-        # The sim waits at t = 0 (lockstep) for a command stamped 0, and republishes its state until
-        # one comes (a controller that still lost its first command would start the loop all the
-        # same), and the sim's bag holds exactly what it published and received.
-        resume = monitor.create_client(SetBool, "/sim_node/set_paused")
-        while not resume.wait_for_service(timeout_sec=0.1):
-            procs.check()
-        future = resume.call_async(SetBool.Request(data=False))
-        rclpy.spin_until_future_complete(monitor, future, timeout_sec=30)
-        start = time.monotonic()
-        watch = {"report": -1.0, "checked": 0.0}
+        label, periods, period, procs = self.label, self.periods, self.period, self.procs
+        target_ns = int(round(periods * period * 1e9))
+        rclpy.init(args=["--ros-args", "-p", "use_sim_time:=false"], domain_id=self.domain)
+        monitor = rclpy.create_node("biobiped_hop_monitor")
+        latest = {"ns": -1, "matched": False}
 
-        def finished() -> bool:       # after each message, and every 50 ms; the checks every 0.1 s
-            if latest["ns"] >= target_ns:
-                return True
-            if time.monotonic() - watch["checked"] < 0.1:
+        def on_diagnostics(msg: DiagnosticArray) -> None:     # the sim's, every 0.1 s of sim time
+            for status in msg.status:
+                values = {kv.key: kv.value for kv in status.values}
+                if status.name == "biobiped_sim: drives":
+                    latest["ns"] = max(latest["ns"], int(round(float(values.get("sim_time", "-1")) * 1e9)))
+                elif status.name == "biobiped_sim: commands":
+                    latest["matched"] = (int(values.get("command_writers_matched", "0")) >= 1
+                                         and int(values.get("state_readers_matched", "0")) >= 1)
+
+        monitor.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, 50)
+        try:
+            self.start()
+            get_state = monitor.create_client(GetState, "/controller_node/get_state")
+            asked = {"future": None}
+
+            def active() -> bool:       # the controller's lifecycle state, asked again until it is active
+                future = asked["future"]
+                if future is not None and future.done():
+                    if future.result() is not None and future.result().current_state.id == State.PRIMARY_STATE_ACTIVE:
+                        return True
+                    asked["future"] = future = None
+                if future is None and get_state.service_is_ready():
+                    asked["future"] = get_state.call_async(GetState.Request())
                 return False
-            watch["checked"] = time.monotonic()
-            procs.check()
-            t = max(latest["ns"], 0) * 1e-9
-            if t - watch["report"] >= periods * period / 10 or watch["report"] < 0:
-                say(f"{label}: {t:6.2f} s of {periods * period:.2f} s simulated "
-                    f"({time.monotonic() - start:.0f} s)")
-                watch["report"] = t
-            if time.monotonic() - start > 60 + periods * period * 20:
-                raise StudyError(f"{label}: the lockstep loop stalled at {t:.3f} s of sim time; logs in {logs}")
-            return False
 
-        spin_until(monitor, finished)     # one executor: rclpy.spin_once per message costs more than one
-        wall = time.monotonic() - start
-        say(f"{label}: loop {target_ns * 1e-9:.2f} s of sim time in {wall:.2f} s of wall time: "
-            f"{target_ns * 1e-9 / wall:.2f}x real time")
-        # The sim first: it writes what its tap holds and finishes the bag while the controller still
-        # acknowledges its last states (stopped the other way round, the sim's publishers wait out
-        # their timeout on a departed reader's acknowledgements); then the controller, whose last
-        # safe command a stopped lockstep sim does not need.
-        procs.stop("sim_node", signal.SIGINT)
-        procs.stop("controller_node", signal.SIGTERM)
-    finally:
-        procs.stop_all()
-        monitor.destroy_node()
-        rclpy.shutdown()
+            def linked() -> bool:
+                # matched, not only listed (the sim's diagnostics count its matched endpoints), and the
+                # controller active: a command it sent before either would be lost, and the loop would
+                # start with the sim republishing its first state until one arrives (0.2-2.2 s here)
+                return latest["matched"] and active()
+
+            deadline = time.monotonic() + 90
+            while not linked():
+                rclpy.spin_once(monitor, timeout_sec=0.05)
+                procs.check()
+                if time.monotonic() > deadline:
+                    raise StudyError(f"{label}: the nodes did not find each other within 90 s; logs in {self.logs}")
+            # The sim waits at t = 0 (lockstep) for a command stamped 0, and republishes its state until
+            # one comes (a controller that still lost its first command would start the loop all the
+            # same), and the sim's bag holds exactly what it published and received.
+            resume = monitor.create_client(SetBool, "/sim_node/set_paused")
+            while not resume.wait_for_service(timeout_sec=0.1):
+                procs.check()
+            future = resume.call_async(SetBool.Request(data=False))
+            rclpy.spin_until_future_complete(monitor, future, timeout_sec=30)
+            start = time.monotonic()
+            cpu0 = procs.cpu_seconds()
+            watch = {"report": -1.0, "checked": 0.0}
+
+            def finished() -> bool:       # after each message, and every 50 ms; the checks every 0.1 s
+                if latest["ns"] >= target_ns:
+                    return True
+                if time.monotonic() - watch["checked"] < 0.1:
+                    return False
+                watch["checked"] = time.monotonic()
+                procs.check()
+                t = max(latest["ns"], 0) * 1e-9
+                if t - watch["report"] >= periods * period / 10 or watch["report"] < 0:
+                    say(f"{label}: {t:6.2f} s of {periods * period:.2f} s simulated "
+                        f"({time.monotonic() - start:.0f} s)")
+                    watch["report"] = t
+                if time.monotonic() - start > 60 + periods * period * 20:
+                    raise StudyError(f"{label}: the lockstep loop stalled at {t:.3f} s of sim time; logs in {self.logs}")
+                return False
+
+            spin_until(monitor, finished)     # one executor: rclpy.spin_once per message costs more than one
+            wall = time.monotonic() - start
+            cpu = {name: (t - cpu0.get(name, 0.0)) / periods * 1e3 for name, t in procs.cpu_seconds().items()}
+            say(f"{label}: loop {target_ns * 1e-9:.2f} s of sim time in {wall:.2f} s of wall time: "
+                f"{target_ns * 1e-9 / wall:.2f}x real time; CPU per period "
+                + ", ".join(f"{name.removesuffix('_node')} {ms:.3f} ms" for name, ms in cpu.items())
+                + f" (nodes started and linked in {start - self.began:.1f} s)")
+            self.after_loop()
+            # The sim first: it writes what its tap holds and finishes the bag while the controller still
+            # acknowledges its last states (stopped the other way round, the sim's publishers wait out
+            # their timeout on a departed reader's acknowledgements), the planning node with it; then
+            # the controller, whose last safe command a stopped lockstep sim does not need.
+            procs.send("sim_node", signal.SIGINT)
+            procs.send("planning_node", signal.SIGINT)
+            procs.wait("sim_node")
+            procs.stop("controller_node", signal.SIGTERM)
+        finally:
+            procs.stop_all()
+            monitor.destroy_node()
+            rclpy.shutdown()
+
+    def after_loop(self) -> None:
+        """Called once the loop has ended, before the nodes stop (the study starts its next run's
+        nodes here)."""
 
 
 # ----------------------------------------------------------------------------- the study
@@ -410,35 +472,50 @@ def run_study(cycles: int = 10, frequency: float = 2.0, config: str | None = Non
 
     t0 = time.monotonic()
     pattern = excitation(Plant(plant_config), frequency, cycles, planning_cfg.excitation.phase)
-    say("run 1/2: open-loop excitation (PD tracking of sinusoidal motor positions)")
-    if in_process:
-        run_in_process(configs, pattern, open_cfg, periods, bags["open_loop"], "open loop")
-    else:
-        run_over_ros(configs, planning_cfg, open_cfg, periods, bags["open_loop"], "open_loop", out_dir,
-                     "excitation")
-    if reference == "recorded":
-        say("Step 2 on run 1's bag (its measured joint angles and the driver's tau_e,J estimate, /joint_states)")
-    else:
-        say(f"Steps 1 ({planning_cfg.step1.method}) and 2 on run 1's joint angles alone (/joint_states positions)")
     plan_path = out_dir / "model_based_plan.npz"
+    runs_over_ros: dict[str, RosRun] = {}
+    if not in_process:
+        # Each run in a domain of its own: the second run's sim and controller start while the first
+        # run's nodes stop (their start-up, ~3 s here, overlaps the stop and Step 2), and its planning
+        # node once the plan is written.
+        domain = int(os.environ["ROS_DOMAIN_ID"])
+        runs_over_ros = {
+            "open_loop": RosRun(configs, planning_cfg, open_cfg, periods, bags["open_loop"], "open_loop", out_dir,
+                                "excitation", domain=domain),
+            "model_based": RosRun(configs, planning_cfg, model_cfg, periods, bags["model_based"], "model_based",
+                                  out_dir, "file", str(plan_path), domain=domain + 1 if domain < 232 else domain - 1),
+        }
+        runs_over_ros["open_loop"].after_loop = lambda: runs_over_ros["model_based"].start("sim_node", "controller_node")
     try:
-        # Exactly the planned run: a controller stopped a period late leaves one more state in the
-        # bag, and the zero-phase filters would carry it into every sample of the plan.
-        recorded = from_bag(bags["open_loop"]).until(periods * period)
-        if reference == "positions":
-            recorded = JointReference(recorded.time, recorded.position, None, f"{recorded.source} (positions only)")
-        plan = make_plan(recorded, plant_config, planning_cfg)
-    except (ValueError, BagError) as err:
-        raise StudyError(f"planning on {bags['open_loop']}: {err}") from None
-    plan.save(plan_path)
-    for violation in plan.violations[:10]:
-        say(f"  plan clamped: {violation}")
-    say("run 2/2: model-based feedforward + PD")
-    if in_process:
-        run_in_process(configs, plan, model_cfg, periods, bags["model_based"], "model based")
-    else:
-        run_over_ros(configs, planning_cfg, model_cfg, periods, bags["model_based"], "model_based", out_dir,
-                     "file", str(plan_path))
+        say("run 1/2: open-loop excitation (PD tracking of sinusoidal motor positions)")
+        if in_process:
+            run_in_process(configs, pattern, open_cfg, periods, bags["open_loop"], "open loop")
+        else:
+            runs_over_ros["open_loop"].run()
+        if reference == "recorded":
+            say("Step 2 on run 1's bag (its measured joint angles and the driver's tau_e,J estimate, /joint_states)")
+        else:
+            say(f"Steps 1 ({planning_cfg.step1.method}) and 2 on run 1's joint angles alone (/joint_states positions)")
+        try:
+            # Exactly the planned run: a controller stopped a period late leaves one more state in the
+            # bag, and the zero-phase filters would carry it into every sample of the plan.
+            recorded = from_bag(bags["open_loop"]).until(periods * period)
+            if reference == "positions":
+                recorded = JointReference(recorded.time, recorded.position, None, f"{recorded.source} (positions only)")
+            plan = make_plan(recorded, plant_config, planning_cfg)
+        except (ValueError, BagError) as err:
+            raise StudyError(f"planning on {bags['open_loop']}: {err}") from None
+        plan.save(plan_path)
+        for violation in plan.violations[:10]:
+            say(f"  plan clamped: {violation}")
+        say("run 2/2: model-based feedforward + PD")
+        if in_process:
+            run_in_process(configs, plan, model_cfg, periods, bags["model_based"], "model based")
+        else:
+            runs_over_ros["model_based"].run()
+    finally:
+        for run in runs_over_ros.values():      # a run that failed leaves nothing running
+            run.stop()
 
     say("metrics from the bags")
     try:
