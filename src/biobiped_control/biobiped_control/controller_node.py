@@ -45,7 +45,7 @@ from biobiped_msgs.msg import MotorCommands, MotorStates
 from biobiped_msgs.msg import MotorTrajectory as MotorTrajectoryMsg
 from biobiped_ros import qos
 from biobiped_ros.messages import CommandEncoder, MessageError, StateDecoder, stamp
-from biobiped_ros.ros_params import declare_config, spin_until, stop_on_signals
+from biobiped_ros.ros_params import declare_config, end_process, spin_until, stop_on_signals
 from biobiped_ros.trajectory_msgs import from_msg
 
 
@@ -295,6 +295,11 @@ class ControllerNode(LifecycleNode):
 
 
 def main(args=None) -> int:
+    """The executable: :func:`run`, then the process ends (biobiped_ros.ros_params.end_process)."""
+    end_process(run(args))
+
+
+def run(args=None) -> int:
     """Runs the node and drives it to active (configure, activate), as a launch file would.
 
     SIGINT and SIGTERM stop it with a last safe command. rclpy's own handlers are off (so the

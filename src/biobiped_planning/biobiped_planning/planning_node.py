@@ -27,7 +27,7 @@ from biobiped_msgs.srv import Replan
 from biobiped_planning.config import PlanningConfig
 from biobiped_planning.sources import SOURCES, make_plan
 from biobiped_ros import qos
-from biobiped_ros.ros_params import declare_config, run_node
+from biobiped_ros.ros_params import declare_config, end_process, run_node
 from biobiped_ros.trajectory_msgs import to_msg
 
 
@@ -83,7 +83,8 @@ class PlanningNode(Node):
 
 
 def main(args=None) -> int:
-    return run_node(PlanningNode, "planning_node", args)
+    """The executable: runs the node, then ends the process (biobiped_ros.ros_params.end_process)."""
+    end_process(run_node(PlanningNode, "planning_node", args))
 
 
 if __name__ == "__main__":

@@ -275,6 +275,26 @@ def spin_until(node: Node, done: Callable[[], bool]) -> None:
         executor.remove_node(node)
 
 
+def end_process(code: int) -> typing.NoReturn:
+    """Ends a node's process once its node is destroyed and rclpy shut down: the context destroyed
+    (its DDS participant leaves cleanly), Python's and C's standard streams flushed (ROS's console
+    log lines), then ``os._exit`` — without the interpreter's teardown of its modules, which took
+    0.4-0.5 s of every node process here (numba's and MuJoCo's among them) and is on the study's
+    path between its runs. Only for a process's own ``main()``."""
+    import contextlib  # noqa: PLC0415
+    import ctypes  # noqa: PLC0415
+    import os  # noqa: PLC0415
+
+    with contextlib.suppress(Exception):     # in use or destroyed already: the process ends all the same
+        rclpy.get_default_context().destroy()
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(OSError, ValueError):
+            stream.flush()
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL(None).fflush(None)
+    os._exit(code)
+
+
 def run_node(make: Callable[[], Node], program: str, args=None) -> int:
     """``main()`` of a node executable: spin until SIGINT or SIGTERM, then let the subscribers
     acknowledge what was published and stop; a bad parameter (any ValueError while the node is
@@ -282,16 +302,24 @@ def run_node(make: Callable[[], Node], program: str, args=None) -> int:
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = stop_on_signals()
     node = None
+    marks = []
     try:
         node = make()
         spin_until(node, stop.is_set)
+        marks.append(("signal", time.monotonic()))
         flush_publishers(node)
+        marks.append(("acknowledged", time.monotonic()))
     except ValueError as err:
         print(f"{program}: {err}", file=sys.stderr)
         return 2
     finally:
         if node is not None:
+            logger = node.get_logger()
             node.destroy_node()
+            marks.append(("destroyed", time.monotonic()))
+            if len(marks) == 3:
+                logger.info("stopped: " + ", ".join(f"{what} in {(t - marks[i][1]) * 1e3:.0f} ms"
+                                                    for i, (what, t) in enumerate(marks[1:])))
         if rclpy.ok():
             rclpy.shutdown()
     return 0

@@ -64,7 +64,7 @@ from biobiped_msgs.srv import ResetToKeyframe
 from biobiped_ros import qos
 from biobiped_ros.bag_writer import SCENE_TOPIC, SCENE_TOPICS, TOPICS, BagError, Tap, leading_stamp, rosbags_qos
 from biobiped_ros.messages import MEASURED, STATE_TOPICS, CommandDecoder, MessageError, StateMessages, stamp
-from biobiped_ros.ros_params import declare_config, on_change, run_node
+from biobiped_ros.ros_params import declare_config, end_process, on_change, run_node
 from biobiped_sim.plant import CommandError, MotorCommand, Plant, PlantDiverged
 from biobiped_sim.scene import SCENE_RATE, RobotScene, scene_periods
 from biobiped_sim.sensors import Sensors
@@ -367,7 +367,8 @@ class SimNode(Node):
 
 
 def main(args=None) -> int:
-    return run_node(SimNode, "sim_node", args)
+    """The executable: runs the node, then ends the process (biobiped_ros.ros_params.end_process)."""
+    end_process(run_node(SimNode, "sim_node", args))
 
 
 if __name__ == "__main__":
