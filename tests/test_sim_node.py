@@ -58,7 +58,10 @@ class Recorder:
         return self.msgs[topic][-1]
 
     def joint_stamps(self):
-        return [stamp_ns(m.header.stamp) for m in self.msgs["/joint_states"]]
+        return self.stamps("/joint_states")
+
+    def stamps(self, topic):
+        return [stamp_ns(m.header.stamp) for m in self.msgs[topic]]
 
     def status(self, name):
         for array in reversed(self.msgs["/diagnostics"]):
@@ -163,7 +166,14 @@ def test_realtime_watchdog_zeroes_the_drives_within_the_timeout_and_recovers(ros
 
     commander.create_timer(0.004, send)
     ros.spin_until(lambda: not sim.loop.watchdog.tripped and len(rec.msgs["/joint_states"]) > 200, what="commanded running")
-    assert np.all(np.abs(rec.last("/biobiped/motor_states").voltage) > 0.01)
+    # by stamp, as below: the last state this process took may be of a stretch before the drives
+    # were enabled (a fresh clone's CI: the start-up's trip, re-enabled just before the check)
+    running_ns, trips = sim.loop.now_ns, sim.loop.watchdog.trips
+    ros.spin_until(lambda: max(rec.stamps("/biobiped/motor_states")) > running_ns + PERIOD_NS, what="driven states")
+    until = sim.loop.watchdog.trip_ns if sim.loop.watchdog.trips > trips else None
+    driven = [m for m in rec.msgs["/biobiped/motor_states"] if running_ns < stamp_ns(m.header.stamp)
+              and (until is None or stamp_ns(m.header.stamp) <= until)]
+    assert driven and all(np.all(np.abs(m.voltage) > 0.01) for m in driven)
     sending["on"] = False
     ros.spin_until(lambda: sim.loop.watchdog.tripped, timeout=5, what="the watchdog to trip")
     ros.spin_until(lambda: (s := rec.status("biobiped_sim: drives")) is not None and s.level == DiagnosticStatus.ERROR,
