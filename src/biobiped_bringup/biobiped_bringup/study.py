@@ -422,13 +422,6 @@ def run_study(cycles: int = 10, frequency: float = 2.0, config: str | None = Non
     what the model-based plan is made from — ``recorded`` (run 1's joint angles and tau_e,J, Step 2
     only: the paper's route) or ``positions`` (run 1's joint angles alone: Step 1 with
     ``planning.step1.method``, then Step 2)."""
-    from biobiped_bringup import metrics as m  # noqa: PLC0415
-    from biobiped_bringup.report import write_report  # noqa: PLC0415
-    from biobiped_bringup.runs import load_run  # noqa: PLC0415
-    from biobiped_planning.excitation import excitation  # noqa: PLC0415
-    from biobiped_planning.reference import JointReference, from_bag  # noqa: PLC0415
-    from biobiped_planning.steps import plan as make_plan  # noqa: PLC0415
-    from biobiped_sim.plant import Plant  # noqa: PLC0415
 
     root = pathlib.Path(root or os.getcwd())
     if cycles < 2:
@@ -471,7 +464,6 @@ def run_study(cycles: int = 10, frequency: float = 2.0, config: str | None = Non
     say(f"conditions: {conditions_text(configs)}")
 
     t0 = time.monotonic()
-    pattern = excitation(Plant(plant_config), frequency, cycles, planning_cfg.excitation.phase)
     plan_path = out_dir / "model_based_plan.npz"
     runs_over_ros: dict[str, RosRun] = {}
     if not in_process:
@@ -488,7 +480,19 @@ def run_study(cycles: int = 10, frequency: float = 2.0, config: str | None = Non
         runs_over_ros["open_loop"].after_loop = lambda: runs_over_ros["model_based"].start("sim_node", "controller_node")
     try:
         say("run 1/2: open-loop excitation (PD tracking of sinusoidal motor positions)")
+        if not in_process:
+            runs_over_ros["open_loop"].start()     # its nodes start while this process imports the rest
+        # (MuJoCo, numba's kernels, SciPy: ~1.9 s of this process here)
+        from biobiped_bringup import metrics as m  # noqa: PLC0415
+        from biobiped_bringup.report import write_report  # noqa: PLC0415
+        from biobiped_bringup.runs import load_run  # noqa: PLC0415
+        from biobiped_planning.excitation import excitation  # noqa: PLC0415
+        from biobiped_planning.reference import JointReference, from_bag  # noqa: PLC0415
+        from biobiped_planning.steps import plan as make_plan  # noqa: PLC0415
+        from biobiped_sim.plant import Plant  # noqa: PLC0415
+
         if in_process:
+            pattern = excitation(Plant(plant_config), frequency, cycles, planning_cfg.excitation.phase)
             run_in_process(configs, pattern, open_cfg, periods, bags["open_loop"], "open loop")
         else:
             runs_over_ros["open_loop"].run()
