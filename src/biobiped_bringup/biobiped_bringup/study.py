@@ -14,12 +14,14 @@ same plant, planner and controller code in this process without DDS and writes t
 from __future__ import annotations
 
 import dataclasses
+import importlib
 import json
 import os
 import pathlib
 import random
 import signal
 import subprocess
+import threading
 import time
 
 import yaml
@@ -366,6 +368,7 @@ class RosRun:
             rclpy.spin_until_future_complete(monitor, future, timeout_sec=30)
             start = time.monotonic()
             cpu0 = procs.cpu_seconds()
+            self.after_start()
             watch = {"report": -1.0, "checked": 0.0}
 
             def finished() -> bool:       # after each message, and every 50 ms; the checks every 0.1 s
@@ -405,12 +408,20 @@ class RosRun:
             monitor.destroy_node()
             rclpy.shutdown()
 
+    def after_start(self) -> None:
+        """Called once the loop runs (the study imports what it needs after the runs here)."""
+
     def after_loop(self) -> None:
         """Called once the loop has ended, before the nodes stop (the study starts its next run's
         nodes here)."""
 
 
 # ----------------------------------------------------------------------------- the study
+#: the modules the study uses after its runs (imported during run 1's loop on the ROS path)
+AFTER_THE_RUNS = ("biobiped_bringup.metrics", "biobiped_bringup.report", "biobiped_bringup.runs",
+                  "biobiped_planning.excitation", "biobiped_planning.reference", "biobiped_planning.steps",
+                  "biobiped_sim.plant")
+
 def run_study(cycles: int = 10, frequency: float = 2.0, config: str | None = None, overrides=(),
               out: str | None = None, in_process: bool = False, root: pathlib.Path | None = None,
               plant_overrides=(), model_overrides=(), ideal: bool = False, sensors: str = "ideal",
@@ -478,11 +489,17 @@ def run_study(cycles: int = 10, frequency: float = 2.0, config: str | None = Non
                                   out_dir, "file", str(plan_path), domain=domain + 1 if domain < 232 else domain - 1),
         }
         runs_over_ros["open_loop"].after_loop = lambda: runs_over_ros["model_based"].start("sim_node", "controller_node")
+        # What this process needs after the runs (MuJoCo, numba's kernels, SciPy: ~1.9 s of CPU here)
+        # is imported while run 1's loop runs, which leaves a core part-idle: not while its nodes
+        # start, each of them importing the same on two cores.
+        importer = threading.Thread(target=lambda: [importlib.import_module(n) for n in AFTER_THE_RUNS],
+                                    name="imports", daemon=True)
+        runs_over_ros["open_loop"].after_start = importer.start
     try:
         say("run 1/2: open-loop excitation (PD tracking of sinusoidal motor positions)")
         if not in_process:
-            runs_over_ros["open_loop"].start()     # its nodes start while this process imports the rest
-        # (MuJoCo, numba's kernels, SciPy: ~1.9 s of this process here)
+            runs_over_ros["open_loop"].run()
+            importer.join()
         from biobiped_bringup import metrics as m  # noqa: PLC0415
         from biobiped_bringup.report import write_report  # noqa: PLC0415
         from biobiped_bringup.runs import load_run  # noqa: PLC0415
@@ -494,8 +511,6 @@ def run_study(cycles: int = 10, frequency: float = 2.0, config: str | None = Non
         if in_process:
             pattern = excitation(Plant(plant_config), frequency, cycles, planning_cfg.excitation.phase)
             run_in_process(configs, pattern, open_cfg, periods, bags["open_loop"], "open loop")
-        else:
-            runs_over_ros["open_loop"].run()
         if reference == "recorded":
             say("Step 2 on run 1's bag (its measured joint angles and the driver's tau_e,J estimate, /joint_states)")
         else:
