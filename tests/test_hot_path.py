@@ -19,9 +19,18 @@ def test_hot_and_polled_entities_all_run_once_in_order(monkeypatch):
     from biobiped_ros import ros_params
     from biobiped_ros.ros_params import spin_until
 
-    waits = []
+    waits, inside = [], {"now": False}
     original = ros_params.HotWait.wait
-    monkeypatch.setattr(ros_params.HotWait, "wait", lambda self, s, t, timeout: waits.append(1) or original(self, s, t, timeout))
+
+    def wait(self, s, t, timeout):
+        waits.append(1)
+        inside["now"] = True
+        try:
+            return original(self, s, t, timeout)
+        finally:
+            inside["now"] = False
+
+    monkeypatch.setattr(ros_params.HotWait, "wait", wait)
 
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=int(os.environ["ROS_DOMAIN_ID"]))
@@ -30,7 +39,7 @@ def test_hot_and_polled_entities_all_run_once_in_order(monkeypatch):
             def __init__(self):
                 super().__init__("hot_path_test", context=context)
                 self.sent = 0
-                self.hot, self.polled, self.answers = [], [], []
+                self.hot, self.polled, self.answers, self.by_executor = [], [], [], []
                 self.pub_hot = self.create_publisher(UInt32, "/hot_path/hot", 1000)
                 self.pub_polled = self.create_publisher(UInt32, "/hot_path/polled", 1000)
                 self.sub_hot = self.create_subscription(UInt32, "/hot_path/hot", self.on_hot, 1000)
@@ -53,6 +62,8 @@ def test_hot_and_polled_entities_all_run_once_in_order(monkeypatch):
 
             def on_hot(self, m):
                 self.hot.append(m.data)
+                if not inside["now"]:
+                    self.by_executor.append(m.data)
                 if m.data == 400:
                     self.polled_at_last_hot = len(self.polled)
 
@@ -67,9 +78,14 @@ def test_hot_and_polled_entities_all_run_once_in_order(monkeypatch):
         assert node.polled == list(range(1, 401)), "every polled message once, in order"
         assert node.future.done() and node.future.result().success, "the service was answered"
         assert len(waits) > 100, "the hot path ran"
+        # while the subscription is hot the executor leaves it out of its wait set: the executor ran
+        # its callback only in the stretch without a hot set (150..249; ±10 messages, 20 ms, for
+        # the turns of the loop in which the set changes)
+        assert node.by_executor and all(140 <= k < 260 for k in node.by_executor), node.by_executor
         # the polled stream keeps up: everything ready runs at each poll, not one callback per poll
-        # (400 messages at one per 2 ms; a poll every 10 ms leaves a handful behind at most)
-        assert node.polled_at_last_hot >= 380, node.polled_at_last_hot
+        # (400 messages at one per 2 ms; a poll leaves at most its period's worth behind, and a few)
+        behind = ros_params.HOT_POLL_PERIOD / 0.002 + 5
+        assert node.polled_at_last_hot >= 400 - behind, node.polled_at_last_hot
         node.destroy_node()
     finally:
         rclpy.shutdown(context=context)

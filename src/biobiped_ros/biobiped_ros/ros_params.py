@@ -23,6 +23,7 @@ from typing import Any
 
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.callback_groups import CallbackGroup
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
@@ -158,8 +159,9 @@ class HotWait:
     the parameter and lifecycle services, every QoS event handler, all timers; with two state
     messages, a command and a timer per period that costs more than the period's own work in the
     controller (py-spy during the study: over half of its samples in the executor's wait-set code).
-    This waits on the hot entities alone; the caller runs the executor over everything (hot
-    entities included: nothing is missed) without waiting every :data:`HOT_POLL_PERIOD`.
+    This waits on the hot entities alone; the caller runs the executor over everything else
+    without waiting every :data:`HOT_POLL_PERIOD` (the hot entities are left out of the executor's
+    wait set while they are hot: :class:`_HotPathOnly`).
     Uses rclpy's own wait-set binding (``rclpy.impl``; rclpy is pinned in requirements.lock)."""
 
     def __init__(self, context) -> None:
@@ -213,8 +215,13 @@ class HotWait:
         return len(ready)
 
 
-#: s: how often the hot path (:class:`HotWait`) lets the executor run everything else that is ready
-HOT_POLL_PERIOD = 0.01
+#: s: how often the hot path (:class:`HotWait`) lets the executor run everything else that is ready.
+#: Estimate: 50 ms. Basis: the slowest answer acceptable from what is not on the 1 kHz path — a
+#: service call (reset, pause, a parameter set, a lifecycle transition) within a twentieth of a
+#: second, the lockstep republish (200 ms) and the diagnostics (10 Hz) well inside it. Each poll
+#: rebuilds the executor's wait set from every entity of the node: at 10 ms, py-spy (``--gil``,
+#: during the study) put 17-18 % of the sim's and the controller's interpreter time in it.
+HOT_POLL_PERIOD = 0.05
 HOT_POLL_LIMIT = 200      # callbacks per poll at most (a burst of service calls waits for the next)
 
 
@@ -241,6 +248,49 @@ def _drain(executor, limit: int = HOT_POLL_LIMIT) -> None:
             raise handler.exception()
 
 
+class _HotPathOnly(CallbackGroup):
+    """The callback group of the entities :class:`HotWait` runs while they are hot: rclpy's executor
+    leaves them out of its wait set (``Executor.can_execute``). Before, every poll of the executor
+    also took the hot messages that were ready then, each through a rebuild of its whole wait set:
+    py-spy (``--gil``, during the study) put 23 % of the controller's and 12 % of the sim's
+    interpreter time in the executor's own code."""
+
+    def can_execute(self, entity) -> bool:
+        return False
+
+    def beginning_execution(self, entity) -> bool:
+        return False
+
+    def ending_execution(self, entity) -> None:
+        pass
+
+
+class _HotSet:
+    """The entities now hot: their own callback groups kept, the executor's :class:`_HotPathOnly` in
+    their place; :meth:`take` a new set (what left it gets its group back), :meth:`release` all."""
+
+    def __init__(self) -> None:
+        self.group = _HotPathOnly()
+        self._kept: dict = {}          # entity -> its own callback group
+        self._last: tuple = ()
+
+    def take(self, entities: Sequence) -> None:
+        entities = tuple(entities)
+        if entities == self._last:
+            return
+        self._last = entities
+        current = set(entities)
+        for entity in [e for e in self._kept if e not in current]:
+            entity.callback_group = self._kept.pop(entity)
+        for entity in current:
+            if entity not in self._kept:
+                self._kept[entity] = entity.callback_group
+                entity.callback_group = self.group
+
+    def release(self) -> None:
+        self.take(())
+
+
 def spin_until(node: Node, done: Callable[[], bool]) -> None:
     """Spins ``node`` until ``done()`` (checked after each callback, and at least every
     :data:`SIGNAL_CHECK_PERIOD`, when a signal is handled too).
@@ -257,10 +307,12 @@ def spin_until(node: Node, done: Callable[[], bool]) -> None:
     timer = node.create_timer(SIGNAL_CHECK_PERIOD, lambda: None, clock=Clock(clock_type=ClockType.STEADY_TIME))
     hot = getattr(node, "hot_entities", None)
     waiter = HotWait(node.context) if hot is not None else None
+    hot_set = _HotSet()
     next_poll = 0.0
     try:
         while not done():
             subscriptions, timers = hot() if hot is not None else ((), ())
+            hot_set.take((*subscriptions, *timers))
             if not subscriptions and not timers:
                 executor.spin_once()
                 continue
@@ -271,6 +323,7 @@ def spin_until(node: Node, done: Callable[[], bool]) -> None:
             else:
                 waiter.wait(subscriptions, timers, next_poll - now)
     finally:
+        hot_set.release()
         node.destroy_timer(timer)
         executor.remove_node(node)
 
