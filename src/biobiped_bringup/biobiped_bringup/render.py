@@ -107,7 +107,6 @@ class RobotRenderer(PosedModel):
             raise RenderUnavailable(f"no OpenGL context (MUJOCO_GL={os.environ.get('MUJOCO_GL', '')!r}): {err}") from None
         finally:
             quality.offsamples = given
-        self.samples = max(0, int(samples))
 
     def close(self) -> None:
         if self.renderer is not None:
@@ -216,9 +215,8 @@ class VideoWriter:
             raise ValueError("render: no frames")
         if self._gif is not None:
             images, self._gif = self._gif, []
-            if images:
-                images[0].save(self.path, save_all=True, append_images=images[1:],
-                               duration=int(round(1000 / self.fps)), loop=0)
+            images[0].save(self.path, save_all=True, append_images=images[1:], duration=int(round(1000 / self.fps)),
+                           loop=0)
         elif self._pipe is not None:
             pipe, self._pipe = self._pipe, None
             pipe.close()
@@ -231,12 +229,6 @@ def write_video(frames: Iterable[np.ndarray], path: str | pathlib.Path, fps: flo
     for f in frames:
         writer.add(f)
     return writer.close()
-
-
-def side_by_side(*streams: Iterable[np.ndarray]) -> Iterable[np.ndarray]:
-    """Frames of several videos next to one another."""
-    for frames in zip(*streams, strict=False):
-        yield np.concatenate(frames, axis=1)
 
 
 def filmstrip(renderer: RobotRenderer, runs: dict, frequency: float, path: str | pathlib.Path,

@@ -31,12 +31,12 @@ def load_run(bag: str | pathlib.Path, duration: float | None = None) -> Run:
         raw[topic].append(data)
         kinds[topic] = kind
     tables = {t: columns(raw[t], kinds[t], types) if raw[t] else None for t in STREAMS}
-    needed = [t for t in STREAMS if t not in TRUTH_TOPICS and t != "/biobiped/motor_commands"]
-    truth = all(tables[t] is not None for t in TRUTH_TOPICS)
-    if any(tables[t] is None for t in needed) or (raw["/biobiped/motor_commands"] and tables[
-            "/biobiped/motor_commands"] is None) or (not truth and any(raw[t] for t in TRUTH_TOPICS)):
+    # a stream with messages that do not share one layout, or a state stream without messages (the
+    # message-by-message reader says what is missing): message by message
+    states = [t for t in STREAMS if t not in TRUTH_TOPICS and t != "/biobiped/motor_commands"]
+    if any(raw[t] and tables[t] is None for t in STREAMS) or not all(raw[t] for t in states):
         return load_run_messages(bag, duration)
-    return _from_columns(bag, tables, truth, duration)
+    return _from_columns(bag, tables, all(tables[t] is not None for t in TRUTH_TOPICS), duration)
 
 
 def _from_columns(bag, tables: dict, ground_truth: bool, duration: float | None) -> Run:
@@ -109,14 +109,11 @@ def load_run_messages(bag: str | pathlib.Path, duration: float | None = None) ->
     comes from the ground-truth topics where the bag has them (a simulated run), else from what the
     sensors published (a robot's bag); ``Run.source`` says which. ``measured_q`` and
     ``measured_effort`` are always /joint_states. Raises BagError when streams are missing."""
-    truth_topics = ("/biobiped/ground_truth/joint_states", "/biobiped/ground_truth/motor_states")
-    streams = {"/joint_states": {}, "/biobiped/motor_states": {}, "/biobiped/contacts": {},
-               "/biobiped/base_odometry": {}, "/biobiped/tendon_states": {}, "/biobiped/motor_commands": {},
-               **{t: {} for t in truth_topics}}
-    for topic, _, msg in read_messages(bag, list(streams)):
+    streams: dict[str, dict] = {t: {} for t in STREAMS}
+    for topic, _, msg in read_messages(bag, list(STREAMS)):
         streams[topic].setdefault(_stamp(msg), msg)
-    ground_truth = all(streams[t] for t in truth_topics)
-    joint_topic, motor_topic = truth_topics if ground_truth else ("/joint_states", "/biobiped/motor_states")
+    ground_truth = all(streams[t] for t in TRUTH_TOPICS)
+    joint_topic, motor_topic = TRUTH_TOPICS if ground_truth else ("/joint_states", "/biobiped/motor_states")
     common = set(streams["/joint_states"])
     for topic in ("/biobiped/motor_states", "/biobiped/contacts", "/biobiped/base_odometry", "/biobiped/tendon_states",
                   joint_topic, motor_topic):

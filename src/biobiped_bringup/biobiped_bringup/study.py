@@ -23,6 +23,7 @@ import signal
 import subprocess
 import threading
 import time
+from collections.abc import Callable
 
 import yaml
 
@@ -306,7 +307,11 @@ class RosRun:
     def stop(self) -> None:
         self.procs.stop_all()
 
-    def run(self) -> None:
+    def run(self, after_start: Callable[[], None] = lambda: None,
+            after_loop: Callable[[], None] = lambda: None) -> None:
+        """The run; ``after_start()`` once the loop runs (the study imports what it needs after the
+        runs then), ``after_loop()`` once it has ended, before the nodes stop (the study starts its
+        next run's nodes then)."""
         import rclpy  # noqa: PLC0415
         from diagnostic_msgs.msg import DiagnosticArray  # noqa: PLC0415
         from lifecycle_msgs.msg import State  # noqa: PLC0415
@@ -368,7 +373,7 @@ class RosRun:
             rclpy.spin_until_future_complete(monitor, future, timeout_sec=30)
             start = time.monotonic()
             cpu0 = procs.cpu_seconds()
-            self.after_start()
+            after_start()
             watch = {"report": -1.0, "checked": 0.0}
 
             def finished() -> bool:       # after each message, and every 50 ms; the checks every 0.1 s
@@ -394,7 +399,7 @@ class RosRun:
                 f"{target_ns * 1e-9 / wall:.2f}x real time; CPU per period "
                 + ", ".join(f"{name.removesuffix('_node')} {ms:.3f} ms" for name, ms in cpu.items())
                 + f" (nodes started and linked in {start - self.began:.1f} s)")
-            self.after_loop()
+            after_loop()
             # The sim first: it writes what its tap holds and finishes the bag while the controller still
             # acknowledges its last states (stopped the other way round, the sim's publishers wait out
             # their timeout on a departed reader's acknowledgements), the planning node with it; then
@@ -407,13 +412,6 @@ class RosRun:
             procs.stop_all()
             monitor.destroy_node()
             rclpy.shutdown()
-
-    def after_start(self) -> None:
-        """Called once the loop runs (the study imports what it needs after the runs here)."""
-
-    def after_loop(self) -> None:
-        """Called once the loop has ended, before the nodes stop (the study starts its next run's
-        nodes here)."""
 
 
 # ----------------------------------------------------------------------------- the study
@@ -488,17 +486,17 @@ def run_study(cycles: int = 10, frequency: float = 2.0, config: str | None = Non
             "model_based": RosRun(configs, planning_cfg, model_cfg, periods, bags["model_based"], "model_based",
                                   out_dir, "file", str(plan_path), domain=domain + 1 if domain < 232 else domain - 1),
         }
-        runs_over_ros["open_loop"].after_loop = lambda: runs_over_ros["model_based"].start("sim_node", "controller_node")
         # What this process needs after the runs (MuJoCo, numba's kernels, SciPy: ~1.9 s of CPU here)
         # is imported while run 1's loop runs, which leaves a core part-idle: not while its nodes
         # start, each of them importing the same on two cores.
         importer = threading.Thread(target=lambda: [importlib.import_module(n) for n in AFTER_THE_RUNS],
                                     name="imports", daemon=True)
-        runs_over_ros["open_loop"].after_start = importer.start
     try:
         say("run 1/2: open-loop excitation (PD tracking of sinusoidal motor positions)")
         if not in_process:
-            runs_over_ros["open_loop"].run()
+            runs_over_ros["open_loop"].run(
+                after_start=importer.start,
+                after_loop=lambda: runs_over_ros["model_based"].start("sim_node", "controller_node"))
             importer.join()
         from biobiped_bringup import metrics as m  # noqa: PLC0415
         from biobiped_bringup.report import write_report  # noqa: PLC0415

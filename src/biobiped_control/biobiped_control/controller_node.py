@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import sys
 import time
+import typing
 
 import numpy as np
 import rclpy
@@ -294,7 +295,7 @@ class ControllerNode(LifecycleNode):
         self.diagnostics_pub.publish(array)
 
 
-def main(args=None) -> int:
+def main(args=None) -> typing.NoReturn:
     """The executable: :func:`run`, then the process ends (biobiped_ros.ros_params.end_process)."""
     end_process(run(args))
 

@@ -15,6 +15,7 @@ from __future__ import annotations
 import dataclasses
 import sys
 import time
+import typing
 
 from rclpy.node import Node
 
@@ -82,7 +83,7 @@ class PlanningNode(Node):
         return response
 
 
-def main(args=None) -> int:
+def main(args=None) -> typing.NoReturn:
     """The executable: runs the node, then ends the process (biobiped_ros.ros_params.end_process)."""
     end_process(run_node(PlanningNode, "planning_node", args))
 

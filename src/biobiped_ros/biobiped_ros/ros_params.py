@@ -355,13 +355,13 @@ def run_node(make: Callable[[], Node], program: str, args=None) -> int:
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = stop_on_signals()
     node = None
-    marks = []
+    signalled = acknowledged = None
     try:
         node = make()
         spin_until(node, stop.is_set)
-        marks.append(("signal", time.monotonic()))
+        signalled = time.monotonic()
         flush_publishers(node)
-        marks.append(("acknowledged", time.monotonic()))
+        acknowledged = time.monotonic()
     except ValueError as err:
         print(f"{program}: {err}", file=sys.stderr)
         return 2
@@ -369,10 +369,9 @@ def run_node(make: Callable[[], Node], program: str, args=None) -> int:
         if node is not None:
             logger = node.get_logger()
             node.destroy_node()
-            marks.append(("destroyed", time.monotonic()))
-            if len(marks) == 3:
-                logger.info("stopped: " + ", ".join(f"{what} in {(t - marks[i][1]) * 1e3:.0f} ms"
-                                                    for i, (what, t) in enumerate(marks[1:])))
+            if acknowledged is not None:
+                logger.info(f"stopped: acknowledged in {(acknowledged - signalled) * 1e3:.0f} ms, "
+                            f"destroyed in {(time.monotonic() - acknowledged) * 1e3:.0f} ms")
         if rclpy.ok():
             rclpy.shutdown()
     return 0

@@ -48,6 +48,7 @@ from __future__ import annotations
 import dataclasses
 import sys
 import time
+import typing
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -149,6 +150,7 @@ class SimNode(Node):
             self.timer = self.create_timer(self.plant_config.simulation.control_period, self.on_tick)
         else:
             self.timer = self.create_timer(0.0, self.on_tick)
+        self._hot = ([self.command_sub], [] if mode == "lockstep" else [self.timer])
         self.get_logger().info(
             f"sim_node: {mode}, control period {period_ns / 1e6:g} ms = {self.plant.substeps} physics "
             f"steps, keyframe {self.settings.initial_keyframe}, contact {self.plant_config.contact.model}")
@@ -157,7 +159,7 @@ class SimNode(Node):
         """What the loop waits on (biobiped_ros.ros_params.spin_until): the commands, and in realtime
         and free mode the period timer; services, the lockstep idle timer and the tap's
         subscriptions are polled."""
-        return [self.command_sub], ([] if self.loop.mode == "lockstep" else [self.timer])
+        return self._hot
 
     def _open_tap(self, path: str) -> Tap:
         """The in-process recording: its own streams with their publishers' QoS; commands,
@@ -366,7 +368,7 @@ class SimNode(Node):
         self.pub_diagnostics.publish(array)
 
 
-def main(args=None) -> int:
+def main(args=None) -> typing.NoReturn:
     """The executable: runs the node, then ends the process (biobiped_ros.ros_params.end_process)."""
     end_process(run_node(SimNode, "sim_node", args))
 
