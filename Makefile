@@ -5,11 +5,12 @@ SHELL := /bin/bash
 .DEFAULT_GOAL := help
 PYTEST_ARGS ?=
 
-.PHONY: help bootstrap test hop bench clean
+.PHONY: help bootstrap test test-fast hop bench clean
 
 help:
 	@echo "make hop    run the paper's hopping study (bootstraps first)"
 	@echo "make test   run ruff and every test (bootstraps first)"
+	@echo "make test-fast   ruff and the tests marked neither slow nor process (tests/conftest.py)"
 	@echo "make bench  run the benchmarks in bench/"
 
 bootstrap:
@@ -18,6 +19,10 @@ bootstrap:
 test: bootstrap
 	@bash scripts/lint.sh
 	@bash scripts/run.sh python -m pytest tests $(PYTEST_ARGS)
+
+test-fast: bootstrap
+	@bash scripts/lint.sh
+	@bash scripts/run.sh python -m pytest tests -m "not slow and not process" $(PYTEST_ARGS)
 
 hop: bootstrap
 	@BIOBIPED_ROOT=$(CURDIR) bash scripts/run.sh biobiped hop $(HOP_ARGS)

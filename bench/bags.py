@@ -1,4 +1,4 @@
-"""Reading a study's bag: the run's samples as columns (biobiped_bringup.columns) against rosbags'
+"""Reading a study's bag: the run's samples as columns (biobiped_data.columns) against rosbags'
 message-by-message deserializer, on the same bag in the same run.
 
     scripts/run.sh python bench/bags.py [--cycles 10] [--rounds 3]
@@ -14,11 +14,11 @@ import statistics
 import tempfile
 import time
 
-from biobiped_bringup.runs import load_run, load_run_messages
-from biobiped_bringup.study import controller_config, run_in_process
+from biobiped_bringup.configs import controller_config
+from biobiped_bringup.pipeline import run_in_process
+from biobiped_data.runs import load_run, load_run_messages
 from biobiped_model.config import load_plant_config
 from biobiped_planning.excitation import excitation
-from biobiped_sim.plant import Plant
 
 
 def main() -> None:
@@ -30,7 +30,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         bag = pathlib.Path(tmp) / "bag"
         periods = int(args.cycles / 2.0 / config.simulation.control_period)
-        run_in_process(config, excitation(Plant(config), 2.0, args.cycles), controller_config(None, "pd", []), periods,
+        run_in_process(config, excitation(config, 2.0, args.cycles), controller_config(None, "pd", []), periods,
                        bag, "bench")
         fast, slow = [], []
         for _ in range(args.rounds):

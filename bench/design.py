@@ -1,4 +1,4 @@
-"""Design studies and Monte Carlo throughput (issue 14), all measured in this run.
+"""Design studies and Monte Carlo throughput, all measured in this run.
 
     scripts/run.sh python bench/design.py [--samples N]
 
@@ -20,15 +20,16 @@ import dataclasses
 import os
 import pathlib
 import pstats
-import subprocess
 import sys
 import tempfile
 import time
 
-from biobiped_bringup import robustness
-from biobiped_bringup.parallel import run_tasks
-from biobiped_bringup.study import planning_config, robot_and_model
-from biobiped_bringup.sweep import run_sweep
+from biobiped_bringup.configs import planning_config, robot_and_model
+from biobiped_design import robustness
+from biobiped_design.parallel import run_tasks
+from biobiped_design.sweep import run_sweep
+from biobiped_ros.domains import private_domain
+from biobiped_ros.processes import Supervisor
 
 
 def sample_tasks(n: int):
@@ -50,16 +51,19 @@ def warm_worker(first: int) -> None:
 
 def steady_state(cores: int) -> tuple[float, float]:
     """Seconds for 3 samples in one warm process alone, and the mean over ``cores`` processes at once."""
-    def launch(first):
-        return subprocess.Popen([sys.executable, __file__, "--warm-worker", str(first)], stdout=subprocess.PIPE, text=True)
+    with Supervisor(pathlib.Path(tempfile.mkdtemp())) as procs:
+        def seconds(names: list[str]) -> list[float]:
+            for name in names:
+                procs.start(name, [sys.executable, __file__, "--warm-worker", "0"])
+            return [float(procs.finish(name, None, timeout=600)[1].split()[-1]) for name in names]
 
-    alone = float(launch(0).communicate()[0].split()[-1])
-    procs = [launch(0) for _ in range(cores)]
-    together = [float(p.communicate()[0].split()[-1]) for p in procs]
+        alone = seconds(["alone"])[0]
+        together = seconds([f"together-{k}" for k in range(cores)])
     return alone, sum(together) / len(together)
 
 
 def main() -> None:
+    os.environ["ROS_DOMAIN_ID"] = str(private_domain())      # not the workspace's (biobiped_ros.domains)
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--samples", type=int, default=10)
     parser.add_argument("--warm-worker", type=int, help=argparse.SUPPRESS)
@@ -76,7 +80,7 @@ def main() -> None:
         report = (tmp / "sweep" / "report.md").read_text()
         planning_s = float(report.split(" designs (")[1].split(" in ")[1].split(" s;")[0])
         print(f"sweep of {len(rows)} designs (8 x 8 and the nominal, Step 2 only, {cores} workers): {total:.1f} s "
-              f"in all; {planning_s:.1f} s for the reference run and the designs (issue 14's aim: under a minute)")
+              f"in all; {planning_s:.1f} s for the reference run and the designs (the aim: under a minute)")
         tasks = sample_tasks(args.samples)
         robustness.sample_task(tasks[0][1])                          # compiled kernels loaded
         profile = cProfile.Profile()

@@ -21,7 +21,6 @@ import argparse
 import os
 import pathlib
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
@@ -33,7 +32,9 @@ from sensor_msgs.msg import JointState
 from biobiped_model.config import load_plant_config
 from biobiped_msgs.msg import MotorCommands
 from biobiped_ros import qos
+from biobiped_ros.domains import private_domain
 from biobiped_ros.messages import msg_from_command, stamp_ns
+from biobiped_ros.processes import Supervisor
 from biobiped_sim.plant import Plant
 
 PONG = r'''
@@ -125,28 +126,26 @@ class Bench:
         return rate
 
 
-def start_sim() -> subprocess.Popen:
+def start_sim(procs: Supervisor) -> None:
     """The installed sim_node in lockstep mode, resolved as ``ros2 run`` does."""
-    exe = subprocess.run([sys.executable, "-c", "from ament_index_python.packages import get_package_prefix as p;"
-                          "print(p('biobiped_sim'))"], capture_output=True, text=True, check=True).stdout.strip()
-    params = pathlib.Path(tempfile.mkdtemp()) / "params.yaml"
+    params = procs.logs / "params.yaml"
     params.write_text("sim_node:\n  ros__parameters:\n    sim:\n      mode: lockstep\n")
-    return subprocess.Popen([f"{exe}/lib/biobiped_sim/sim_node", "--ros-args", "--params-file", str(params)],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    procs.start_node("biobiped_sim", "sim_node", "--ros-args", "--params-file", str(params))
 
 
 def main() -> None:
+    os.environ["ROS_DOMAIN_ID"] = str(private_domain())      # not the workspace's (biobiped_ros.domains)
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=3.0, help="per loop and round")
     parser.add_argument("--rounds", type=int, default=3)
     args = parser.parse_args()
     assert os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE") == "LOCALHOST", "run through scripts/run.sh"
     rclpy.init()
-    pong = subprocess.Popen([sys.executable, "-c", PONG], stdout=subprocess.PIPE, text=True)
-    sim = start_sim()
     pingpong, lockstep = [], []
-    try:
-        assert pong.stdout.readline().strip() == "ready"
+    with Supervisor(pathlib.Path(tempfile.mkdtemp())) as procs:
+        procs.start("pong", [sys.executable, "-c", PONG])
+        start_sim(procs)
+        procs.wait_for_output("pong", r"ready", timeout=60)
         bench = Bench()
         for k in range(args.rounds):
             pingpong.append(bench.rate("pingpong", args.seconds))
@@ -154,10 +153,6 @@ def main() -> None:
             print(f"round {k + 1}: ping-pong {pingpong[-1]:6.0f} round trips/s, lockstep {lockstep[-1]:6.0f} "
                   f"periods/s, ratio {lockstep[-1] / pingpong[-1]:.3f}", flush=True)
         bench.node.destroy_node()
-    finally:
-        for proc in (sim, pong):
-            proc.terminate()
-            proc.wait(timeout=20)
         rclpy.shutdown()
     pp, ls = statistics.median(pingpong), statistics.median(lockstep)
     print(f"bare rclpy ping-pong (JointState 6 -> MotorCommands 6): {pp:8.0f} round trips/s (median)")

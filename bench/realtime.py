@@ -1,4 +1,4 @@
-"""The stack on the wall clock at 1 kHz (issue 15, item 1): sim_node in realtime, controller_node
+"""The stack on the wall clock at 1 kHz: sim_node in realtime, controller_node
 on the wall clock (as on the hardware), planning_node publishing the excitation, and a recording.
 
     scripts/run.sh python bench/realtime.py [--seconds S] [--setups a,b,...]
@@ -30,10 +30,11 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from std_srvs.srv import SetBool, Trigger
 
-from biobiped_bringup.study import Processes, params_file
+from biobiped_bringup.configs import params_file
 from biobiped_model.config import load_plant_config
-from biobiped_ros.executables import resolve_executable
-from biobiped_ros.ros_params import spin_until
+from biobiped_ros.domains import private_domain
+from biobiped_ros.executor import spin_until
+from biobiped_ros.processes import Supervisor
 
 SETUPS = ("bare", "recorder", "tap")
 
@@ -50,14 +51,13 @@ def run_setup(setup: str, seconds: float, warm_up: float, tmp: pathlib.Path) -> 
     })
     ros_args = ["--ros-args", "--params-file", str(file)]
     (tmp / setup).mkdir()
-    children = Processes(tmp / setup, os.environ.copy())      # the study's: logs, checks, stop in reverse
+    children = Supervisor(tmp / setup)      # logs, checks, stop in reverse
     if setup == "recorder":
-        children.start("recorder", [str(resolve_executable("biobiped_bringup", "recorder")),
-                                    "--out", str(tmp / f"bag-{setup}")])
+        children.start_node("biobiped_bringup", "recorder", "--out", str(tmp / f"bag-{setup}"))
     for name, package in (("planning_node", "biobiped_planning"), ("controller_node", "biobiped_control"),
                           ("sim_node", "biobiped_sim")):
-        children.start(name, [str(resolve_executable(package, name)), *ros_args])
-    procs = dict(children.children)
+        children.start_node(package, name, *ros_args)
+    procs = {c.name: c.proc for c in children.children}
     node = rclpy.create_node(f"bench_realtime_{setup}")
     seen: dict[str, dict] = {}
 
@@ -123,6 +123,7 @@ def run_setup(setup: str, seconds: float, warm_up: float, tmp: pathlib.Path) -> 
 
 
 def main() -> None:
+    os.environ["ROS_DOMAIN_ID"] = str(private_domain())      # not the workspace's (biobiped_ros.domains)
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=15.0, help="measured per setup")
     parser.add_argument("--warm-up", type=float, default=3.0, help="s run before measuring")

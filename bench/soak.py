@@ -1,7 +1,7 @@
-"""Memory over a long realtime run (issue 15, item 6): sim_node (realtime), planning_node,
+"""Memory over a long realtime run: sim_node (realtime), planning_node,
 controller_node and the recorder as processes for --minutes; every process's resident memory
 (RSS) sampled every 10 s. Prints each process's RSS after the first minute and at the end, and
-the growth in between (issue 15's aim: < 5 %).
+the growth in between (the aim: < 5 %).
 
     scripts/run.sh python bench/soak.py [--minutes 10]
 
@@ -19,9 +19,10 @@ import time
 
 import psutil
 
-from biobiped_bringup.study import Processes, params_file
+from biobiped_bringup.configs import params_file
 from biobiped_model.config import load_plant_config
-from biobiped_ros.executables import resolve_executable
+from biobiped_ros.domains import private_domain
+from biobiped_ros.processes import Supervisor
 
 
 def main() -> None:
@@ -29,7 +30,7 @@ def main() -> None:
     parser.add_argument("--minutes", type=float, default=10.0)
     args = parser.parse_args()
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    os.environ.setdefault("ROS_DOMAIN_ID", "177")
+    os.environ["ROS_DOMAIN_ID"] = str(private_domain())      # not the workspace's (biobiped_ros.domains)
     cycles = int(args.minutes * 60 * 2 + 20)      # a plan longer than the run (2 Hz)
     with tempfile.TemporaryDirectory() as tmp:
         tmp = pathlib.Path(tmp)
@@ -39,12 +40,12 @@ def main() -> None:
             "controller_node": {"use_sim_time": False},
         })
         ros_args = ["--ros-args", "--params-file", str(file)]
-        children = Processes(tmp, os.environ.copy())      # the study's: logs, checks, stop in reverse
-        children.start("recorder", [str(resolve_executable("biobiped_bringup", "recorder")), "--out", str(tmp / "bag")])
+        children = Supervisor(tmp)      # logs, checks, stop in reverse
+        children.start_node("biobiped_bringup", "recorder", "--out", str(tmp / "bag"))
         for name, package in (("sim_node", "biobiped_sim"), ("planning_node", "biobiped_planning"),
                               ("controller_node", "biobiped_control")):
-            children.start(name, [str(resolve_executable(package, name)), *ros_args])
-        procs = dict(children.children)
+            children.start_node(package, name, *ros_args)
+        procs = {c.name: c.proc for c in children.children}
         samples: dict[str, list[tuple[float, int]]] = {n: [] for n in procs}
         start = time.monotonic()
         try:

@@ -4,42 +4,41 @@
 # Table 1; "# estimate" values are not published anywhere we could read: each says its basis.
 # Override any key from the CLI with --set KEY=VALUE (dotted, e.g. structures.vas.stiffness=12.0e3).
 #
-# Calibration (issue 6): the estimates marked "calibrated" were fitted, within the ranges written
-# beside them, so that the paper's open-loop excitation at 2 Hz hops as the paper's robot does
-# (duty factor 25.57 %, hopping height 0.26 m) and the model-based run reproduces it (Table 2).
-# With the first estimates (flat-footed stance, 150 N m/rad hip, 10 (i+1) mm levers, 4.4 kg trunk)
-# the robot only bobbed (duty factor 1.0, 0.094 m): a flat foot slaps down at every landing and
-# loses ~40 % of the hop's energy. Standing on the forefoot (sole pitch 16.8 deg), a shorter foot,
-# stiffer levers and the knee/ankle motors' mass on the thigh make a stable period-1 hop, and the
-# excitation's phase (planning_node: phase_deg) launches it from standing. The search
-# (scripts/calibrate.py, in-process: open loop, Step 2, model based) ranged over the "calibrated"
-# keys within the ranges given; `make hop` and tests/test_calibration.py measure the result.
-# Recalibrated (issue 12) with the robot's unmodelled physics on (section unmodelled) and Step 2
-# on the driver's tau_e,J estimate: `scripts/calibrate.py search --iterations 50 --seed 21` from
-# the first search's best point with the physics on; the values are its best, rounded.
+# Calibration: the estimates marked "calibrated" were fitted, within the ranges written beside
+# them, so that the paper's open-loop excitation at 2 Hz hops as the paper reports its robot's open
+# loop does (duty factor 25.57 %, hopping height 0.26 m: highest minus lowest hip height per cycle)
+# — nothing of the model-based run in the objective (scripts/calibrate.py cost(), tested). With the
+# first estimates (flat-footed stance, 150 N m/rad hip, 10 (i+1) mm levers, 4.4 kg trunk) the robot
+# only bobbed (duty factor 1.0, 0.094 m): a flat foot slaps down at every landing and loses ~40 % of
+# the hop's energy. Standing on the forefoot, a shorter foot, stiffer levers and the knee/ankle
+# motors' mass on the thigh make a stable period-1 hop, and the excitation's phase
+# (planning_node: phase_deg) launches it from standing. The values are the best point, rounded, of
+# `scripts/calibrate.py search --iterations 80 --seed 31` from the previous calibration's point and
+# `search --iterations 80 --seed 37` from its best, with the robot's datasheet-grade losses on
+# (section unmodelled, drive); `make hop` and tests/test_calibration.py measure the result.
 /**:
   ros__parameters:
     robot:
       trunk:
-        mass: 4.9676         # kg        estimate, calibrated (4.0-6.0): 10 kg robot minus the legs; hip motors ride here
+        mass: 6.0            # kg        estimate, calibrated (4.0-6.0): 10 kg robot minus the legs; hip motors ride here
         com_height: 0.15     # m         estimate: trunk CoM above the hip axis
         hip_width: 0.18      # m         estimate: lateral hip distance (no effect in the planar model)
       thigh:
-        mass: 1.9128         # kg        estimate, calibrated: knee and ankle motors with gearboxes (~0.9 kg each) ride on it
+        mass: 1.5714         # kg        estimate, calibrated: knee and ankle motors with gearboxes (~0.9 kg each) ride on it
         length: 0.32         # m         estimate: 1.1 m tall; q_ex puts the ankle under the hip only with equal segments
         com_fraction: 0.45   # -         estimate: CoM 45 % down from the hip
       shank:
-        mass: 0.3338         # kg        estimate, calibrated (shank 12-45 % of thigh + shank): tube, bearings, cable guides only
+        mass: 0.2143         # kg        estimate, calibrated (shank 12-45 % of thigh + shank): tube, bearings, cable guides only
         length: 0.32         # m         estimate: equal to the thigh (see above)
         com_fraction: 0.45   # -         estimate
       foot:
-        mass: 0.2696         # kg        estimate, calibrated: 0.3 kg scaled with the legs' share of the mass
-        length: 0.1582       # m         estimate, calibrated (0.13-0.17): heel to toe
+        mass: 0.2143         # kg        estimate, calibrated: 0.3 kg scaled with the legs' share of the mass
+        length: 0.1482       # m         estimate, calibrated (0.13-0.17): heel to toe
         ankle_height: 0.06   # m         estimate: ankle axis above the sole
-        heel_distance: 0.0475 # m        estimate, calibrated (0.03-0.06): heel behind the ankle, along the sole
-        sole_pitch_at_zero_deg: 16.76  # deg estimate, calibrated (12-20): the paper's postures have q_H+q_K+q_A =
-                                      # -24 deg (q_flex) and -26 deg (q_ex); 16.8 stands the robot on its
-                                      # forefoot, heel 7.2 deg up in q_flex, 9.2 deg in q_ex (24 would be flat)
+        heel_distance: 0.0482 # m        estimate, calibrated (0.03-0.06): heel behind the ankle, along the sole
+        sole_pitch_at_zero_deg: 12.51  # deg estimate, calibrated (12-20): the paper's postures have q_H+q_K+q_A =
+                                      # -24 deg (q_flex) and -26 deg (q_ex); 12.5 stands the robot on its
+                                      # forefoot, heel 11.5 deg up in q_flex, 13.5 deg in q_ex (24 would be flat)
     motor:                   # geared DC motor, the same in hip, knee and ankle
       torque_constant: 2.6e-2      # N m/A     fact (k_t)
       speed_constant: 2.6e-2       # V s/rad   fact (k_v, rotor side)
@@ -52,13 +51,13 @@
       spool_radius: 0.015          # m         estimate: r_M; ~350 N continuous cable force
     structures:
       gl_ilio:                     # hip b-SEA: tau = k_e (theta_H - q_H)
-        stiffness: 208.1           # N m/rad   estimate, calibrated (80-300; first estimate 150)
+        stiffness: 185.1           # N m/rad   estimate, calibrated (80-300; first estimate 150)
       vas:                         # knee u-SEA, extensor
         stiffness: 15.5e+3          # N/m       fact (15.5 N/mm)
         attachment: 4              # -         fact
         rest_angle_deg: -70.0      # deg       fact
-        guide_point: [0.0427, 0.15]  # m       estimate, calibrated (x 0.03-0.07): cable guide on the thigh, anterior, above the knee
-        lever_angle_deg: 20.0      # deg       estimate, calibrated (20-75): lever direction on the shank
+        guide_point: [0.0532, 0.15]  # m       estimate, calibrated (x 0.03-0.07): cable guide on the thigh, anterior, above the knee
+        lever_angle_deg: 26.68     # deg       estimate, calibrated (20-75): lever direction on the shank
         enabled: true
       pl:                          # knee passive flexor
         stiffness: 6.7e+3           # N/m       fact
@@ -102,7 +101,7 @@
         guide_point: [-0.03, 0.05] # m         estimate: posterior thigh above the knee
         lever_angle_deg: 180.0     # deg       estimate: heel lever, as SOL
         enabled: false
-      attachment_levers: [0.0246, 0.0369, 0.0492, 0.0615]  # m  estimate, calibrated (x 0.8-1.25 of 10 (i + 1) mm): attachment i -> 12.3 (i + 1) mm
+      attachment_levers: [0.025, 0.0375, 0.05, 0.0625]  # m  estimate, calibrated (x 0.8-1.25 of 10 (i + 1) mm): attachment i -> 12.5 (i + 1) mm
     contact:                       # per contact point (heel, toe of each foot); paper Table 1, Ref. 14
       model: paper                 # 'paper' (the law below) or 'mujoco' (MuJoCo's own soft contact)
       stiffness: 8.0e+3             # N/m       fact (k_c)
@@ -134,14 +133,32 @@
     # Values set from their physical basis before any run with them.
     unmodelled:
       joint_damping: 0.02          # N m s/rad estimate: sealed ball bearings of 10-20 mm shafts drag ~1e-2 N m at ~1 rad/s
-      cable_damping: 5.0           # N s/m     estimate: 2 zeta sqrt(k m), zeta 0.02 (steel spring + cable), k 15.5 N/mm, m 1 kg; while taut
+      cable_damping: 5.0           # N s/m     estimate: 2 zeta sqrt(k m), zeta 0.02 (steel spring + cable), k 15.5 N/mm, m 1 kg;
+                                   #           every cable (u-SEAs and PL, TA), while taut only
+      cable_guide_friction: 0.12   # -         estimate: mu of a steel cable over a smooth metal or polymer guide (0.1-0.15)
+      cable_wrap_deg: 75.0         # deg       estimate: a u-SEA cable's wrap over its guide (60-90 deg): exp(mu phi) = 1.17,
+                                   #           the joint's side carries 17 % more (less) than the spring while it pulls (yields)
+      cable_slide_velocity: 0.02   # m/s       estimate (numerical): the guide friction changes direction over +-2 cm/s of sliding
+                                   #           (tanh); a knee at 3 rad/s slides the VAS over its guide at 6 cm/s
       bsea_damping: 0.2            # N m s/rad estimate: 2 zeta sqrt(k I), zeta 0.02, k 224 N m/rad, I 0.15 kg m^2 (leg about the hip)
-      gearbox_friction: 0.2        # N m       estimate: Coulomb, output side: ~0.1 A no-load current x k_t n_g = 0.17 N m, rounded up for the gearhead seals
+      gearbox_friction: 0.2        # N m       estimate: Coulomb, output side, at no load: ~0.1 A no-load current x k_t n_g = 0.17 N m,
+                                   #           rounded up for the gearhead seals
+      gearbox_backlash_deg: 1.0    # deg       estimate: a three-stage planetary gearhead's play at the output, about 1 deg
+                                   #           (250x the motor encoder's step); the motor encoder reads the rotor's side
+      gearbox_output_inertia: 5.0e-5  # kg m^2 estimate: what turns on the output side of the play (last stage's carrier
+                                   #           and planets, output shaft, spool)
+      gearbox_efficiency: 0.7      # -         estimate: a three-stage planetary gearhead of this class under load (maxon GP 32 C,
+                                   #           66:1: 70 % max.): a Coulomb friction of 0.3 |tau_m| on top of the no-load friction
       hip_friction: 0.1            # N m       estimate: Coulomb of the hip transmission's bearings and coupling, on top of its gearbox
       hip_damping: 0.05            # N m s/rad estimate: viscous part of the same
     drive:                         # the motor drive's current loop, at the physics rate (the supply clamps u)
       limit_current: true
-      current_limit: 30.0          # A         estimate: peak current of a 24 V servo amplifier for a motor of this class (e.g. 10 A continuous, 30 A peak)
+      current_limit: 15.0          # A         estimate: peak current of a 24 V servo amplifier for a motor of this class
+                                   #           (maxon ESCON 50/5: 5 A continuous, 15 A peak)
+      inductance: 1.2e-4           # H         estimate: terminal inductance of a 24 V, 0.6 Ohm graphite-brush motor of
+                                   #           this class (maxon RE 35: 0.119 mH), L/R = 0.2 ms; the current is solved
+                                   #           exactly over each physics step (8 kHz) and the current loop clamps it
+                                   #           there (a real amplifier's loop runs at 25-50 kHz: the same clamp, sooner)
     sensors:                       # what the encoders deliver (0: exact); biobiped hop --sensors robot sets the robot's
       joint_counts: 0              # counts/rev, 0: exact
       motor_counts: 0              # counts/rev of the gearbox output, 0: exact
@@ -190,7 +207,7 @@ planning_node:
       excitation:
         frequency: 2.0             # Hz  f0 (paper §4)
         cycles: 10
-        phase_deg: 145.9           # deg phi of y = A sin(w t + phi) + B; -90 would start at rest in q_flex's
+        phase_deg: 141.6           # deg phi of y = A sin(w t + phi) + B; -90 would start at rest in q_flex's
                                    #     motor angles, where the robot only bobs; 145.9 opens with a step towards
                                    #     q_ex that launches the first hop (calibrated with the plant)
 

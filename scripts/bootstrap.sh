@@ -80,3 +80,23 @@ if [ "$(cat "$stamps/node" 2>/dev/null)" != "$node_hash" ] || [ ! -d tests/foxgl
     say "no npm on this machine: tests/test_foxglove.py (Foxglove's own parsers) will fail until Node.js >= 18 is installed"
   fi
 fi
+
+# 6. Chromium for the report's browser test (tests/test_study.py: report.html opened headless, a
+#    screenshot taken): Debian's package, where it is missing and apt-get can install it. Where it
+#    cannot, the reason is written to log/chromium.txt and the test says it.
+if ! command -v chromium >/dev/null 2>&1 && ! command -v chromium-browser >/dev/null 2>&1; then
+  if [ "$(id -u)" = "0" ] && command -v apt-get >/dev/null 2>&1; then
+    say "installing Debian's chromium for the report's browser test (apt-get; about a minute)"
+    if { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends chromium; } \
+         > log/apt-chromium.txt 2>&1; then
+      rm -f log/chromium.txt
+    else
+      tail -n 5 log/apt-chromium.txt >&2
+      echo "apt-get could not install chromium (log/apt-chromium.txt)" > log/chromium.txt
+      say "chromium not installed: $(cat log/chromium.txt)"
+    fi
+  else
+    echo "no chromium, and apt-get is not available to this user (install Debian's chromium)" > log/chromium.txt
+    say "chromium missing: $(cat log/chromium.txt)"
+  fi
+fi

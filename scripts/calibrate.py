@@ -1,16 +1,18 @@
-"""Calibration of the estimated parameters against the paper's hopping (issue 6, item 5).
+"""Calibration of the estimated parameters against the paper's hopping.
 
     scripts/run.sh python scripts/calibrate.py evaluate [--set KEY=VALUE ...]
     scripts/run.sh python scripts/calibrate.py search --iterations 150 [--seed 1] [--set ...]
     scripts/run.sh python scripts/calibrate.py neighbours [--set ...]
 
-``evaluate`` runs the study in process without bags (open-loop excitation, Step 2 on its q and
-tau_e,J, model-based run; the same Plant, Controller and step2 as ``biobiped hop``) and prints the
-duty factor, hop height, sigma_q and the energy ratio. ``search`` is the (1+1) evolution strategy
-that produced the "calibrated" values of config/biobiped1.yaml: it perturbs the keys of SPACE
-within their ranges and keeps a candidate when the cost (distance to the paper's duty factor and
-hop height, cycle-to-cycle spread, sigma_q beyond 0.7 x the paper's, energy beyond 0.98 x the open
-loop's; the worse of the candidate and a slightly nudged copy) drops. ``neighbours`` evaluates
+``evaluate`` runs the study in process without bags (``biobiped_bringup.pipeline.hop``: open-loop
+excitation, Step 2 on its q and tau_e,J, model-based run, as ``biobiped hop``) and prints the
+duty factor, hop height, sigma_q and the energy ratio. ``search`` is a (1+1) evolution strategy:
+it perturbs the keys of SPACE within their ranges and keeps a candidate when the cost drops — the
+open loop's distance to the paper's duty factor and hop height and its cycle-to-cycle spread, the
+worse of the candidate and a slightly nudged copy (:func:`cost`: nothing of the model-based run).
+The values config/biobiped1.yaml ships were found with this objective (its header says how).
+``evaluate`` and ``neighbours`` print the model-based run's figures too (the ``paper`` route), which
+the search never reads. ``neighbours`` evaluates
 the shipped point and seven close to it (phase, mass split, sole pitch, physics step). ``filters``
 runs Step 2's filter settings on the robot's sensors (``biobiped hop --sensors robot``). Plant keys
 are given as --set overrides, planning keys as --set planning.KEY.
@@ -19,28 +21,19 @@ are given as --set overrides, planning keys as --set planning.KEY.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import math
 import multiprocessing
 
 import numpy as np
 
-from biobiped_bringup.closed_loop import run_closed_loop
+from biobiped_bringup import pipeline
+from biobiped_bringup.configs import planning_config, split_overrides
 from biobiped_bringup.metrics import run_metrics, table2
-from biobiped_control.config import ControllerConfig
-from biobiped_control.controller import Controller
 from biobiped_model.config import ROBOT_SENSORS, load_plant_config
 from biobiped_model.params import override
-from biobiped_planning.config import PlanningConfig
-from biobiped_planning.excitation import excitation
-from biobiped_planning.reference import JointReference
-from biobiped_planning.steps import step2
-from biobiped_sim.plant import Plant
-from biobiped_sim.sensors import Sensors
 
 PAPER_DUTY, PAPER_HOP = 0.2557, 0.26
-PAPER_SIGMA_Q = np.array([0.8252, 1.7741, 3.0559])
 CYCLES, FREQUENCY = 10, 2.0
 # key, low, high: the ranges the config comments state
 SPACE = [("robot.foot.sole_pitch_at_zero_deg", 12.0, 20.0), ("robot.foot.length", 0.13, 0.17),
@@ -66,41 +59,48 @@ def overrides_of(x) -> list[str]:
                   f"robot.foot.mass={foot:.6g}", f"structures.attachment_levers={levers}"]
 
 
-def evaluate(sets: list[str], robot_sets: tuple[str, ...] = ()) -> dict:
-    """The study in process: ``sets`` change the robot and the model, ``robot_sets`` the simulated
-    robot only (e.g. its sensors)."""
-    plant_sets = [s for s in sets if not s.startswith("planning.")]
-    planning = override(PlanningConfig(), [s[len("planning."):] for s in sets if s.startswith("planning.")])
+def _configs(sets: list[str], robot_sets: tuple[str, ...] = ()):
+    plant_sets, node_sets = split_overrides(sets)
+    planning = planning_config(None, node_sets, FREQUENCY, CYCLES)
     config = load_plant_config(None, plant_sets)
-    robot = override(config, robot_sets, "robot:")
-    periods = int(round(CYCLES / FREQUENCY / config.simulation.control_period))
-    runs = {}
-    for mode in ("pd", "feedforward_pd"):
-        plant = Plant(robot)
-        plant.reset("q_flex")
-        if mode == "pd":
-            trajectory = excitation(plant, FREQUENCY, CYCLES, planning.excitation.phase)
-        else:
-            t = np.arange(periods + 1) * config.simulation.control_period
-            trajectory = step2(JointReference(t, runs["pd"].measured_q, runs["pd"].measured_effort, "open loop"),
-                               config, planning)
-        controller = Controller(dataclasses.replace(ControllerConfig(), mode=mode), config, trajectory)
-        runs[mode] = run_closed_loop(plant, controller, periods,
-                                     sensors=Sensors(robot, config, plant.readout_layout()))
+    return override(config, robot_sets, "robot:"), config, planning
+
+
+def _open_loop_figures(run) -> dict:
+    figures = run_metrics(run, FREQUENCY, CYCLES)
+    spread = np.std(figures["duty_factor_per_cycle"]) + np.std(figures["hop_height_per_cycle_m"])
+    return {"duty_factor": figures["duty_factor"], "hop_height_m": figures["hop_height_m"], "spread": float(spread)}
+
+
+def open_loop(sets: list[str]) -> dict:
+    """The open-loop excitation alone, in process (the study's run 1): duty factor, hop height and
+    their cycle-to-cycle spread — all the calibration's objective reads."""
+    robot, config, planning = _configs(sets)
+    runner = pipeline.InProcess(robot, config, planning, FREQUENCY, CYCLES)
+    runner.run("open_loop", None)
+    return _open_loop_figures(runner.samples("open_loop"))
+
+
+def evaluate(sets: list[str], robot_sets: tuple[str, ...] = ()) -> dict:
+    """The study in process (:func:`biobiped_bringup.pipeline.hop`, no bags): ``sets`` change the
+    robot and the model, ``robot_sets`` the simulated robot only (e.g. its sensors). Reported, never
+    fitted: the calibration's cost reads the open loop's figures only."""
+    robot, config, planning = _configs(sets, robot_sets)
+    outcome = pipeline.hop(pipeline.InProcess(robot, config, planning, FREQUENCY, CYCLES), config, planning)
     # the study's metrics (biobiped_bringup.metrics), on the runs' arrays instead of their bags
-    open_loop = run_metrics(runs["pd"], FREQUENCY, CYCLES)
-    model_based = run_metrics(runs["feedforward_pd"], FREQUENCY, CYCLES)
-    sigma = table2(runs["pd"], runs["feedforward_pd"], FREQUENCY)["sigma_q_deg"]
-    spread = np.std(open_loop["duty_factor_per_cycle"]) + np.std(open_loop["hop_height_per_cycle_m"])
-    return {"duty_factor": open_loop["duty_factor"], "hop_height_m": open_loop["hop_height_m"],
-            "spread": float(spread), "sigma_q_deg": [round(sigma[j], 4) for j in ("hip", "knee", "ankle")],
-            "energy_ratio": model_based["electrical_energy_J"] / open_loop["electrical_energy_J"]}
+    sigma = table2(outcome.open_loop, outcome.model_based, FREQUENCY)["sigma_q_deg"]
+    energy = {name: run_metrics(run, FREQUENCY, CYCLES)["electrical_energy_J"]
+              for name, run in (("open_loop", outcome.open_loop), ("model_based", outcome.model_based))}
+    return {**_open_loop_figures(outcome.open_loop), "sigma_q_deg": [round(sigma[j], 4) for j in ("hip", "knee", "ankle")],
+            "energy_ratio": energy["model_based"] / energy["open_loop"]}
 
 
 def cost(r: dict) -> float:
+    """Distance of the open loop to what the paper reports of its own open loop (duty factor 25.57 %,
+    hop height 0.26 m: highest minus lowest hip height per cycle, the study's definition) and the
+    cycle-to-cycle spread. Nothing of the model-based run enters (tests/test_calibration.py)."""
     c = ((r["duty_factor"] - PAPER_DUTY) / 0.03) ** 2 + ((r["hop_height_m"] - PAPER_HOP) / 0.04) ** 2
-    c += 10 * r["spread"] + 3 * float(np.sum(np.maximum(np.array(r["sigma_q_deg"]) / PAPER_SIGMA_Q - 0.7, 0) ** 2))
-    return c + 100 * max(0.0, r["energy_ratio"] - 0.98)
+    return c + 10 * r["spread"]
 
 
 # A chaotic hop replicates by luck: each candidate is also run nudged by this much (0.3 deg of
@@ -111,15 +111,11 @@ NUDGE = np.array([0, 0, 0, 0, 0, 0.003, 0, 0, 0, 0.3])
 def _scored(args):
     x, sets = args
     try:
-        nominal = evaluate(overrides_of(x) + sets)
-        nudged = evaluate(overrides_of(x + NUDGE) + sets)
+        nominal = open_loop(overrides_of(x) + sets)
+        nudged = open_loop(overrides_of(x + NUDGE) + sets)
     except Exception as err:  # noqa: BLE001  (a diverging candidate is just a bad one)
         return x, math.inf, {"error": str(err)[:200]}
-    worst = dict(nominal, sigma_q_deg=np.maximum(nominal["sigma_q_deg"], nudged["sigma_q_deg"]).tolist(),
-                 energy_ratio=max(nominal["energy_ratio"], nudged["energy_ratio"]),
-                 spread=max(nominal["spread"], nudged["spread"]))
-    return x, cost(worst), dict(nominal, nudged_sigma_q_deg=nudged["sigma_q_deg"],
-                                nudged_energy_ratio=nudged["energy_ratio"])
+    return x, max(cost(nominal), cost(nudged)), dict(nominal, nudged=nudged)
 
 
 def search(x0, iterations: int, seed: int, sets: list[str]) -> None:
@@ -140,7 +136,7 @@ def search(x0, iterations: int, seed: int, sets: list[str]) -> None:
         print(f"done: best cost {best:.3f}", flush=True)
 
 
-START = "[16.76, 0.1582, 0.0475, 20.0, 0.0427, 4.9676, 208.1, 1.23, 0.14858, 145.9]"
+START = "[12.51, 0.1482, 0.0482, 26.68, 0.0532, 6.0, 185.1, 1.25, 0.12, 141.6]"
 
 
 def neighbours(x0, sets: list[str]) -> None:
@@ -154,8 +150,8 @@ def neighbours(x0, sets: list[str]) -> None:
     cases = {"as shipped": [], "phase +0.3 deg": moved(9, 0.3), "phase -0.3 deg": moved(9, -0.3),
              "trunk +3 g (legs -3 g)": moved(5, 0.003), "trunk -3 g (legs +3 g)": moved(5, -0.003),
              "sole pitch +0.1 deg": moved(0, 0.1),
-             "the previous calibration's mass split": ["robot.thigh.mass=2.01143", "robot.shank.mass=0.274286",
-                                                        "robot.foot.mass=0.274286"],
+             "the previous calibration's mass split": ["robot.thigh.mass=1.9128", "robot.shank.mass=0.3338",
+                                                        "robot.foot.mass=0.2696"],
              "half the physics step": ["simulation.physics_step=6.25e-5"]}
     with multiprocessing.Pool(2) as pool:
         results = pool.map(evaluate, [c + sets for c in cases.values()])

@@ -2,7 +2,7 @@
 
     scripts/run.sh python scripts/energy_budget.py [--set KEY=VALUE ...]
 
-Runs the study in process (as ``scripts/calibrate.py evaluate``: open-loop excitation, Step 2 on
+Runs the study in process (``biobiped_bringup.pipeline.hop``: open-loop excitation, Step 2 on
 its q and tau_e,J, model-based run) and a third run, "replay": the model-based controller on the
 open loop's own motor angles (theta as measured each period, tau_m,d from eq. 4 of them through
 the same ``steps.motor_feedforward``) — what a Step 2 that recovered the open loop's motor motion
@@ -15,23 +15,15 @@ of the left leg (the right is its mirror) and in total, and sigma_q of both clos
 from __future__ import annotations
 
 import argparse
-import dataclasses
 
 import numpy as np
 
-from biobiped_bringup.closed_loop import run_closed_loop
-from biobiped_control.config import ControllerConfig
-from biobiped_control.controller import Controller
+from biobiped_bringup import pipeline
+from biobiped_bringup.configs import planning_config, split_overrides
 from biobiped_model.config import load_plant_config
 from biobiped_model.motor import MotorModel
-from biobiped_model.params import override
 from biobiped_model.trajectory import MotorTrajectory
-from biobiped_planning.config import PlanningConfig
-from biobiped_planning.excitation import excitation
-from biobiped_planning.reference import JointReference
-from biobiped_planning.steps import motor_feedforward, step2
-from biobiped_sim.plant import Plant
-from biobiped_sim.sensors import Sensors
+from biobiped_planning.steps import motor_feedforward
 from calibrate import CYCLES, FREQUENCY
 
 
@@ -50,26 +42,17 @@ def main() -> None:
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="plant keys as in the config; planning keys as planning.KEY")
     args = parser.parse_args()
-    planning = override(PlanningConfig(), [s[len("planning."):] for s in args.set if s.startswith("planning.")])
-    config = load_plant_config(None, [s for s in args.set if not s.startswith("planning.")])
-    periods = int(round(CYCLES / FREQUENCY / config.simulation.control_period))
-    time = np.arange(periods + 1) * config.simulation.control_period
+    plant_sets, node_sets = split_overrides(args.set)
+    planning = planning_config(None, node_sets, FREQUENCY, CYCLES)
+    config = load_plant_config(None, plant_sets)
+    runner = pipeline.InProcess(config, config, planning, FREQUENCY, CYCLES)
+    outcome = pipeline.hop(runner, config, planning)
+    ol = outcome.open_loop
+    runner.run("replay", replay_plan(ol.time, ol.theta, ol.q, config))
     runs = {}
-    for name in ("open loop", "model based", "replay"):
-        plant = Plant(config)
-        plant.reset("q_flex")
-        if name == "open loop":
-            mode, trajectory = "pd", excitation(plant, FREQUENCY, CYCLES, planning.excitation.phase)
-        elif name == "model based":
-            q, tau = runs["open loop"]["measured_q"], runs["open loop"]["measured_effort"]
-            mode, trajectory = "feedforward_pd", step2(JointReference(time, q, tau, "open loop"), config, planning)
-        else:
-            mode = "feedforward_pd"
-            trajectory = replay_plan(time, runs["open loop"]["theta"], runs["open loop"]["q"], config)
-        controller = Controller(dataclasses.replace(ControllerConfig(), mode=mode), config, trajectory)
-        run = run_closed_loop(plant, controller, periods, sensors=Sensors(config, config, plant.readout_layout()))
-        runs[name] = dict(q=run.q, tau=run.effort, theta=run.theta, measured_q=run.measured_q,
-                          measured_effort=run.measured_effort, total=plant.motor_energy.copy(), copper=plant.copper_loss.copy(),
+    for name, key in (("open loop", "open_loop"), ("model based", "model_based"), ("replay", "replay")):
+        plant = runner.plants[key]
+        runs[name] = dict(q=runner.samples(key).q, total=plant.motor_energy.copy(), copper=plant.copper_loss.copy(),
                           mechanical=plant.motor_energy - plant.copper_loss)
         print(f"[energy] {name}: {plant.electrical_energy:.1f} J", flush=True)
 

@@ -12,7 +12,14 @@ export LD_LIBRARY_PATH="$VIRTUAL_ENV/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
 export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
 # Rule 1: DDS stays on loopback.
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
-export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( 100 + $$ % 100 ))}"
+# One domain per workspace: every command started from this workspace, in any terminal, joins the
+# same ROS_DOMAIN_ID (1-50, from the workspace's path), so that nodes in two terminals find each
+# other. Export ROS_DOMAIN_ID before to choose another. The study, the tests and the benches take
+# private domains (51-228) of their own (biobiped_ros/domains.py).
+if [ -z "${ROS_DOMAIN_ID:-}" ]; then
+  ROS_DOMAIN_ID=$(( 1 + $(printf '%s' "$_bb_top" | cksum | cut -d' ' -f1) % 50 ))
+fi
+export ROS_DOMAIN_ID
 export PYTHONUNBUFFERED=1
 # Fast DDS defaults: a 10 ms writer heartbeat, so readers acknowledge (and repair) within ~10 ms
 # instead of Fast DDS's default 3 s (config/fastdds.xml says why)

@@ -38,7 +38,7 @@ def foxglove_scene_schema() -> str:
 
 def check_scene_bag(bag, periods: int) -> dict:
     """What every bag with a scene must show in Foxglove's parsers; returns their report."""
-    from biobiped_bringup.bags import read_messages
+    from biobiped_data.bags import read_messages
 
     report = read_with_foxglove(bag)
     channels = report["channels"]

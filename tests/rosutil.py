@@ -1,4 +1,5 @@
-"""Helpers for in-process node tests: a private rclpy context, spinning until a condition."""
+"""Helpers for in-process node tests: a private rclpy context in a domain of its own, spinning until
+a condition, and a teardown that cannot hang the test process."""
 
 from __future__ import annotations
 
@@ -9,14 +10,44 @@ from collections.abc import Callable
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
+from biobiped_ros.domains import PRIVATE
+from biobiped_ros.executor import retire
+
+_BASE = int(os.environ["ROS_DOMAIN_ID"])     # the session's (tests/conftest.py)
+# the session's domain and the next two are for session- and module-scoped fixtures (a study's three)
+_NEXT = {"offset": 3}
+
+
+def fresh_domain(span: int = 1) -> int:
+    """The next private test domain (biobiped_ros.domains.PRIVATE) and the ``span - 1`` after it
+    (a study over ROS uses three). No two tests of a session share one: what a test leaves (a peer
+    still stopping, nodes kept by :func:`retire` with their transient-local plans) must meet no
+    later test, so a session that would need more domains than the range has fails here, saying so."""
+    size = PRIVATE.stop - PRIVATE.start
+    first = PRIVATE.start + (_BASE - PRIVATE.start + _NEXT["offset"]) % size
+    if first + span > PRIVATE.stop:                 # wrap before a span would leave the range
+        _NEXT["offset"] += PRIVATE.stop - first
+        first = PRIVATE.start
+    _NEXT["offset"] += span
+    if _NEXT["offset"] > size:
+        raise RuntimeError(f"this session has handed out all {size} private ROS domains "
+                           f"({PRIVATE.start}..{PRIVATE.stop - 1}); tests would meet an earlier test's kept nodes")
+    return first
+
 
 class RosHarness:
-    """A private context and executor; nodes added to it spin together."""
+    """A private context and executor; nodes added to it spin together.
 
-    def __init__(self):
+    :meth:`close` does not destroy the nodes: destroying DDS entities can deadlock in Fast DDS 2.14
+    (eProsima/Fast-DDS#6502; docs/faults.md), inside rclpy's binding with the GIL held, where no
+    timeout can end it. The context is shut down and the nodes kept (biobiped_ros.executor.retire),
+    in a domain no later test uses; the test process ends with ``os._exit`` (tests/conftest.py)."""
+
+    def __init__(self, domain: int | None = None):
         assert os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE") == "LOCALHOST"
+        self.domain = int(os.environ["ROS_DOMAIN_ID"]) if domain is None else domain
         self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=int(os.environ["ROS_DOMAIN_ID"]))
+        rclpy.init(context=self.context, domain_id=self.domain)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.nodes = []
 
@@ -42,9 +73,15 @@ class RosHarness:
         while time.monotonic() < deadline:
             self.executor.spin_once(timeout_sec=0.01)
 
+    def restart(self) -> None:
+        """Closes this context and starts a new one in a fresh domain: a second run of a test that
+        must not meet the first one's nodes (which stay, undestroyed)."""
+        self.close()
+        self.__init__(fresh_domain())
+
     def close(self) -> None:
         for node in self.nodes:
             self.executor.remove_node(node)
-            node.destroy_node()
         self.executor.shutdown()
         rclpy.shutdown(context=self.context)
+        retire(self.context, self.executor, *self.nodes)

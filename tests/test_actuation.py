@@ -23,6 +23,9 @@ def random_states(n, rng):
 
 @pytest.fixture(scope="module", params=["paper_structures", "with_biarticular"])
 def plant(request, config, plant_factory):
+    # the structures' laws alone: the robot without its own physics (its gearhead play would put
+    # the SEAs on an output half a degree from the motor angle set, its damping needs motion)
+    config = config.ideal()
     if request.param == "with_biarticular":
         config = config.replace(**{"structures.rf.enabled": True, "structures.bf.enabled": True,
                                    "structures.gas.enabled": True})
@@ -46,6 +49,7 @@ def test_analytic_torques_equal_simulator_forces(plant):
 
 
 def test_slack_usea_transmits_nothing_on_either_side(config, plant_factory):
+    config = config.ideal()
     plant = plant_factory(config)
     actuation = Actuation(config)
     q = np.radians([20, -40, 0, 20, -40, 0])
@@ -61,6 +65,7 @@ def test_slack_usea_transmits_nothing_on_either_side(config, plant_factory):
 
 
 def test_bsea_torque_is_linear_in_theta_minus_q(config, plant_factory):
+    config = config.ideal()
     plant = plant_factory(config)
     k = config.structures.gl_ilio.stiffness
     for q_hip, delta in [(0.1, 0.0), (0.1, 0.02), (0.5, -0.03), (-0.2, 0.2)]:

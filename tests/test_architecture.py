@@ -11,15 +11,21 @@ import xml.etree.ElementTree as ET
 import pytest
 
 SRC = pathlib.Path(__file__).resolve().parents[1] / "src"
-OURS = ("biobiped_model", "biobiped_ros", "biobiped_sim", "biobiped_planning", "biobiped_control", "biobiped_bringup")
+OURS = ("biobiped_model", "biobiped_ros", "biobiped_data", "biobiped_sim", "biobiped_planning", "biobiped_control",
+        "biobiped_viz", "biobiped_bringup", "biobiped_design")
 # What each package may import of the others (the dependency graph, bottom up).
 ALLOWED = {
     "biobiped_model": set(),
     "biobiped_ros": {"biobiped_model"},
-    "biobiped_sim": {"biobiped_model", "biobiped_ros"},
-    "biobiped_planning": {"biobiped_model", "biobiped_ros", "biobiped_sim"},
+    "biobiped_data": {"biobiped_model", "biobiped_ros"},
+    "biobiped_sim": {"biobiped_model", "biobiped_ros", "biobiped_data"},
+    "biobiped_planning": {"biobiped_model", "biobiped_ros", "biobiped_data", "biobiped_sim"},
     "biobiped_control": {"biobiped_model", "biobiped_ros"},
-    "biobiped_bringup": {"biobiped_model", "biobiped_ros", "biobiped_sim", "biobiped_planning", "biobiped_control"},
+    "biobiped_viz": {"biobiped_model", "biobiped_ros", "biobiped_data", "biobiped_sim"},
+    "biobiped_bringup": {"biobiped_model", "biobiped_ros", "biobiped_data", "biobiped_sim", "biobiped_planning",
+                         "biobiped_control", "biobiped_viz"},
+    "biobiped_design": {"biobiped_model", "biobiped_ros", "biobiped_data", "biobiped_sim", "biobiped_planning",
+                        "biobiped_control", "biobiped_viz", "biobiped_bringup"},
 }
 
 
@@ -80,6 +86,77 @@ def test_packages_import_only_what_the_dependency_graph_allows():
             if other != package and other not in ALLOWED[package]:
                 bad.append(f"{name} imports {target}")
     assert not bad, "\n".join(bad)
+
+
+def test_the_simulator_imports_neither_foxglove_types_nor_rosbags():
+    """Its scenes come through its hook (biobiped_sim.hooks), its bags through the data layer."""
+    bad = [f"{name} imports {imported}" for name, path in modules().items() if name.startswith("biobiped_sim")
+           for imported in imports_of(path)
+           if imported.split(".")[0] in ("rosbags", "foxglove", "biobiped_viz") or "foxglove_msgs" in imported]
+    assert not bad, "\n".join(bad)
+
+
+BASES = {"biobiped_model": "ModelError", "biobiped_ros": "RosError", "biobiped_data": "DataError",
+         "biobiped_sim": "SimError", "biobiped_planning": "PlanningError", "biobiped_viz": "VizError",
+         "biobiped_bringup": "BringupError", "biobiped_design": "DesignError"}
+
+
+def test_every_error_a_package_defines_derives_from_its_one_base():
+    import importlib
+    import inspect
+
+    bad = []
+    for package, base_name in BASES.items():
+        base = getattr(importlib.import_module(f"{package}.errors"), base_name)
+        for name in modules():
+            if not name.startswith(package + ".") or name.startswith("biobiped_control"):
+                continue
+            try:
+                module = importlib.import_module(name)
+            except ImportError as err:           # e.g. the CLI's optional GL backend: say which
+                bad.append(f"{name}: not importable here ({err})")
+                continue
+            for cls_name, cls in inspect.getmembers(module, inspect.isclass):
+                if (cls.__module__ == name and issubclass(cls, Exception) and not issubclass(cls, base)):
+                    bad.append(f"{name}.{cls_name} is not a {package}.errors.{base_name}")
+    assert not bad, "\n".join(bad)
+
+
+def absolute_from_imports(path: pathlib.Path) -> list[ast.ImportFrom]:
+    """The file's absolute ``from X import a, b`` statements."""
+    return [n for n in ast.walk(ast.parse(path.read_text(), str(path)))
+            if isinstance(n, ast.ImportFrom) and n.module and n.level == 0]
+
+
+def test_no_module_imports_a_private_name_of_another_package():
+    bad = [f"{name} imports {node.module}: {part} is private to its package"
+           for name, path in modules().items() for node in absolute_from_imports(path)
+           if node.module.split(".")[0] in OURS and node.module.split(".")[0] != name.split(".")[0]
+           for part in [a.name for a in node.names] + node.module.split(".")[1:] if part.startswith("_")]
+    assert not bad, "\n".join(bad)
+
+
+ROOT = SRC.parent
+
+
+def places(needle: str) -> set[str]:
+    """The project's Python files (src, tests, bench, scripts) whose code holds ``needle``."""
+    out = set()
+    for folder in ("src", "tests", "bench", "scripts"):
+        for path in (ROOT / folder).rglob("*.py"):
+            if "node_modules" not in path.parts and needle in path.read_text():
+                out.add(str(path.relative_to(ROOT)))
+    return out
+
+
+def test_one_bag_reader_and_one_process_supervisor():
+    """rosbags' reader is opened in the data layer's one reader (and by its test), and processes are
+    started by the one supervisor; everything else goes through them."""
+    this = str(pathlib.Path(__file__).relative_to(ROOT))
+    reader = places("AnyReader" + "(") - {this}
+    assert reader <= {"src/biobiped_data/biobiped_data/bags.py", "tests/test_bags.py"}, reader
+    popen = places("subprocess.Popen" + "(") - {this}
+    assert popen == {"src/biobiped_ros/biobiped_ros/processes.py"}, popen
 
 
 def cycles(edges: dict[str, set[str]]) -> list[list[str]]:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import pathlib
 import signal
 import subprocess
@@ -16,8 +15,10 @@ from rosbags.highlevel import AnyReader
 from sensor_msgs.msg import JointState
 from test_packages import ros2_run_path
 
-from biobiped_bringup.bags import TOPICS, BagError, bag_info, play
-from biobiped_bringup.recorder import Recorder, leading_stamp, qos_for
+from biobiped_bringup.recorder import Recorder
+from biobiped_data.bag_writer import leading_stamp
+from biobiped_data.bags import BagError, bag_info, play
+from biobiped_data.topics import TOPICS, qos_for
 from biobiped_ros.messages import msg_from_command, stamp_ns
 from biobiped_sim.sim_node import SimNode
 
@@ -89,10 +90,13 @@ def test_bag_info_and_play_replay_the_recorded_bytes(ros, tmp_path):
     assert stamp_ns(msg.header.stamp) == 10_000_000 and len(msg.position) == 6
 
 
-def start_recorder(bag) -> subprocess.Popen:
-    """The recorder executable as its own process, as `ros2 run` starts it (output captured)."""
-    return subprocess.Popen([str(ros2_run_path("biobiped_bringup", "recorder")), "--out", str(bag)],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=os.environ.copy())
+def start_recorder(bag, logs):
+    """The recorder executable as its own process, as `ros2 run` starts it (its output in ``logs``)."""
+    from biobiped_ros.processes import Supervisor
+
+    procs = Supervisor(logs)
+    procs.start("recorder", [ros2_run_path("biobiped_bringup", "recorder"), "--out", bag])
+    return procs
 
 
 def joint_state_talker(ros):
@@ -102,10 +106,10 @@ def joint_state_talker(ros):
     return pub
 
 
+@pytest.mark.process
 def test_a_recorder_stopped_with_sigint_mid_run_leaves_a_readable_bag(ros, tmp_path):
     bag = tmp_path / "killed"
-    proc = start_recorder(bag)
-    try:
+    with start_recorder(bag, tmp_path / "logs") as procs:
         pub = joint_state_talker(ros)
         for k in range(200):
             msg = JointState(name=["a"], position=[float(k)])
@@ -113,17 +117,14 @@ def test_a_recorder_stopped_with_sigint_mid_run_leaves_a_readable_bag(ros, tmp_p
             pub.publish(msg)
             ros.spin_for(0.001)
         ros.spin_for(0.3)
-        proc.send_signal(signal.SIGINT)        # mid-run: the publisher is still there
-        out, _ = proc.communicate(timeout=30)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == 0, out
+        code, out = procs.finish("recorder", signal.SIGINT)        # mid-run: the publisher is still there
+    assert code == 0, out
     info = bag_info(bag)
     assert {t.topic: t.count for t in info.topics}["/joint_states"] == 200
     assert "/joint_states: 200 messages" in out
 
 
+@pytest.mark.process
 def test_a_recorder_killed_with_sigkill_leaves_a_bag_that_is_repaired_losing_at_most_100_ms(ros, tmp_path):
     """SIGKILL (as the OOM killer or a power cut leaves it: no metadata.yaml, no MCAP summary):
     bag-info repairs it, every message up to 100 ms before the kill is in it, the QoS metadata of
@@ -134,8 +135,7 @@ def test_a_recorder_killed_with_sigkill_leaves_a_bag_that_is_repaired_losing_at_
     from rosbags.highlevel import AnyReader
 
     bag = tmp_path / "sigkilled"
-    proc = start_recorder(bag)
-    try:
+    with start_recorder(bag, tmp_path / "logs") as procs:
         pub = joint_state_talker(ros)
         start = time.monotonic()
         sent = 0
@@ -147,11 +147,7 @@ def test_a_recorder_killed_with_sigkill_leaves_a_bag_that_is_repaired_losing_at_
             sent += 1
             time.sleep(max(0.0, start + sent * 1e-3 - time.monotonic()))
         killed_at = time.time_ns()
-        proc.send_signal(signal.SIGKILL)
-        proc.communicate(timeout=30)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
+        procs.kill("recorder")
     assert not (bag / "metadata.yaml").exists(), "a killed recorder wrote no metadata"
     done = subprocess.run([sys.executable, "-m", "biobiped_bringup.cli", "bag-info", str(bag)], capture_output=True,
                           text=True, timeout=120)
@@ -172,6 +168,7 @@ def test_a_recorder_killed_with_sigkill_leaves_a_bag_that_is_repaired_losing_at_
     assert bag_info(bag).topics        # and again, now a plain bag
 
 
+@pytest.mark.process
 def test_corrupt_truncated_and_missing_bags_get_a_clear_error(ros, tmp_path):
     bag = tmp_path / "bag"
     record_some_lockstep(ros, bag, periods=5).close()

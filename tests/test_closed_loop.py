@@ -8,10 +8,11 @@ import numpy as np
 import pytest
 
 from biobiped_bringup.closed_loop import run_closed_loop
+from biobiped_bringup.configs import controller_config
 from biobiped_bringup.metrics import run_metrics, table2
-from biobiped_bringup.runs import load_run
-from biobiped_bringup.study import controller_config, run_in_process
+from biobiped_bringup.pipeline import run_in_process
 from biobiped_control.controller import Controller
+from biobiped_data.runs import load_run
 from biobiped_planning.excitation import excitation
 from biobiped_sim.plant import Plant
 from biobiped_sim.sensors import Sensors
@@ -21,12 +22,15 @@ PERIODS = 1200        # 1.2 s: two and a bit cycles at 2 Hz, landing included
 
 @pytest.fixture(scope="module")
 def runs(config, tmp_path_factory):
-    pattern = excitation(Plant(config), 2.0, 3)
+    pattern = excitation(config, 2.0, 3)
     bag = tmp_path_factory.mktemp("loop") / "open_loop"
-    written = run_in_process(config, pattern, controller_config(None, "pd", []), PERIODS, bag, "test")
+    # PD only, without the controller's current limit (which trims the PD's voltage by a
+    # feedforward of its own where the PD asks for more)
+    pd = controller_config(None, "pd", ["controller.limits.current=500.0", "controller.limits.voltage=200.0"])
+    written = run_in_process(config, pattern, pd, PERIODS, bag, "test")
     plant = Plant(config)
     plant.reset("q_flex")
-    direct = run_closed_loop(plant, Controller(controller_config(None, "pd", []), config, pattern), PERIODS,
+    direct = run_closed_loop(plant, Controller(pd, config, pattern), PERIODS,
                              sensors=Sensors(config, config, plant.readout_layout()))
     return written, direct, load_run(bag, PERIODS * config.simulation.control_period), plant
 

@@ -1,4 +1,4 @@
-"""A bag's streams read as columns (biobiped_bringup.columns) against rosbags' own deserializer."""
+"""A bag's streams read as columns (biobiped_data.columns) against rosbags' own deserializer."""
 
 from __future__ import annotations
 
@@ -14,19 +14,19 @@ PERIODS = 600
 def noisy_bag(tmp_path_factory):
     """An in-process run of the excitation with the robot's encoders (noise, grid: measured differs
     from the truth) and the model-based controller's command shape (impedance, feedforward)."""
-    from biobiped_bringup.study import controller_config, robot_and_model, run_in_process
+    from biobiped_bringup.configs import controller_config, robot_and_model
+    from biobiped_bringup.pipeline import run_in_process
     from biobiped_planning.excitation import excitation
-    from biobiped_sim.plant import Plant
 
     configs = robot_and_model(None, sensors="robot")
     bag = tmp_path_factory.mktemp("columns") / "bag"
-    run_in_process(configs, excitation(Plant(configs.model), 2.0, 2), controller_config(None, "feedforward_pd", []),
+    run_in_process(configs, excitation(configs.model, 2.0, 2), controller_config(None, "feedforward_pd", []),
                    PERIODS, bag, "columns")
     return bag
 
 
 def raw_messages(bag, topic):
-    from biobiped_bringup.bags import read_raw
+    from biobiped_data.bags import read_raw
 
     types: dict = {}
     messages = [data for _, _, _, data in read_raw(bag, [topic], types)]
@@ -34,7 +34,7 @@ def raw_messages(bag, topic):
 
 
 def test_a_run_read_as_columns_is_the_run_rosbags_deserializes(noisy_bag):
-    from biobiped_bringup.runs import load_run, load_run_messages
+    from biobiped_data.runs import load_run, load_run_messages
 
     fast, slow = load_run(noisy_bag), load_run_messages(noisy_bag)
     assert fast.stamps.size == PERIODS + 1
@@ -53,8 +53,8 @@ def test_a_run_read_as_columns_is_the_run_rosbags_deserializes(noisy_bag):
 def test_every_number_of_a_stream_comes_out_where_rosbags_puts_it(noisy_bag):
     from rosbags.typesys import Stores, get_typestore
 
-    from biobiped_bringup.bags import read_messages
-    from biobiped_bringup.columns import columns
+    from biobiped_data.bags import read_messages
+    from biobiped_data.columns import columns
 
     messages, types = raw_messages(noisy_bag, "/biobiped/contacts")
     table = columns(messages, "biobiped_msgs/msg/FootContacts", types)
@@ -77,9 +77,9 @@ def test_every_number_of_a_stream_comes_out_where_rosbags_puts_it(noisy_bag):
 
 
 def test_a_stream_whose_layout_changes_or_breaks_is_not_read_as_columns(noisy_bag, tmp_path):
-    from biobiped_bringup.bags import BagWriter
-    from biobiped_bringup.columns import columns
-    from biobiped_bringup.runs import load_run, load_run_messages
+    from biobiped_data.bag_writer import BagWriter
+    from biobiped_data.columns import columns
+    from biobiped_data.runs import load_run, load_run_messages
 
     messages, types = raw_messages(noisy_bag, "/joint_states")
     kind = "sensor_msgs/msg/JointState"
@@ -99,7 +99,7 @@ def test_a_stream_whose_layout_changes_or_breaks_is_not_read_as_columns(noisy_ba
     from rclpy.serialization import deserialize_message, serialize_message
     from sensor_msgs.msg import JointState
 
-    from biobiped_bringup.bags import read_raw
+    from biobiped_data.bags import read_raw
 
     msg = deserialize_message(messages[5], JointState)
     for field in ("name", "position", "velocity", "effort"):

@@ -278,10 +278,6 @@ def closed_loop_over_ros(ros, trajectory, periods):
                    and joints and stamp_ns(joints[-1].header.stamp) >= last, timeout=120,
                    what=f"{periods} lockstep periods")
     node.trigger_deactivate()
-    for n in (node, sim, watcher):
-        ros.executor.remove_node(n)
-        ros.nodes.remove(n)
-        n.destroy_node()
     unique = {}
     for c in commands:
         unique.setdefault(stamp_ns(c.header.stamp), c)     # the deactivation's safe command repeats a stamp
@@ -300,6 +296,7 @@ def test_closed_loop_with_sim_node_tracks_a_planned_motion_deterministically(ros
     trajectory = standing_to_q_ex_plan(config)
     periods = 1500
     cmds_a, states_a = closed_loop_over_ros(ros, trajectory, periods)
+    ros.restart()          # the second run meets none of the first's nodes
     cmds_b, _ = closed_loop_over_ros(ros, trajectory, periods)
     a = np.array([command_array(c) for c in cmds_a])
     b = np.array([command_array(c) for c in cmds_b])
@@ -330,10 +327,9 @@ def test_closed_loop_with_sim_node_tracks_a_planned_motion_deterministically(ros
                               f"(max {np.max(np.abs(a - direct)):.3g}); columns {np.flatnonzero(a[differ[0]] != direct[differ[0]])}")
 
 
+@pytest.mark.process
 def test_the_executable_stops_on_sigterm_with_a_last_safe_command(ros, config, tmp_path):
-    import os
     import signal
-    import subprocess
 
     from test_packages import ros2_run_path
 
@@ -342,10 +338,11 @@ def test_the_executable_stops_on_sigterm_with_a_last_safe_command(ros, config, t
     params.write_text(f"controller_node:\n  ros__parameters:\n    controller:\n      trajectory_file: {plan_file}\n"
                       "      stale_periods: 1000\n")   # wall clock here, states every ~10 ms
     rig = Rig(ros, config)
-    proc = subprocess.Popen([str(ros2_run_path("biobiped_control", "controller_node")), "--ros-args",
-                             "--params-file", str(params)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                            text=True, env=os.environ.copy())
-    try:
+    from biobiped_ros.processes import Supervisor
+
+    with Supervisor(tmp_path / "logs") as procs:
+        procs.start("controller_node", [ros2_run_path("biobiped_control", "controller_node"), "--ros-args",
+                                        "--params-file", params])
         ros.spin_until(lambda: rig.joints.get_subscription_count() > 0 and rig.motors.get_subscription_count() > 0,
                        timeout=60, what="the controller process")
         # Until it follows the plan: it activates on its own, and if discovery takes longer than
@@ -356,12 +353,8 @@ def test_the_executable_stops_on_sigterm_with_a_last_safe_command(ros, config, t
             k += 1
             ros.spin_for(0.01)
             assert k < 3000, "no impedance commands from the controller process"
-        proc.send_signal(signal.SIGTERM)
-        out, _ = proc.communicate(timeout=30)
+        code, out = procs.finish("controller_node", signal.SIGTERM)
         ros.spin_until(lambda: np.all(np.asarray(rig.commands[-1].mode) == VOLTAGE), what="the last safe command")
         assert np.all(np.asarray(rig.commands[-1].voltage) == 0.0)
-        assert proc.returncode == 0, out
+        assert code == 0, out
         assert "safe command sent" in out
-    finally:
-        if proc.poll() is None:
-            proc.kill()

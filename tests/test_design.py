@@ -1,4 +1,4 @@
-"""Design studies, dimensioning, robustness and their executors (issue 14): what they compute,
+"""Design studies, dimensioning, robustness and their executors: what they compute,
 that they resume and survive failures, and that every executor gives the same rows."""
 
 from __future__ import annotations
@@ -9,8 +9,8 @@ import math
 import numpy as np
 import pytest
 
-from biobiped_bringup import design, dimensioning, parallel, robustness
-from biobiped_bringup.sweep import SweepError, run_sweep
+from biobiped_design import design, dimensioning, parallel, robustness
+from biobiped_design.sweep import SweepError, run_sweep
 from biobiped_model.params import ConfigError
 from biobiped_model.trajectory import MotorTrajectory
 from biobiped_planning.config import PlanningConfig
@@ -119,7 +119,7 @@ def test_tasks_resume_after_a_kill_and_a_failure_is_a_row(tmp_path):
 
 def sample_rows(executor_kwargs, tmp_path, name):
     spec = robustness.Spec(2, 7, "robot", {"robot.trunk.mass": ("relative", 0.1), "contact.stiffness": ("factor", 0.5, 2.0)})
-    from biobiped_bringup.study import planning_config, robot_and_model
+    from biobiped_bringup.configs import planning_config, robot_and_model
 
     configs = robot_and_model(None, sensors="robot")
     tasks = robustness.sample_tasks(spec, configs, planning_config(None, [], 2.0, 2), 2.0, 2)
@@ -127,6 +127,7 @@ def sample_rows(executor_kwargs, tmp_path, name):
     return [{k: v for k, v in r.items() if k != "key"} for r in rows]
 
 
+@pytest.mark.slow
 def test_every_executor_gives_the_same_rows(tmp_path):
     from distributed import LocalCluster
 
@@ -199,3 +200,29 @@ def test_dimensioning_follows_the_motor_law_and_names_each_exceeded_limit(config
                    " max_speed: 9000}\ngearboxes:\n  - {ratio: 66, inertia: 0, damping: 0, source: s}\n")
     with pytest.raises(ConfigError, match=r"motors\[0\] \(m\): missing field 'continuous_current'"):
         dimensioning.load_catalogue(bad)
+
+
+def test_a_dask_scheduler_without_workers_is_said_and_waited_on():
+    """--dask: the worker count is said; with none, a message says the tasks wait for one, until
+    one joins (a scheduler's client stand-in: no worker for two waits, then one)."""
+    from biobiped_design.parallel import announce_workers
+
+    class Scheduler:
+        def __init__(self):
+            self.waits = 0
+
+        def scheduler_info(self, n_workers=-1):
+            return {"workers": {"tcp://127.0.0.1:1": {}} if self.waits >= 2 else {}}
+
+        def wait_for_workers(self, n, timeout=None):
+            self.waits += 1
+            if self.waits < 2:
+                raise TimeoutError
+
+    lines = []
+    found = announce_workers(Scheduler(), "tcp://127.0.0.1:8786", "sweep", wait=0.01,
+                             say=lambda text, flush=False: lines.append(text))
+    assert found == 1
+    assert lines[0] == "sweep: the Dask scheduler at tcp://127.0.0.1:8786 has 0 worker(s)"
+    assert sum("waiting for a worker to join tcp://127.0.0.1:8786" in line for line in lines) == 2
+    assert lines[-1] == "sweep: 1 worker(s) joined"

@@ -1,4 +1,4 @@
-"""Designed references (issue 13, item 2): keyframes and the mean cycle of a recording, with their
+"""Designed references: keyframes and the mean cycle of a recording, with their
 own smooth derivatives."""
 
 from __future__ import annotations
@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from biobiped_planning.reference import JointReference, ReferenceError, keyframes, mean_cycle, settled_cycles
+from biobiped_planning.reference import InvalidReferenceError, JointReference, keyframes, mean_cycle, settled_cycles
 from biobiped_planning.steps import smooth_derivatives
 
 FLEX, EX = [26.0, -63.0, 13.0], [13.0, -26.0, -13.0]
@@ -60,15 +60,15 @@ def test_the_mean_cycle_of_a_noisy_periodic_recording_is_its_cycle():
     (([0.0, 0.5], [FLEX, EX], 1e-3, False, 3), "needs a periodic reference"),
 ])
 def test_bad_keyframes_are_named(args, pattern):
-    with pytest.raises(ReferenceError, match=pattern):
+    with pytest.raises(InvalidReferenceError, match=pattern):
         keyframes(*args)
 
 
 def test_a_recording_too_short_for_a_mean_cycle_is_refused():
     t = np.arange(600) * 1e-3
-    with pytest.raises(ReferenceError, match="holds 1 whole cycles"):
+    with pytest.raises(InvalidReferenceError, match="holds 1 whole cycles"):
         mean_cycle(JointReference(t, np.zeros((600, 6)), None, "short"), 2.0, 10, skip=1)
-    with pytest.raises(ReferenceError, match="holds 0 whole cycles"):
+    with pytest.raises(InvalidReferenceError, match="holds 0 whole cycles"):
         mean_cycle(JointReference(t[:400], np.zeros((400, 6)), None, "shorter"), 2.0, 10)
 
 

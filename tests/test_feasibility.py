@@ -47,7 +47,8 @@ def test_biobiped_plan_reports_a_keyframe_reference_the_actuation_cannot_realise
     assert main(["plan", str(reference), "--out", str(out)]) == 0
     text = capsys.readouterr().out
     assert "Step 1: prescribed" in text and "NOT feasible" in text
-    assert re.search(r"left_knee: u-SEA would have to push from \d\.\d{3} s to \d\.\d{3} s \(worst -\d", text), text
+    # the knee's cause in the summary (the span list, in time order, may reach it after its first lines)
+    assert re.search(r"left_knee: \d+ ms \([\d.]+ % of the plan\) — the u-SEA would have to push", text), text
     for name in ("plan.npz", "feasibility.txt", "plan.png", "config.yaml"):
         assert (out / name).stat().st_size > 0
     plan = MotorTrajectory.load(out / "plan.npz")

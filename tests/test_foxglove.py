@@ -13,19 +13,19 @@ PERIODS = 500
 
 @pytest.fixture(scope="module")
 def short_bag(tmp_path_factory):
-    from biobiped_bringup.study import controller_config, run_in_process
+    from biobiped_bringup.configs import controller_config
+    from biobiped_bringup.pipeline import run_in_process
     from biobiped_model.config import load_plant_config
     from biobiped_planning.excitation import excitation
-    from biobiped_sim.plant import Plant
 
     config = load_plant_config()
     bag = tmp_path_factory.mktemp("foxglove") / "bag"
-    run_in_process(config, excitation(Plant(config), 2.0, 1), controller_config(None, "pd", []), PERIODS, bag, "scene")
+    run_in_process(config, excitation(config, 2.0, 1), controller_config(None, "pd", []), PERIODS, bag, "scene")
     return bag
 
 
 def test_the_scene_schema_is_foxglove_s_own_generated_text():
-    from biobiped_ros.foxglove_msgs import DEFINITION
+    from biobiped_viz.foxglove_msgs import DEFINITION
 
     assert foxglove_scene_schema() == DEFINITION
 
@@ -39,6 +39,7 @@ def test_an_in_process_bag_opens_in_foxglove_s_parsers_with_the_scene(short_bag)
     assert (1.0, 0.15, 0.15) in colors, "a foot in contact is drawn red"
 
 
+@pytest.mark.process
 def test_play_replays_a_bag_with_a_scene_and_says_what_it_cannot_publish(short_bag):
     """The scene's type has no ROS package here: ``biobiped play`` replays the rest and names it;
     asked for it alone, it refuses clearly."""
@@ -54,7 +55,7 @@ def test_play_replays_a_bag_with_a_scene_and_says_what_it_cannot_publish(short_b
     assert "not played (no ROS message package installed for the type): /biobiped/scene (foxglove_msgs/msg/SceneUpdate)" \
         in out.stdout
     played = int(out.stdout.split("played ")[-1].split()[0])
-    from biobiped_bringup.bags import bag_info
+    from biobiped_data.bags import bag_info
 
     info = bag_info(short_bag)
     assert played == sum(t.count for t in info.topics if t.topic != "/biobiped/scene")
@@ -70,8 +71,8 @@ def test_the_foxglove_layout_shows_fields_the_bags_carry(short_bag):
     import pathlib
     import re
 
-    from biobiped_bringup.bags import TOPICS, read_messages
-    from biobiped_ros.bag_writer import SCENE_TOPIC
+    from biobiped_data.bags import read_messages
+    from biobiped_data.topics import SCENE_TOPIC, TOPICS
 
     doc = json.loads((pathlib.Path(__file__).parents[1] / "config" / "foxglove" / "biobiped_layout.json").read_text())
 

@@ -1,4 +1,4 @@
-"""Fuzzing (issue 15, item 5; hypothesis): every input gets the right result or a clear error of
+"""Fuzzing (hypothesis): every input gets the right result or a clear error of
 the kind the caller handles — never another exception, a hang or a wrong value.
 
 - the command decoder against rclpy's own deserializer, on random valid messages and random bytes;
@@ -44,6 +44,20 @@ def motor_commands(draw):
     for field, size in zip(("voltage", "position", "velocity", "kp", "kd", "feedforward_voltage"), lengths[1:], strict=False):
         setattr(msg, field, draw(st.lists(finite, min_size=size, max_size=size)))
     return msg
+
+
+def assert_names_the_offset(err: Exception, what: str, data: bytes) -> None:
+    """A decoder's error names the message type and where in the bytes it stopped (a byte offset
+    inside them), or the bad header: not merely any non-empty text."""
+    import re
+
+    text = str(err)
+    assert text.startswith(f"{what}: "), text
+    found = re.search(r"at byte (\d+)", text)
+    if found is None:
+        assert "header" in text, text
+    else:
+        assert 0 <= int(found.group(1)) <= len(data), (text, len(data))
 
 
 def same(a, b) -> bool:
@@ -98,7 +112,7 @@ def test_random_or_damaged_bytes_give_the_decoders_error_or_rclpys_answer(noise,
         try:
             ns, names_, mode, values = CommandDecoder().decode(data)
         except MessageError as err:
-            assert str(err)                              # a clear message
+            assert_names_the_offset(err, "MotorCommands", data)
             continue
         # what the decoder accepted, rclpy reads the same (or rclpy rejects what is not a message)
         try:
@@ -153,7 +167,7 @@ def test_the_state_decoder_reads_what_rclpy_serialized_and_refuses_damage_clearl
         try:
             ns, names_, position, velocity = StateDecoder(kind).decode(damaged)
         except MessageError as err:
-            assert str(err)
+            assert_names_the_offset(err, kind, damaged)
             continue
         try:
             reference = deserialize_message(damaged, type(msg))
@@ -206,7 +220,11 @@ def test_config_overrides_are_applied_or_refused_clearly(config, key, value):
     try:
         out = params.override(config, [text])
     except params.ConfigError as err:
-        assert str(err)
+        # it names the key it refused, or the first part of it that is no key, or the override's
+        # whole text when that is malformed
+        parts = [key[:i] for i in range(len(key), 0, -1) if i == len(key) or key[i] == "."]
+        parts += [part for part in key.split(".") if part]
+        assert any(part in str(err) for part in parts) or repr(text) in str(err), (text, str(err))
         return
     flat = params.flatten(out)
     assert key in flat                                   # an accepted override names a real leaf ...
@@ -220,13 +238,13 @@ def test_config_overrides_are_applied_or_refused_clearly(config, key, value):
                                           "right_ankle", "left_ankle", "right_hip", "right_knee"]),
                          min_size=1, max_size=8), min_size=1, max_size=6))
 def test_csv_references_are_read_or_refused_clearly(tmp_path, rows):
-    from biobiped_planning.reference import ReferenceError, from_csv
+    from biobiped_planning.reference import InvalidReferenceError, from_csv
 
     path = tmp_path / "ref.csv"
     path.write_text("\n".join(",".join(r) for r in rows) + "\n")
     try:
         ref = from_csv(path)
-    except ReferenceError as err:
+    except InvalidReferenceError as err:
         assert str(path) in str(err)
         return
     assert ref.position.shape == (ref.time.size, 6) and np.all(np.isfinite(ref.position))
@@ -238,7 +256,7 @@ def small_bag(tmp_path_factory) -> pathlib.Path:
     from rclpy.serialization import serialize_message
     from sensor_msgs.msg import JointState
 
-    from biobiped_bringup.bags import BagWriter
+    from biobiped_data.bag_writer import BagWriter
 
     bag = tmp_path_factory.mktemp("fuzz") / "bag"
     writer = BagWriter(bag, {"/joint_states": "sensor_msgs/msg/JointState"})
@@ -255,7 +273,7 @@ def small_bag(tmp_path_factory) -> pathlib.Path:
 def test_damaged_bags_are_read_right_or_refused_clearly(small_bag, tmp_path_factory, where, patch, truncate, keep_meta):
     import shutil
 
-    from biobiped_bringup.bags import BagError, bag_info, read_messages
+    from biobiped_data.bags import BagError, bag_info, read_messages
 
     bag = tmp_path_factory.mktemp("damaged") / "bag"
     shutil.copytree(small_bag, bag)
@@ -269,7 +287,7 @@ def test_damaged_bags_are_read_right_or_refused_clearly(small_bag, tmp_path_fact
         info = bag_info(bag)
         positions = [m.position[0] for _, _, m in read_messages(bag)]
     except BagError as err:
-        assert str(err)
+        assert str(bag) in str(err), str(err)            # it names the bag (and what is wrong with it)
         return
     counts = {t.topic: t.count for t in info.topics}
     assert counts.get("/joint_states", 0) == len(positions) <= 300

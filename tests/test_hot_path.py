@@ -1,4 +1,4 @@
-"""The nodes' 1 kHz hot path (biobiped_ros.ros_params.spin_until with ``hot_entities``,
+"""The nodes' 1 kHz hot path (biobiped_ros.executor.spin_until with ``hot_entities``,
 HotWait): hot subscriptions and timers are run from their own small wait set, everything else by
 the executor every HOT_POLL_PERIOD — and nothing is lost, run twice or starved: every message of a
 hot and of a polled subscription arrives once and in order, a service call is answered, and the
@@ -6,7 +6,6 @@ node can drop its hot set (the executor alone then) and take it back."""
 
 from __future__ import annotations
 
-import os
 import time
 
 
@@ -16,11 +15,12 @@ def test_hot_and_polled_entities_all_run_once_in_order(monkeypatch):
     from std_msgs.msg import UInt32
     from std_srvs.srv import Trigger
 
-    from biobiped_ros import ros_params
-    from biobiped_ros.ros_params import spin_until
+    from biobiped_ros import executor
+    from biobiped_ros.executor import retire, spin_until
+    from rosutil import fresh_domain
 
     waits, inside = [], {"now": False}
-    original = ros_params.HotWait.wait
+    original = executor.HotWait.wait
 
     def wait(self, s, t, timeout):
         waits.append(1)
@@ -30,10 +30,11 @@ def test_hot_and_polled_entities_all_run_once_in_order(monkeypatch):
         finally:
             inside["now"] = False
 
-    monkeypatch.setattr(ros_params.HotWait, "wait", wait)
+    monkeypatch.setattr(executor.HotWait, "wait", wait)
 
     context = rclpy.Context()
-    rclpy.init(context=context, domain_id=int(os.environ["ROS_DOMAIN_ID"]))
+    rclpy.init(context=context, domain_id=fresh_domain())
+    node = None
     try:
         class HotNode(Node):
             def __init__(self):
@@ -84,8 +85,8 @@ def test_hot_and_polled_entities_all_run_once_in_order(monkeypatch):
         assert node.by_executor and all(140 <= k < 260 for k in node.by_executor), node.by_executor
         # the polled stream keeps up: everything ready runs at each poll, not one callback per poll
         # (400 messages at one per 2 ms; a poll leaves at most its period's worth behind, and a few)
-        behind = ros_params.HOT_POLL_PERIOD / 0.002 + 5
+        behind = executor.HOT_POLL_PERIOD / 0.002 + 5
         assert node.polled_at_last_hot >= 400 - behind, node.polled_at_last_hot
-        node.destroy_node()
     finally:
         rclpy.shutdown(context=context)
+        retire(context, node)          # kept, not destroyed (tests/rosutil.py)

@@ -10,8 +10,8 @@ import sys
 import pytest
 from ament_index_python.packages import get_package_prefix, get_package_share_directory, get_packages_with_prefixes
 
-PACKAGES = ("biobiped_msgs", "biobiped_model", "biobiped_ros", "biobiped_sim", "biobiped_planning", "biobiped_control",
-            "biobiped_bringup")
+PACKAGES = ("biobiped_msgs", "biobiped_model", "biobiped_ros", "biobiped_data", "biobiped_sim", "biobiped_planning",
+            "biobiped_control", "biobiped_viz", "biobiped_bringup", "biobiped_design")
 
 
 def ros2_run_path(package: str, executable: str) -> pathlib.Path:
@@ -30,6 +30,7 @@ def test_every_package_is_in_the_ament_index():
         assert (share / "package.xml").is_file()
 
 
+@pytest.mark.process
 def test_model_info_runs_as_ros2_run_would_start_it(tmp_path):
     exe = ros2_run_path("biobiped_sim", "model_info")
     out = subprocess.run([str(exe), "--mjcf", str(tmp_path / "biobiped1.xml")], capture_output=True,
@@ -38,6 +39,7 @@ def test_model_info_runs_as_ros2_run_would_start_it(tmp_path):
     assert "<key name=\"q_flex\"" in (tmp_path / "biobiped1.xml").read_text()
 
 
+@pytest.mark.process
 def test_model_info_reports_a_bad_override_clearly():
     exe = ros2_run_path("biobiped_sim", "model_info")
     out = subprocess.run([str(exe), "--set", "structures.vas.stiffness=-1"], capture_output=True,
@@ -74,6 +76,7 @@ def test_mode_constants_agree_with_the_plant():
 REPO = pathlib.Path(__file__).resolve().parents[1]
 
 
+@pytest.mark.process
 @pytest.mark.parametrize("given", ["", "SUBNET", "SYSTEM_DEFAULT"])
 def test_the_projects_scripts_keep_dds_on_loopback_whatever_the_caller_set(given):
     """scripts/run.sh (which make, the CLI and CI go through) sets loopback discovery and a domain
@@ -100,6 +103,7 @@ def test_pure_modules_import_without_mujoco():
     subprocess.run([sys.executable, "-c", code], check=True, timeout=60)
 
 
+@pytest.mark.process
 def test_biobiped_run_resolves_like_ros2_run():
     cli = [sys.executable, "-m", "biobiped_bringup.cli", "run"]
     out = subprocess.run(cli + ["biobiped_sim", "model_info"], capture_output=True, text=True, timeout=120)
@@ -108,3 +112,20 @@ def test_biobiped_run_resolves_like_ros2_run():
     assert out.returncode != 0 and "no executable 'sim_nod' in package 'biobiped_sim'; found: model_info, sim_node" in out.stderr
     out = subprocess.run(cli + ["biobiped_simm", "sim_node"], capture_output=True, text=True, timeout=60)
     assert out.returncode != 0 and "package 'biobiped_simm' not found" in out.stderr
+
+
+@pytest.mark.process
+def test_every_shell_of_the_workspace_joins_one_domain_unless_one_is_exported():
+    """scripts/env.sh: with no ROS_DOMAIN_ID, each shell (each scripts/run.sh) gets the workspace's
+    domain, the same every time, in 1-50 (biobiped_ros.domains.WORKSPACE); an exported one is kept."""
+    base = {"HOME": os.environ.get("HOME", "/root"), "PATH": "/usr/bin:/bin"}
+    code = "import os; print(os.environ['ROS_DOMAIN_ID'])"
+
+    def domain(env: dict) -> int:
+        out = subprocess.run(["bash", str(REPO / "scripts" / "run.sh"), "python", "-c", code], env=env,
+                             capture_output=True, text=True, timeout=60, check=True)
+        return int(out.stdout.split()[-1])
+
+    first, second = domain(base), domain(base)
+    assert first == second and 1 <= first <= 50, (first, second)
+    assert domain({**base, "ROS_DOMAIN_ID": "77"}) == 77

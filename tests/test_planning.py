@@ -13,8 +13,8 @@ from biobiped_model.trajectory import MotorTrajectory, TrajectoryError
 from biobiped_planning.config import PlanningConfig
 from biobiped_planning.excitation import excitation
 from biobiped_planning.filtering import FilterError, lowpass
-from biobiped_planning.reference import JointReference, ReferenceError, from_bag, from_csv, from_spec, sinusoid
-from biobiped_planning.steps import PlanningError, bridge_slack, plan, step1, step2
+from biobiped_planning.reference import InvalidReferenceError, JointReference, from_bag, from_csv, from_spec, sinusoid
+from biobiped_planning.steps import PlanningError, bridge_slack, plan, step1_pd, step2
 from biobiped_sim.plant import MotorCommand, Plant
 
 
@@ -30,7 +30,7 @@ def excitation_run(config):
     The ideal robot: the round trip inverts the model exactly, so the plant must be the model."""
     plant = Plant(config.ideal())
     plant.reset("q_flex")
-    pattern = excitation(plant, 2.0, 2)
+    pattern = excitation(config, 2.0, 2)
     kp, kd = plant.gains()
     names = plant.index.motor_names
     q, tau, theta, torque, grf = [], [], [], [], []
@@ -101,8 +101,8 @@ def test_gravity_compensating_voltages_alone_hold_both_postures(config, keyframe
 
 
 def test_excitation_runs_between_the_two_postures_motor_positions(config):
-    plant = Plant(config)
-    pattern = excitation(plant, 2.0, 3)
+    plant = Plant(config.ideal())          # the excitation's standing poses are the ideal model's
+    pattern = excitation(config, 2.0, 3)
     flex, ex = plant.standing["q_flex"].theta, plant.standing["q_ex"].theta
     np.testing.assert_allclose(pattern.position[0], flex, atol=1e-12)
     np.testing.assert_allclose(pattern.velocity[0], 0.0, atol=1e-9)
@@ -112,9 +112,9 @@ def test_excitation_runs_between_the_two_postures_motor_positions(config):
 
 
 def test_excitation_phase_shifts_the_start_on_the_same_sinusoid(config):
-    plant = Plant(config)
-    base = excitation(plant, 2.0, 3)
-    shifted = excitation(plant, 2.0, 3, np.radians(-90.0 + 90.0))      # a quarter cycle later
+    plant = Plant(config.ideal())
+    base = excitation(config, 2.0, 3)
+    shifted = excitation(config, 2.0, 3, np.radians(-90.0 + 90.0))      # a quarter cycle later
     # the same sinusoid, 125 periods (a quarter of 500) ahead; the joint reference moves with it
     np.testing.assert_allclose(shifted.position[:-125], base.position[125:], atol=1e-9)
     np.testing.assert_allclose(shifted.velocity[:-125], base.velocity[125:], atol=1e-7)
@@ -170,7 +170,7 @@ def test_filter_has_no_phase_lag_where_a_causal_one_does():
 def test_step1_tracks_a_sinusoid_with_ground_contact_and_step2_plans_it(config):
     planning = PlanningConfig()
     reference = sinusoid(np.radians([26, -63, 13]), np.radians([13, -26, -13]), 2.0, 1.0, 1e-3)
-    rigid = step1(reference, config, planning)
+    rigid = step1_pd(reference, config, planning)
     assert rigid.torque is not None
     error = np.degrees(np.abs(rigid.position - reference.position)).max(axis=0)
     assert np.all(error < 6.0), f"low-gain PD tracking error {error.round(2)} deg"
@@ -239,20 +239,20 @@ def write_joint_states_bag(path, run):
     (lambda: JointReference(np.array([0, 1e-3]), np.zeros((2, 5))), r"expected 2 samples of 6 joints"),
 ])
 def test_bad_references_are_named(make, pattern):
-    with pytest.raises(ReferenceError, match=pattern):
+    with pytest.raises(InvalidReferenceError, match=pattern):
         make()
 
 
 def test_bad_csv_references(tmp_path):
     path = tmp_path / "bad.csv"
     path.write_text("t,left_hip,left_knee,left_ankle,right_hip,right_knee,right_elbow\n0,0,0,0,0,0,0\n")
-    with pytest.raises(ReferenceError, match=r"bad\.csv: unknown joint column 'right_elbow'; valid: left_hip"):
+    with pytest.raises(InvalidReferenceError, match=r"bad\.csv: unknown joint column 'right_elbow'; valid: left_hip"):
         from_csv(path)
     path.write_text("t,left_hip,left_knee,left_ankle,right_hip,right_knee\n0,0,0,0,0,0\n")
-    with pytest.raises(ReferenceError, match=r"missing joint column\(s\) right_ankle"):
+    with pytest.raises(InvalidReferenceError, match=r"missing joint column\(s\) right_ankle"):
         from_csv(path)
     path.write_text("t," + ",".join(joint_names()) + "\n0,0,0,0,0,0,x\n")
-    with pytest.raises(ReferenceError, match=r"line 2, column 'right_ankle': 'x' is not a number"):
+    with pytest.raises(InvalidReferenceError, match=r"line 2, column 'right_ankle': 'x' is not a number"):
         from_csv(path)
 
 
@@ -267,7 +267,7 @@ def test_a_reference_too_short_for_the_filters_is_refused(config):
                             r"filter; it needs at least 14")):
         t = np.arange(n) * 1e-3
         reference = JointReference(t, np.zeros((n, 6)), np.zeros((n, 6)), "short.csv")
-        with pytest.raises(ReferenceError, match=pattern):
+        with pytest.raises(InvalidReferenceError, match=pattern):
             step2(reference, config, planning)
     with pytest.raises(FilterError):
         lowpass(np.zeros(10), 25.0, 1e-3)

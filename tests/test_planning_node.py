@@ -14,7 +14,6 @@ from biobiped_planning.excitation import excitation
 from biobiped_planning.planning_node import PlanningNode
 from biobiped_ros import qos
 from biobiped_ros.trajectory_msgs import from_msg
-from biobiped_sim.plant import Plant
 
 
 def test_publishes_the_plan_for_late_subscribers_and_replans(ros, config, tmp_path):
@@ -27,7 +26,7 @@ def test_publishes_the_plan_for_late_subscribers_and_replans(ros, config, tmp_pa
     ros.spin_until(lambda: got, what="the transient-local trajectory")
     received = from_msg(got[0])
     # the node's default phase (PlanningConfig, the file's planning_node section says the same)
-    expected = excitation(Plant(config), 2.0, 1, PlanningConfig().excitation.phase)
+    expected = excitation(config, 2.0, 1, PlanningConfig().excitation.phase)
     assert received.kind == "excitation"
     np.testing.assert_array_equal(received.position, expected.position)
     np.testing.assert_allclose(received.time, expected.time, atol=1e-9)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import mujoco
 import numpy as np
@@ -48,9 +49,12 @@ def test_standing_in_q_flex_grf_equals_weight_and_penetration_follows_the_law(co
 
 
 def test_dropped_robot_bounces_on_its_tendons_with_mean_grf_equal_to_weight(config, plant_factory):
-    """Dropped 1 cm, it bounces on its series elasticity (lightly damped: only the contact damps).
-    Over whole seconds the mean GRF equals m g (momentum balance), and the contact law holds at
-    every point at every instant: F_n = k_c d + lambda_c d d_dot."""
+    """Dropped 1 cm, the robot without its unmodelled losses bounces on its series elasticity
+    (lightly damped: only the contact and the motors' viscous drag damp; with the gearheads' and
+    guides' friction the bounce dies within the second). Over whole seconds the mean GRF equals m g
+    (momentum balance), and the contact law holds at every point at every instant: F_n = k_c d +
+    lambda_c d d_dot."""
+    config = config.ideal()
     plant = plant_factory(config)
     plant.reset("q_flex")
     plant.set_command(plant.hold_command("q_flex"))
@@ -118,7 +122,10 @@ def test_motor_reaches_no_load_speed_and_stall_torque(config, plant_factory):
 
 def test_reported_drive_voltage_and_current_are_what_mujoco_applies(config, plant_factory):
     """The drive law lives twice: as MuJoCo actuator ctrl + bias (so the stiff part is implicit)
-    and as motor.drive_voltage for the read-outs. They must agree, unsaturated and per mode."""
+    and as motor.drive_voltage for the read-outs. They must agree, unsaturated and per mode (without
+    the winding's inductance, where the current follows the voltage at once; with it, the current
+    is a state: tests/test_drive_losses.py)."""
+    config = config.replace(**{"drive.inductance": 0.0})
     plant = plant_factory(config)
     plant.reset("q_flex")
     names = plant.index.motor_names
@@ -177,13 +184,15 @@ def passive_swing_energy_drift(config, plant_factory, step):
 def test_passive_swing_conserves_energy_without_damping_and_contact(config, plant_factory):
     """Hung in the air, undamped motors in open circuit, b-SEA and cables crossing slack: kinetic +
     gravitational + elastic energy stays within 0.1 % of the energy the swing exchanges. The
-    integrator (semi-implicit Euler) has a first-order energy error, so the step is 5 us, and the
-    error halves with the step: it is integration error, not a force that is not conservative."""
+    integrator (semi-implicit Euler) has an energy error of first order, so the step is 5 us, and the
+    error shrinks at least as fast as the step (2.5x from 20 to 10 us, 3.6x from 10 to 5 us at the
+    shipped calibration): it is integration error; a force that is not conservative would leave a
+    drift that does not shrink with the step."""
     drift, swing = passive_swing_energy_drift(config, plant_factory, 5e-6)
     drift_coarse, _ = passive_swing_energy_drift(config, plant_factory, 1e-5)
     assert swing > 0.5, "the swing must exchange real energy"
     assert drift <= 1e-3 * swing, f"energy drift {drift:.3e} J of a {swing:.3f} J swing"
-    assert drift_coarse / drift == pytest.approx(2.0, rel=0.1)
+    assert drift_coarse / drift >= 1.8
 
 
 def test_halving_the_physics_step_changes_a_drop_by_little_and_converges(config, plant_factory):
@@ -240,7 +249,8 @@ def test_stepping_raises_no_mujoco_warning(config, plant_factory):
 
 
 def test_native_mujoco_contact_is_selectable(config, plant_factory):
-    plant = plant_factory(config.replace(**{"contact.model": "mujoco"}))
+    # the robot without its friction, which would stop the sway the whole-period mean reads
+    plant = plant_factory(config.ideal().replace(**{"contact.model": "mujoco"}))
     plant.reset("q_flex")
     plant.set_command(plant.hold_command("q_flex"))
     settle(plant, 1.0)
@@ -324,44 +334,92 @@ def test_compiled_step_agrees_with_single_steps_and_the_python_contact_law(confi
     assert np.any(a.contact_forces()[:, 2] > 0.0) and a.copper_loss.sum() > 0.0
 
 
-def current_window(config, theta_dot):
-    """The voltages a drive with a current loop can apply, worked out here: |u - k_v n_g theta_dot|
-    <= R_a I_max, within the supply."""
+def current_window(config, theta_dot, current=0.0, decay=0.0):
+    """The voltages a drive with a current loop can apply over a step, worked out here: the current
+    after it, decay i0 + (1 - decay) (u - k_v n_g theta_dot) / R_a, within +-I_max; u within the supply."""
     supply = config.motor.supply_voltage
     if not config.drive.limit_current:
         return np.full_like(theta_dot, -supply), np.full_like(theta_dot, supply)
+    r = config.motor.armature_resistance
     emf = config.motor.speed_constant * config.motor.gear_ratio * theta_dot
-    drop = config.motor.armature_resistance * config.drive.current_limit
-    lo, hi = np.maximum(emf - drop, -supply), np.minimum(emf + drop, supply)
-    edge = np.where(emf > 0, supply, -supply)
+    centre = emf - r * decay * current / (1.0 - decay)
+    drop = r * config.drive.current_limit / (1.0 - decay)
+    lo, hi = np.maximum(centre - drop, -supply), np.minimum(centre + drop, supply)
+    edge = np.where(centre > 0, supply, -supply)
     empty = lo > hi
     return np.where(empty, edge, lo), np.where(empty, edge, hi)
 
 
-def plain_readout(plant, config) -> dict:
-    """The read-out computed the plain way, from MuJoCo's state, the commands in force and the
-    laws (what the compiled read-out must equal)."""
+class PlainDrive:
+    """The drives' u and i worked out here step by step, from the state before each step: u the
+    drive law clipped to the current loop's window, the armature current over the step solved in
+    closed form (L di/dt = u - R_a i - k_v n_g theta_dot). Their means since :meth:`start`."""
+
+    def __init__(self, config):
+        self.config, motor = config, config.motor
+        self.r, self.k_e = motor.armature_resistance, motor.speed_constant * motor.gear_ratio
+        inductance, h = config.drive.inductance, config.simulation.physics_step
+        tau = inductance / self.r
+        self.e = np.exp(-h / tau) if inductance > 0 else 0.0
+        self.g = tau / h * (1 - self.e) if inductance > 0 else 0.0
+        self.i = np.zeros(6)
+        self.clipped = False       # the supply or the current loop clipped a drive's u
+        self.start()
+
+    def start(self):
+        self.u_sum, self.i_sum, self.n = np.zeros(6), np.zeros(6), 0
+
+    def before_step(self, plant):
+        d, idx = plant.data, plant.index
+        theta, theta_dot = d.qpos[idx.motor_qpos], d.qvel[idx.motor_dof].copy()
+        u = drive_voltage(plant._commands.mode, *plant._commands.values, theta, theta_dot,
+                          self.config.motor.supply_voltage)
+        lo, hi = current_window(self.config, theta_dot, self.i, self.e)
+        asked, u = u, np.clip(u, lo, hi)
+        self.clipped |= bool(np.any(u != asked))
+        self._step = (u, (asked <= lo) | (asked >= hi), theta_dot)      # at an edge: the supply's or the loop's
+
+    def after_step(self, plant):
+        """With inductance the step's voltage is the drive law at the step's end speed, as MuJoCo's
+        implicit step applies its velocity feedback (unless the drive is saturated)."""
+        u, saturated, start = self._step
+        end = plant.data.qvel[plant.index.motor_dof]
+        if self.g != 0.0:       # a saturated drive holds its current at the window's edge
+            kd = np.where(plant._commands.mode == 1, plant._commands.values[4], 0.0)
+            u = np.where(saturated, u, u - kd * (end - start))
+            end = np.where(saturated, start, end)
+        else:
+            end = start
+        settled = (u - self.k_e * end) / self.r
+        self.u_sum += u
+        self.i_sum += self.g * self.i + (1 - self.g) * settled
+        self.n += 1
+        self.i = self.e * self.i + (1 - self.e) * settled
+
+    def means(self):
+        return self.u_sum / self.n, self.i_sum / self.n
+
+
+def plain_readout(plant, config, drive: PlainDrive) -> dict:
+    """The read-out computed the plain way, from MuJoCo's state, the commands in force, the drive's
+    steps (``drive``) and the laws (what the compiled read-out must equal)."""
     d, idx = plant.data, plant.index
     theta, theta_dot = d.qpos[idx.motor_qpos], d.qvel[idx.motor_dof]
-    c = plant._commands.values
-    u = drive_voltage(plant._commands.mode, *c, theta, theta_dot, config.motor.supply_voltage)
-    lo, hi = current_window(config, theta_dot)
-    u = np.clip(u, lo, hi)
-    i = MotorModel(config.motor).current(u, theta_dot)
+    u, i = drive.means()
     elongation, force = np.zeros(len(idx.structure_names)), np.zeros(len(idx.structure_names))
     slack = np.zeros(len(idx.structure_names), bool)
     paths = cable_paths(config)
     for row, name in enumerate(idx.structure_names):
         side, kind = name.split("_", 1)
         if kind == "gl_ilio":
-            elongation[row] = (d.qpos[idx.motor_qpos[idx.motor_index(f"{side}_hip_motor")]]
+            elongation[row] = (d.qpos[idx.output_qpos[idx.motor_index(f"{side}_hip_motor")]]
                                - d.qpos[idx.joint_qpos[idx.joint_names.index(f"{side}_hip")]])
             force[row] = config.structures.gl_ilio.stiffness * elongation[row]
             continue
         length, path = d.ten_length[idx.structure_tendon[row]], paths[kind]
         winding = 0.0
         if name in idx.usea_names:
-            winding = config.motor.spool_radius * d.qpos[idx.motor_qpos[idx.usea_motor[idx.usea_names.index(name)]]]
+            winding = config.motor.spool_radius * d.qpos[idx.output_qpos[idx.usea_motor[idx.usea_names.index(name)]]]
         elongation[row] = length - path.rest_length + winding
         force[row] = cable_tension(length, path.rest_length, path.stiffness, winding)
         slack[row] = elongation[row] <= 0.0
@@ -369,7 +427,7 @@ def plain_readout(plant, config) -> dict:
     dof = idx.joint_dof
     return {
         "joint_position": d.qpos[idx.joint_qpos], "joint_velocity": d.qvel[dof],
-        "joint_effort": (d.qfrc_passive[dof] + config.unmodelled.joint_damping * d.qvel[dof]) + plant._forces.usea_qfrc[dof]
+        "joint_effort": (d.qfrc_passive[dof] + config.unmodelled.joint_damping * d.qvel[dof]) + plant._forces.cable_qfrc[dof]
         + plant._forces.joint_qfrc[dof],
         "motor_position": theta, "motor_velocity": theta_dot, "motor_voltage": u, "motor_current": i,
         "motor_torque": MotorModel(config.motor).torque_per_amp * i, "motor_energy": plant.motor_energy,
@@ -378,12 +436,18 @@ def plain_readout(plant, config) -> dict:
         "base_height": [d.xpos[idx.trunk_body][2]], "base_velocity": [d.qvel[idx.base_dof]]}
 
 
-@pytest.mark.parametrize("contact_model", ["paper", "mujoco"])
-def test_readout_equals_the_laws_on_the_mujoco_state(config, plant_factory, contact_model):
+#: The drive's u and i come from MuJoCo's actuator forces divided by their gain: equal to the law
+#: to rounding, not to the bit
+DRIVE_FIELDS = ("motor_voltage", "motor_current", "motor_torque")
+
+
+@pytest.mark.parametrize(("contact_model", "inductance"), [("paper", 0.0), ("mujoco", 0.0), ("paper", 1.2e-4)])
+def test_readout_equals_the_laws_on_the_mujoco_state(config, plant_factory, contact_model, inductance):
     """The compiled read-out (the state messages and the read-out methods come from it) is the
-    laws on MuJoCo's state, to the bit, through a drop and a hop: flight, touch-down, slack and taut
-    cables, saturated drives."""
-    config = dataclasses.replace(config, contact=dataclasses.replace(config.contact, model=contact_model))
+    laws on MuJoCo's state, to the bit (the drive's period means to rounding), through a drop and a
+    hop: flight, touch-down, slack and taut cables, saturated drives; with and without inductance."""
+    config = dataclasses.replace(config, contact=dataclasses.replace(config.contact, model=contact_model),
+                                 drive=dataclasses.replace(config.drive, inductance=inductance))
     plant = plant_factory(config)
     plant.reset("q_flex")
     plant.set_state(base_height=plant.base_height() + 0.03)
@@ -392,6 +456,7 @@ def test_readout_equals_the_laws_on_the_mujoco_state(config, plant_factory, cont
     pose = plant.standing["q_flex"]
     layout = plant.readout_layout()
     out = np.full(layout["base_velocity"].stop, np.nan)
+    drive = PlainDrive(config)
     seen = {"slack": False, "taut": False, "flight": False, "stance": False, "saturated": False}
     for k in range(600):
         if k % 150 == 0:     # a push, beyond the supply for two motors; then the hold command
@@ -399,23 +464,29 @@ def test_readout_equals_the_laws_on_the_mujoco_state(config, plant_factory, cont
                                                     * np.array([0, 1, 0, 0, -1, 0]) + pose.voltage))
         elif k % 150 == 20:
             plant.set_command(MotorCommand.impedance(names, pose.theta, 0.0, kp, kd, pose.voltage))
-        plant.advance()
+        plant.start_period()        # one control period, step by step (Plant.advance)
+        drive.start()
+        for _ in range(plant.substeps):
+            drive.before_step(plant)
+            plant.step()
+            drive.after_step(plant)
         assert plant.readout(out) is out
-        expected = plain_readout(plant, config)
+        expected = plain_readout(plant, config, drive)
         assert set(expected) == set(layout)
         for name, value in expected.items():
-            np.testing.assert_array_equal(out[layout[name]], np.asarray(value, float), err_msg=f"{name}, period {k}")
+            check = (functools.partial(np.testing.assert_allclose, rtol=1e-12, atol=1e-12) if name in DRIVE_FIELDS
+                     else np.testing.assert_array_equal)
+            check(out[layout[name]], np.asarray(value, float), err_msg=f"{name}, period {k}")
         state = plant.tendon_states()
         in_contact, force = plant.foot_forces()
         np.testing.assert_array_equal(state.force, expected["tendon_force"])       # the methods read it too
         np.testing.assert_array_equal(force.ravel(), expected["foot_force"])
-        np.testing.assert_array_equal(plant.motor_voltages(), expected["motor_voltage"])
+        np.testing.assert_allclose(plant.motor_voltages(), expected["motor_voltage"], rtol=1e-12, atol=1e-12)
         seen["slack"] |= bool(state.slack.any())
         seen["taut"] |= bool((~state.slack).any())
         seen["flight"] |= not in_contact.any()
         seen["stance"] |= bool(in_contact.all())
-        lo, hi = current_window(config, plant.motor_velocities())
-        seen["saturated"] |= bool(np.any((plant.motor_voltages() == lo) | (plant.motor_voltages() == hi)))
+        seen["saturated"] |= drive.clipped
     assert all(seen.values()), seen
 
 

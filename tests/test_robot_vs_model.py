@@ -8,7 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from biobiped_bringup.study import StudyError, robot_and_model, run_study
+from biobiped_bringup.configs import robot_and_model
+from biobiped_bringup.study import StudyError, run_study
 from biobiped_model.actuation import Actuation
 from biobiped_model.config import ROBOT_SENSORS, load_plant_config
 from biobiped_model.motor import MotorCommand
@@ -96,7 +97,8 @@ def test_the_drive_never_lets_the_current_exceed_its_limit_at_the_physics_rate(c
     assert peak > 0.99 * limit, "the limit is what bounds it"
     plant._prepare()
     assert np.all(np.abs(plant.motor_currents()) <= limit * (1 + 1e-9))       # the read-out agrees
-    unlimited = Plant(config.replace(**{"drive.limit_current": False}))
+    # without the limit (and without the winding's inductance, which takes ~1 ms to let it rise)
+    unlimited = Plant(config.replace(**{"drive.limit_current": False, "drive.inductance": 0.0}))
     unlimited.reset("q_flex")
     unlimited.set_command(MotorCommand.voltages(unlimited.index.motor_names, volts))
     unlimited.step()

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-import os
+import signal
 import subprocess
 import time
 
@@ -42,17 +42,33 @@ class Recorder:
               "/biobiped/tendon_states": TendonStates, "/biobiped/contacts": FootContacts,
               "/biobiped/base_odometry": Odometry, "/diagnostics": DiagnosticArray}
 
-    def __init__(self, ros):
+    def __init__(self, ros, topics=None):
+        """``topics``: a subset of :data:`TOPICS` to take (default: all). Each message taken costs
+        this process a deserialization; a test on the wall clock takes what it reads only."""
         self.node = ros.node("recorder")
         self.msgs = {t: [] for t in self.TOPICS}
+        self._newest = {t: -1 for t in self.TOPICS}
         for topic, kind in self.TOPICS.items():
-            self.node.create_subscription(kind, topic, lambda m, t=topic: self.msgs[t].append(m), qos.STATE)
+            if topics is None or topic in topics:
+                self.node.create_subscription(kind, topic, lambda m, t=topic: self._take(t, m), qos.STATE)
         self.commands = self.node.create_publisher(MotorCommands, "/biobiped/motor_commands", qos.COMMAND_IN)
 
     def ready(self, ros):
         """Waits until the sim's first state is here and the command link is matched."""
         ros.spin_until(lambda: self.msgs["/joint_states"] and self.commands.get_subscription_count() > 0,
                        what="the sim's state and a matched command subscription")
+
+    def _take(self, topic, msg) -> None:
+        self.msgs[topic].append(msg)
+        header = getattr(msg, "header", None)          # /clock has none (its stamp is .clock): not waited on
+        if header is not None:
+            self._newest[topic] = max(self._newest[topic], stamp_ns(header.stamp))
+
+    def newest(self, topic="/joint_states") -> int:
+        """The newest stamp taken on ``topic`` [ns] (-1: none), kept as messages arrive: a wait's
+        condition runs after every callback, and recomputing it over every message taken made a
+        1 kHz wait quadratic (a realtime test then fell ever further behind its sim)."""
+        return self._newest[topic]
 
     def last(self, topic):
         return self.msgs[topic][-1]
@@ -83,12 +99,21 @@ def test_every_topic_publishes_with_the_design_names_fields_and_units(ros):
     joints = rec.last("/joint_states")
     assert list(joints.name) == ["left_hip", "left_knee", "left_ankle", "right_hip", "right_knee", "right_ankle"]
     np.testing.assert_allclose(joints.position, np.radians([26, -63, 13, 26, -63, 13]), atol=1e-12)   # rad
-    np.testing.assert_allclose(joints.effort, plant.standing["q_flex"].joint_torque, rtol=1e-9, atol=1e-9)  # N m
     motors = rec.last("/biobiped/motor_states")
     assert list(motors.name) == [f"{n}_motor" for n in joints.name]
     for field in ("position", "velocity", "current", "voltage", "torque"):
         assert len(getattr(motors, field)) == 6
     np.testing.assert_allclose(motors.position, plant.standing["q_flex"].theta, atol=1e-12)
+    # effort [N m]: the driver's estimate from the encoders with the model; it reads the motors'
+    # side of the gearheads' play, so at the hip it is the truth plus k (theta_motor - theta_output)
+    from biobiped_model.actuation import Actuation
+
+    estimate = Actuation(sim.model_config).elastic_torques(np.array(joints.position), np.array(motors.position))
+    np.testing.assert_allclose(joints.effort, estimate, rtol=1e-9, atol=1e-9)
+    idx, truth = plant.index, plant.standing["q_flex"].joint_torque
+    offset = plant.data.qpos[idx.motor_qpos] - plant.data.qpos[idx.output_qpos]
+    np.testing.assert_allclose(np.array(joints.effort)[[0, 3]] - truth[[0, 3]],
+                               sim.model_config.structures.gl_ilio.stiffness * offset[[0, 3]], rtol=1e-6, atol=1e-9)
     tendons = rec.last("/biobiped/tendon_states")
     assert list(tendons.name) == ["left_gl_ilio", "left_vas", "left_pl", "left_sol", "left_ta",
                                   "right_gl_ilio", "right_vas", "right_pl", "right_sol", "right_ta"]
@@ -151,10 +176,14 @@ def test_malformed_commands_are_rejected_and_the_node_lives_on(ros, breakage):
     ros.spin_until(lambda: max(rec.joint_stamps()) == PERIOD_NS, what="the valid command to be executed")
 
 
+@pytest.mark.slow
 def test_realtime_watchdog_zeroes_the_drives_within_the_timeout_and_recovers(ros):
     timeout = 0.02
     sim = make_sim(ros, **{"sim.mode": "realtime", "sim.watchdog_timeout": timeout})
-    rec = Recorder(ros)
+    # The realtime sim, this recorder and the commander share one process and executor: taking all
+    # seven 1 kHz streams, a busy process per core beside it left the recorder ~2 s of sim time behind
+    # (its queue's depth), longer than the waits below. It takes the three it reads.
+    rec = Recorder(ros, ("/joint_states", "/biobiped/motor_states", "/diagnostics"))
     commander = ros.node("commander")
     sending = {"on": True}
     command = hold(sim.plant)
@@ -169,7 +198,7 @@ def test_realtime_watchdog_zeroes_the_drives_within_the_timeout_and_recovers(ros
     # by stamp, as below: the last state this process took may be of a stretch before the drives
     # were enabled (a fresh clone's CI: the start-up's trip, re-enabled just before the check)
     running_ns, trips = sim.loop.now_ns, sim.loop.watchdog.trips
-    ros.spin_until(lambda: max(rec.stamps("/biobiped/motor_states")) > running_ns + PERIOD_NS, what="driven states")
+    ros.spin_until(lambda: rec.newest("/biobiped/motor_states") > running_ns + PERIOD_NS, what="driven states")
     until = sim.loop.watchdog.trip_ns if sim.loop.watchdog.trips > trips else None
     driven = [m for m in rec.msgs["/biobiped/motor_states"] if running_ns < stamp_ns(m.header.stamp)
               and (until is None or stamp_ns(m.header.stamp) <= until)]
@@ -182,7 +211,7 @@ def test_realtime_watchdog_zeroes_the_drives_within_the_timeout_and_recovers(ros
     periods = (float(values["last_trip_sim_time"]) - float(values["last_command_sim_time"])) / 1e-3
     assert periods <= timeout / 1e-3 + 2, "tripped later than one period after the timeout"
     trip_ns = sim.loop.watchdog.trip_ns
-    ros.spin_until(lambda: max(rec.joint_stamps()) > trip_ns, what="a state after the trip")
+    ros.spin_until(lambda: rec.newest() > trip_ns, what="a state after the trip")
     after = [m for m in rec.msgs["/biobiped/motor_states"] if stamp_ns(m.header.stamp) > trip_ns]
     assert all(np.all(np.asarray(m.voltage) == 0.0) for m in after)
     sending["on"] = True
@@ -192,7 +221,7 @@ def test_realtime_watchdog_zeroes_the_drives_within_the_timeout_and_recovers(ros
     # by stamp: the recorder here shares the sim's executor and may still be taking states of the
     # tripped stretch (the realtime sim runs on while they queue); and up to a later trip, if this
     # loaded process let a 20 ms gap open between two of its own 4 ms commands
-    ros.spin_until(lambda: max(rec.joint_stamps()) > recovered_ns + 5 * PERIOD_NS, what="states after recovery")
+    ros.spin_until(lambda: rec.newest() > recovered_ns + 5 * PERIOD_NS, what="states after recovery")
     until = sim.loop.watchdog.trip_ns if sim.loop.watchdog.trips > trips else None
     after = [m for m in rec.msgs["/biobiped/motor_states"] if recovered_ns + PERIOD_NS < stamp_ns(m.header.stamp)
              and (until is None or stamp_ns(m.header.stamp) <= until)]
@@ -266,18 +295,13 @@ def run_lockstep(ros, periods: int):
     node.create_subscription(JointState, "/joint_states", on_state, qos.STATE)
     ros.spin_until(lambda: pub.get_subscription_count() > 0, what="the command link")
     ros.spin_until(lambda: len(log) > periods, timeout=60, what=f"{periods} lockstep periods")
-    ros.executor.remove_node(sim)
-    ros.nodes.remove(sim)
-    sim.destroy_node()
-    ros.executor.remove_node(node)
-    ros.nodes.remove(node)
-    node.destroy_node()
     return np.array([np.concatenate([m.position, m.velocity, m.effort]) for m in log]), sent
 
 
 def test_lockstep_is_deterministic_and_equals_the_plant_in_process(ros):
     periods = 300
     first, sent = run_lockstep(ros, periods)
+    ros.restart()          # the second run meets none of the first's nodes
     second, _ = run_lockstep(ros, periods)
     assert np.array_equal(first, second), "two lockstep runs differ"
     config = load_plant_config()
@@ -303,26 +327,26 @@ def test_lockstep_is_deterministic_and_equals_the_plant_in_process(ros):
     assert np.ptp(first[:, 1]) > 0.01, "the knee must actually move"
 
 
+@pytest.mark.process
 def test_the_installed_executable_runs_as_ros2_run_would_start_it(ros, tmp_path):
     from test_packages import ros2_run_path
 
     params = tmp_path / "params.yaml"
     params.write_text("sim_node:\n  ros__parameters:\n    sim:\n      mode: free\n")
-    exe = ros2_run_path("biobiped_sim", "sim_node")
-    proc = subprocess.Popen([str(exe), "--ros-args", "--params-file", str(params)],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=os.environ.copy())
-    try:
+    from biobiped_ros.processes import Supervisor
+
+    with Supervisor(tmp_path / "logs") as procs:
+        procs.start("sim_node", [ros2_run_path("biobiped_sim", "sim_node"), "--ros-args", "--params-file", params])
         rec = Recorder(ros)
         ros.spin_until(lambda: len(rec.msgs["/joint_states"]) > 50 and rec.msgs["/biobiped/contacts"],
                        timeout=60, what="topics from the sim_node process")
         stamps = rec.joint_stamps()
         assert stamps == sorted(stamps) and stamps[-1] > stamps[0], "free mode: sim time runs"
-    finally:
-        proc.terminate()
-        out, _ = proc.communicate(timeout=20)
+        _, out = procs.finish("sim_node", signal.SIGTERM, timeout=20)
     assert "sim_node: free" in out
 
 
+@pytest.mark.process
 def test_the_executable_refuses_a_bad_parameter(tmp_path):
     from test_packages import ros2_run_path
 

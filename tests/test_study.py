@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import json
+import pathlib
 import subprocess
 import sys
 
 import numpy as np
 import pytest
-from rosbags.highlevel import AnyReader
+
+pytestmark = [pytest.mark.process, pytest.mark.slow]
 
 FREQUENCY = 2.0
 
@@ -57,17 +59,19 @@ def test_in_process_gives_the_same_metrics_as_the_ros_path(studies):
 
 
 def _joint_samples(bag, duration):
-    """Left hip/knee/ankle positions and the left foot's contact flag per stamp, read with rosbags
-    alone (no project code), the first copy of each stamp, up to the run's planned ``duration`` [s]
-    after the first stamp (the controller may stop a period late; that period is not the run's)."""
+    """Left hip/knee/ankle positions and the left foot's contact flag per stamp, read with the MCAP
+    library and its ROS 2 decoder alone (no project code, no rosbags), the first copy of each stamp,
+    up to the run's planned ``duration`` [s] after the first stamp (the controller may stop a period
+    late; that period is not the run's)."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
     q, contact = {}, {}
-    with AnyReader([bag]) as reader:
-        for connection, _, raw in reader.messages():
-            if connection.topic not in ("/joint_states", "/biobiped/contacts"):
-                continue
-            msg = reader.deserialize(raw, connection.msgtype)
+    with open(next(pathlib.Path(bag).glob("*.mcap")), "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for _, channel, _, msg in reader.iter_decoded_messages(topics=["/joint_states", "/biobiped/contacts"]):
             ns = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
-            if connection.topic == "/joint_states":
+            if channel.topic == "/joint_states":
                 names = list(msg.name)
                 q.setdefault(ns, [msg.position[names.index(j)] for j in ("left_hip", "left_knee", "left_ankle")])
             else:
@@ -111,7 +115,7 @@ def test_the_study_reads_the_node_sections_of_its_config_file(tmp_path):
     defaults; a bad value names the file and the key."""
     import yaml
 
-    from biobiped_bringup.study import controller_config, planning_config
+    from biobiped_bringup.configs import controller_config, planning_config
     from biobiped_control.config import ControllerConfig
     from biobiped_model.config import default_config_path
     from biobiped_model.params import ConfigError
@@ -136,7 +140,7 @@ def test_the_study_reads_the_node_sections_of_its_config_file(tmp_path):
 def test_the_study_plans_from_the_recorded_joint_angles_alone(tmp_path):
     """--reference positions: the model-based plan from run 1's joint angles alone (Step 1, the
     prescribed method, then Step 2) instead of its angles and torques; a short run, checked for
-    what it did, not for the figures (issue 13 records how far they are from the open loop's)."""
+    what it did, not for the figures (docs/planning.md records how far they are from the open loop's)."""
     from biobiped_bringup.study import run_study
     from biobiped_model.config import load_plant_config
     from biobiped_model.trajectory import MotorTrajectory
@@ -165,7 +169,7 @@ def test_the_study_bags_open_in_foxglove_s_parsers_with_the_robot_s_scene(studie
     the same scene; both read by Foxglove's own MCAP and ROS 2 parsers."""
     from foxglove_parsers import check_scene_bag, read_with_foxglove
 
-    from biobiped_bringup.bags import bag_info
+    from biobiped_data.bags import bag_info
 
     for mode in ("ros", "in_process"):
         bag = studies[mode][0] / "bags" / "model_based"
@@ -175,3 +179,52 @@ def test_the_study_bags_open_in_foxglove_s_parsers_with_the_robot_s_scene(studie
     local = read_with_foxglove(studies["in_process"][0] / "bags" / "model_based")["scene"]
     assert [f["stamp"] for f in ros] == [f["stamp"] for f in local]
     np.testing.assert_allclose([f["trunkZ"] for f in ros], [f["trunkZ"] for f in local], atol=1e-12)
+
+
+def test_the_report_page_is_whole_and_renders_in_a_real_browser(studies, tmp_path):
+    """report.html: one self-contained page; headless Chromium parses its tables, every image and
+    video it embeds decodes, and its screenshot is not blank."""
+    import io
+
+    import imageio_ffmpeg
+    from PIL import Image
+
+    from biobiped_data import report_html
+
+    folder, stdout = studies["ros"]
+    page = folder / "report.html"
+    assert page.is_file() and "report.html" in stdout
+    text = page.read_text()
+    assert "src=\"joint_angles.png\"" not in text and "href=\"side_by_side.mp4\"" not in text, "nothing left to fetch"
+    _, missing = report_html.render_html((folder / "report.md").read_text(), folder, "check")
+    assert missing == [], f"report.md refers to files that are not there: {missing}"
+    media = report_html.embedded_media(text)
+    images = [m for m in media if m[0] == "img"]
+    videos = [m for m in media if m[0] == "video"]
+    pictures = (folder / "filmstrip.png").is_file()
+    assert len(images) >= 7 + pictures and len(videos) == (3 if pictures else 0), (len(images), len(videos))
+    for _, kind, data in images:
+        assert kind == "image/png"
+        Image.open(io.BytesIO(data)).verify()
+    for k, (_, kind, data) in enumerate(videos):
+        assert kind == "video/mp4"
+        clip = tmp_path / f"video{k}.mp4"
+        clip.write_bytes(data)
+        reader = imageio_ffmpeg.read_frames(str(clip))
+        meta = next(reader)
+        first = next(reader)
+        assert len(first) == meta["size"][0] * meta["size"][1] * 3, "a first frame decodes"
+        reader.close()
+
+    chromium = report_html.find_chromium()
+    if chromium is None:
+        why = pathlib.Path(__file__).resolve().parents[1] / "log" / "chromium.txt"
+        reason = why.read_text().strip() if why.is_file() else "scripts/bootstrap.sh did not say why"
+        pytest.skip(f"no Chromium to open report.html: {reason}")
+    parsed = report_html.dom(page, chromium=chromium)
+    assert parsed.count("<table") >= 3 and "Table 2" in parsed, "the tables are in the page the browser parsed"
+    shot = report_html.screenshot(page, tmp_path / "report.png", chromium=chromium)
+    pixels = np.asarray(Image.open(shot).convert("RGB"), dtype=float)
+    assert pixels.shape[1] == 1280
+    not_white = np.mean(np.any(pixels < 235, axis=2))
+    assert pixels.std() > 20 and not_white > 0.05, (pixels.std(), not_white)

@@ -1,4 +1,4 @@
-"""The live view (biobiped_bringup.view): a WebSocket client speaking Foxglove's protocol connects to
+"""The live view (biobiped_viz.view): a WebSocket client speaking Foxglove's protocol connects to
 the server on a free loopback port, subscribes to /joint_states and the 3-D scene, and gets
 messages that decode — the stack's CDR with rclpy, the scene (foxglove_msgs/msg/SceneUpdate, ROS 2
 CDR) with rosbags from nothing but the schema the server advertised; the server listens on 127.0.0.1
@@ -70,7 +70,7 @@ def decode_with_schema(channel: dict, payload: bytes):
     """A ros2msg channel's message decoded with a type store built from its advertised schema alone."""
     from rosbags.typesys import Stores, get_typestore
 
-    from biobiped_ros.foxglove_msgs import types_from_schema
+    from biobiped_viz.foxglove_msgs import types_from_schema
 
     store = get_typestore(Stores.EMPTY)
     name = channel["schemaName"]
@@ -80,7 +80,7 @@ def decode_with_schema(channel: dict, payload: bytes):
 
 @pytest.fixture
 def view(ros, config):
-    from biobiped_bringup.view import LiveView
+    from biobiped_viz.view import LiveView
 
     node = ros.node("live_view")
     v = LiveView(node, config, port=0, scene_rate=50.0)
@@ -92,7 +92,8 @@ def test_a_foxglove_client_gets_joint_states_and_the_scene_on_loopback(ros, conf
     from rclpy.serialization import deserialize_message
     from sensor_msgs.msg import JointState
 
-    from biobiped_bringup.bags import TOPICS, message_class
+    from biobiped_data.bags import message_class
+    from biobiped_data.topics import TOPICS
     from biobiped_ros import qos
     from biobiped_ros.messages import STATE_TOPICS, StateMessages
     from biobiped_sim.plant import Plant
@@ -154,7 +155,78 @@ def test_a_foxglove_client_gets_joint_states_and_the_scene_on_loopback(ros, conf
 
 
 def test_the_view_listens_on_loopback_unless_asked():
-    from biobiped_bringup.view import arguments
+    from biobiped_viz.view import arguments
 
     assert arguments().parse_args([]).host == "127.0.0.1"
     assert arguments().parse_args(["--host", "0.0.0.0"]).host == "0.0.0.0"      # only when asked
+
+
+def run_sh(*words: str) -> list[str]:
+    """``bash scripts/run.sh <words>``: a shell of its own, as a user types the command in a terminal."""
+    import pathlib
+
+    return ["bash", str(pathlib.Path(__file__).resolve().parents[1] / "scripts" / "run.sh"), *words]
+
+
+@pytest.mark.process
+@pytest.mark.slow
+def test_a_sim_and_a_view_started_in_two_shells_find_each_other(tmp_path):
+    """Two terminals, as the README has them: the sim (realtime) in one, the view in the other; the
+    view's Foxglove client gets the sim's joint states. (Both in this test's private domain,
+    exported as a user would; that each shell of the workspace gets the same domain without it is
+    test_packages' test.)"""
+    from biobiped_ros.processes import Supervisor
+
+    with Supervisor(tmp_path / "logs") as procs:
+        procs.start("sim", run_sh("biobiped", "run", "biobiped_sim", "sim_node", "--ros-args",
+                                  "-p", "sim.mode:=realtime", "-p", "use_sim_time:=false"))
+        procs.start("view", run_sh("biobiped", "view", "--port", "0"))
+        port = int(procs.wait_for_output("view", r"ws://127\.0\.0\.1:(\d+)", 60).group(1))
+        client = Client(port, ["/joint_states"])
+        client.start()
+        deadline = time.monotonic() + 60
+        while len(client.messages["/joint_states"]) < 20:
+            assert client.error is None, client.error
+            assert time.monotonic() < deadline, (f"{len(client.messages['/joint_states'])} joint states in 60 s\n"
+                                                 f"view:\n{procs.output('view')[-2000:]}\nsim:\n{procs.output('sim')[-2000:]}")
+            procs.check()
+            time.sleep(0.1)
+        client.done.set()
+        client.join(timeout=10)
+
+
+@pytest.mark.process
+def test_a_view_with_no_sim_says_which_topics_have_no_publisher_on_which_domain(tmp_path):
+    import os
+
+    from biobiped_ros.processes import Supervisor
+
+    with Supervisor(tmp_path / "logs") as procs:
+        procs.start("view", run_sh("biobiped", "view", "--port", "0"))
+        procs.wait_for_output("view", r"ws://127\.0\.0\.1:\d+", 60)
+        started = time.monotonic()
+        line = procs.wait_for_output("view", r"no publisher on [^\n]*", 10).group(0)
+        took = time.monotonic() - started
+    assert "/joint_states" in line and f"ROS_DOMAIN_ID={os.environ['ROS_DOMAIN_ID']}" in line, line
+    assert took < 5.0, f"said so {took:.1f} s after it served"
+
+
+def test_a_peer_watch_names_the_silent_topics_once_and_says_when_a_peer_comes(ros):
+    """biobiped_ros.peers.PeerWatch on a node of its own: no publisher on /joint_states at the first
+    check (one warning naming the topic and the domain), then one comes (logged, watch stops)."""
+    from sensor_msgs.msg import JointState
+
+    from biobiped_ros.peers import PeerWatch, missing_peers
+
+    node = ros.node("watching")
+    node.create_subscription(JointState, "/joint_states", lambda m: None, 10)
+    watch = PeerWatch(node, ["/joint_states"], after=0.2)
+    line = missing_peers(node, ["/joint_states"], "publisher")
+    assert line.startswith(f"no publisher on /joint_states in ROS_DOMAIN_ID={ros.domain}:"), line
+    ros.spin_until(lambda: watch.warned, timeout=5, what="the first check")
+    assert watch.missing == ["/joint_states"]
+    talker = ros.node("talker")
+    talker.create_publisher(JointState, "/joint_states", 10)
+    ros.spin_until(lambda: not watch.missing, timeout=10, what="the watch to see the publisher")
+    assert watch.timer.is_canceled()
+    assert missing_peers(node, ["/joint_states"], "publisher") is None

@@ -9,10 +9,12 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>biobiped_model</exec_depend>
   <exec_depend>biobiped_ros</exec_depend>
+  <exec_depend>biobiped_data</exec_depend>
   <exec_depend>biobiped_msgs</exec_depend>
   <exec_depend>biobiped_sim</exec_depend>
   <exec_depend>biobiped_planning</exec_depend>
   <exec_depend>biobiped_control</exec_depend>
+  <exec_depend>biobiped_viz</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>

@@ -18,6 +18,5 @@ setup(
     maintainer_email="biobiped@example.com",
     description="Running the BioBiped stack: process runner, bag recorder and player, experiments, reports, the biobiped CLI.",
     license="Apache-2.0",
-    entry_points={"console_scripts": ["biobiped = biobiped_bringup.cli:main", "recorder = biobiped_bringup.cli:recorder_main",
-                                        "viewer = biobiped_bringup.view:main"]},
+    entry_points={"console_scripts": ["biobiped = biobiped_bringup.cli:run", "recorder = biobiped_bringup.cli:recorder_main"]},
 )

@@ -9,6 +9,7 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>biobiped_model</exec_depend>
   <exec_depend>biobiped_ros</exec_depend>
+  <exec_depend>biobiped_data</exec_depend>
   <exec_depend>biobiped_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>

@@ -1,7 +1,7 @@
 """The ``biobiped`` command line.
 
     biobiped hop [--cycles N] [--frequency HZ] [--config FILE] [--set KEY=VALUE ...] [--plant-set KEY=VALUE ...]
-                 [--model-set KEY=VALUE ...] [--sensors ideal|robot] [--ideal] [--reference recorded|positions]
+                 [--model-set KEY=VALUE ...] [--sensors ideal|robot] [--ideal] [--reference paper|positions|replay|all]
                  [--out DIR] [--in-process]
     biobiped plan REFERENCE [--source S] [--frequency HZ] [--cycles N] [--config FILE] [--set KEY=VALUE ...] [--out DIR]
     biobiped sweep --vary KEY=VALUES [--vary ...] [--reference BAG | --plan NPZ] [--step3] [--workers N] [--dask ADDR]
@@ -25,11 +25,16 @@ import os
 import pathlib
 import sys
 import time
+import typing
+from importlib.metadata import entry_points
 
-from biobiped_ros.executables import resolve_executable
+from biobiped_ros.executables import ExecutableNotFound, resolve_executable
 
 # MuJoCo picks its GL backend when first imported: EGL for the offscreen renderer where no display is
 os.environ.setdefault("MUJOCO_GL", "egl")
+
+
+COMMANDS = "biobiped.commands"   # entry points: add(subparsers) of a subcommand another package adds
 
 
 def repo_root() -> pathlib.Path:
@@ -41,7 +46,7 @@ def utc_stamp() -> str:
     return datetime.datetime.now(datetime.timezone.utc).strftime("%Y%m%dT%H%M%SZ")
 
 
-def _loopback() -> None:
+def loopback() -> None:
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 
 
@@ -49,11 +54,11 @@ def cmd_record(args) -> int:
     import rclpy  # noqa: PLC0415
     from rclpy.signals import SignalHandlerOptions  # noqa: PLC0415
 
-    from biobiped_bringup.bags import TOPICS  # noqa: PLC0415
     from biobiped_bringup.recorder import Recorder  # noqa: PLC0415
-    from biobiped_ros.ros_params import spin_until, stop_on_signals  # noqa: PLC0415
+    from biobiped_data.topics import TOPICS  # noqa: PLC0415
+    from biobiped_ros.executor import bounded_teardown, spin_until, stop_on_signals  # noqa: PLC0415
 
-    _loopback()
+    loopback()
     topics = TOPICS
     if args.topics:
         unknown = [t for t in args.topics if t not in TOPICS]
@@ -73,13 +78,14 @@ def cmd_record(args) -> int:
     finally:
         node.drain()
         print(node.close(), flush=True)
-        node.destroy_node()
-        rclpy.shutdown()
+        with bounded_teardown():         # the bag is closed: a deadlocked DDS teardown only ends the process
+            node.destroy_node()
+            rclpy.shutdown()
     return 0
 
 
 def cmd_bag_info(args) -> int:
-    from biobiped_bringup.bags import BagError, bag_info  # noqa: PLC0415
+    from biobiped_data.bags import BagError, bag_info  # noqa: PLC0415
 
     try:
         print(bag_info(args.bag))
@@ -90,7 +96,7 @@ def cmd_bag_info(args) -> int:
 
 
 def cmd_bag_repair(args) -> int:
-    from biobiped_bringup.bags import BagError, repair  # noqa: PLC0415
+    from biobiped_data.bags import BagError, repair  # noqa: PLC0415
 
     try:
         print(repair(args.bag))
@@ -102,10 +108,10 @@ def cmd_bag_repair(args) -> int:
 
 def cmd_render(args) -> int:
     """A video of a bag's run (MP4 or GIF by --out's suffix), or a picture of the standing keyframes."""
-    from biobiped_bringup import render  # noqa: PLC0415
-    from biobiped_bringup.bags import BagError  # noqa: PLC0415
-    from biobiped_bringup.runs import load_run  # noqa: PLC0415
+    from biobiped_data.bags import BagError  # noqa: PLC0415
+    from biobiped_data.runs import load_run  # noqa: PLC0415
     from biobiped_model.config import load_plant_config  # noqa: PLC0415
+    from biobiped_viz import render  # noqa: PLC0415
 
     if (args.bag is None) == (args.keyframes is None):
         print("biobiped render: give a BAG or --keyframes OUT.png", file=sys.stderr)
@@ -114,7 +120,8 @@ def cmd_render(args) -> int:
         config = load_plant_config(args.config) if args.config else load_plant_config()
         renderer = render.RobotRenderer(config, *args.size,
                                         samples=args.samples if args.samples is not None
-                                        else render.STILL_SAMPLES if args.keyframes else render.VIDEO_SAMPLES)
+                                        else render.STILL_SAMPLES if args.keyframes else render.VIDEO_SAMPLES,
+                                        camera=args.camera)
         if args.keyframes:
             import numpy as np  # noqa: PLC0415
             from PIL import Image  # noqa: PLC0415
@@ -123,11 +130,14 @@ def cmd_render(args) -> int:
             print(f"wrote {args.keyframes} (q_flex | q_ex)")
             return 0
         run = load_run(args.bag)
+        renderer.frame_run(run)
         times = render.frame_times(run, args.start, args.stop, args.fps)
         out = pathlib.Path(args.out) if args.out else pathlib.Path(args.bag).with_suffix(".mp4")
         from tqdm import tqdm  # noqa: PLC0415
 
-        n = render.write_video(tqdm(renderer.run_frames(run, times), total=len(times), desc="render", unit="frame"),
+        label = args.label if args.label is not None else pathlib.Path(args.bag).name
+        n = render.write_video(tqdm(renderer.run_frames(run, times, label=label, clock=True), total=len(times),
+                                    desc="render", unit="frame"),
                                out, args.fps)
         print(f"wrote {out}: {n} frames, {times[0]:.2f}..{times[-1]:.2f} s of {args.bag}")
     except (BagError, ValueError, render.RenderUnavailable) as err:     # ConfigError is a ValueError
@@ -140,11 +150,13 @@ def cmd_play(args) -> int:
     import rclpy  # noqa: PLC0415
     from rclpy.signals import SignalHandlerOptions  # noqa: PLC0415
 
-    from biobiped_bringup.bags import BagError, bag_info, message_class, play  # noqa: PLC0415
-    from biobiped_bringup.recorder import Player, qos_for  # noqa: PLC0415
-    from biobiped_ros.ros_params import stop_on_signals  # noqa: PLC0415
+    from biobiped_bringup.recorder import Player  # noqa: PLC0415
+    from biobiped_data.bags import BagError, bag_info, message_class, play  # noqa: PLC0415
+    from biobiped_data.topics import qos_for  # noqa: PLC0415
+    from biobiped_ros.executor import bounded_teardown, stop_on_signals  # noqa: PLC0415
+    from biobiped_ros.peers import missing_peers  # noqa: PLC0415
 
-    _loopback()
+    loopback()
     try:
         info = bag_info(args.bag)
     except BagError as err:
@@ -169,6 +181,9 @@ def cmd_play(args) -> int:
         # made now, not on first use, so that subscribers have matched before the first message
         node.publishers_[topic] = node.create_publisher(kind, topic, qos_for(topic))
     time.sleep(0.5)   # discovery
+    silent = missing_peers(node, list(classes), "subscriber")
+    if silent:
+        print(f"biobiped play: {silent}; playing all the same", flush=True)
     print(f"playing {args.bag} ({info.duration:.3f} s) at {args.rate:g}x" + (" in a loop" if args.loop else ""), flush=True)
     try:
         sent = play(args.bag, node.publish_raw, args.rate, args.loop, list(classes),
@@ -178,15 +193,16 @@ def cmd_play(args) -> int:
         print(f"biobiped play: {err}", file=sys.stderr)
         return 2
     finally:
-        node.destroy_node()
-        rclpy.shutdown()
+        with bounded_teardown():
+            node.destroy_node()
+            rclpy.shutdown()
     return 0
 
 
 def cmd_hop(args) -> int:
     from biobiped_bringup.study import StudyError, run_study  # noqa: PLC0415
 
-    _loopback()
+    loopback()
     try:
         run_study(cycles=args.cycles, frequency=args.frequency, config=args.config, overrides=args.set,
                   out=args.out, in_process=args.in_process, root=repo_root(), plant_overrides=args.plant_set,
@@ -204,7 +220,7 @@ PLAN_SOURCES = {".csv": "csv", ".yaml": "keyframes", ".yml": "keyframes", ".npz"
 def cmd_plan(args) -> int:
     """Plans a reference (Steps 1 and 2, or Step 2 on a recording with torques), prints what the
     actuation cannot give (per joint, time span and reason), writes the plan, the report and a plot."""
-    from biobiped_bringup.study import planning_config, split_overrides  # noqa: PLC0415
+    from biobiped_bringup.configs import planning_config, split_overrides  # noqa: PLC0415
     from biobiped_model import params  # noqa: PLC0415
     from biobiped_model.config import load_plant_config  # noqa: PLC0415
     from biobiped_planning import feasibility  # noqa: PLC0415
@@ -254,9 +270,7 @@ def cmd_plan(args) -> int:
         line = (f"rigid model along it: left foot on the ground {100 * contact.mean():.1f} % of the time, "
                 f"hip height {height.min():.3f}-{height.max():.3f} m")
         if "orbit_cycles" in rigid.extra:
-            cycles = rigid.extra["orbit_cycles"]
-            line += (f"; started on its periodic orbit (reached in {cycles} cycles)" if cycles is not None else
-                     "; its periodic orbit was not reached within the cycles tried (the slide still drifts)")
+            line += f"; started on its stable periodic orbit (found in {rigid.extra['orbit_cycles']} cycles)"
         lines.insert(2, line)
     text = "\n".join(lines)
     print(text)
@@ -269,68 +283,6 @@ def cmd_plan(args) -> int:
                                                     sort_keys=False))
     feasibility.plot(plan, plant_config, reference.position, out / "plan.png")
     print(f"plan: {out / 'plan.npz'}\nreport: {out / 'feasibility.txt'}\nplot: {out / 'plan.png'}")
-    return 0
-
-
-def cmd_sweep(args) -> int:
-    from biobiped_bringup.sweep import SweepError, run_sweep  # noqa: PLC0415
-
-    out = pathlib.Path(args.out) if args.out else repo_root() / "runs" / f"sweep-{utc_stamp()}"
-    try:
-        rows = run_sweep(args.vary, out, args.config, args.set, args.reference, args.plan, args.step3,
-                         args.workers, args.dask, args.frequency, args.cycles)
-    except SweepError as err:
-        print(f"biobiped sweep: {err}", file=sys.stderr)
-        return 2
-    failed = sum(r["status"] != "ok" for r in rows)
-    feasible = sum(bool(r.get("feasible")) for r in rows if r["status"] == "ok")
-    print(f"{len(rows)} designs: {feasible} feasible, {len(rows) - failed - feasible} infeasible, {failed} failed")
-    print(f"table: {out / 'results.csv'}\nreport: {out / 'report.md'}")
-    return 0
-
-
-def cmd_dimension(args) -> int:
-    import json  # noqa: PLC0415
-
-    from biobiped_bringup import dimensioning  # noqa: PLC0415
-    from biobiped_bringup.sweep import write_table  # noqa: PLC0415
-    from biobiped_model.config import load_plant_config  # noqa: PLC0415
-    from biobiped_model.trajectory import MotorTrajectory, TrajectoryError  # noqa: PLC0415
-
-    catalogue = args.catalogue or str(repo_root() / "config" / "motors.yaml")
-    try:
-        motors, gears = dimensioning.load_catalogue(catalogue)
-        plant_config = load_plant_config(args.config, args.set)
-        plan = MotorTrajectory.load(args.plan)
-        rows = dimensioning.dimension(plan, plant_config, motors, gears, args.margin)
-    except (ValueError, OSError, TrajectoryError) as err:
-        print(f"biobiped dimension: {err}", file=sys.stderr)
-        return 2
-    print(f"plan {args.plan} ({plan.duration:.2f} s); catalogue {catalogue}")
-    print(dimensioning.text(rows, args.margin))
-    if args.out:
-        out = pathlib.Path(args.out)
-        out.mkdir(parents=True, exist_ok=True)
-        write_table([{"key": r["motor"], "status": "ok", **r} for r in rows], out / "dimensioning.csv")
-        (out / "dimensioning.json").write_text(json.dumps(rows, indent=2) + "\n")
-        print(f"table: {out / 'dimensioning.csv'}")
-    return 0
-
-
-def cmd_robustness(args) -> int:
-    from biobiped_bringup.robustness import RobustnessError, run_robustness  # noqa: PLC0415
-
-    _loopback()
-    spec = args.spec or str(repo_root() / "config" / "robustness.yaml")
-    out = pathlib.Path(args.out) if args.out else repo_root() / "runs" / f"robustness-{utc_stamp()}"
-    try:
-        rows = run_robustness(spec, out, args.config, args.samples, args.seed, args.workers, args.dask,
-                              args.frequency, args.cycles)
-    except RobustnessError as err:
-        print(f"biobiped robustness: {err}", file=sys.stderr)
-        return 2
-    print((out / "report.md").read_text().split("![")[0].strip())
-    print(f"\ntable: {out / 'results.csv'}\nreport: {out / 'report.md'} ({len(rows)} samples)")
     return 0
 
 
@@ -357,9 +309,14 @@ def main(argv: list[str] | None = None) -> int:
                           "(grid, noise, one period of latency)")
     hop.add_argument("--ideal", action="store_true",
                      help="the robot is the model: no unmodelled physics, no drive current limit")
-    hop.add_argument("--reference", choices=("recorded", "positions"), default="recorded",
-                     help="the model-based plan from run 1's joint angles and torques (Step 2, the paper's route; "
-                          "default) or from its joint angles alone (Steps 1 and 2)")
+    from biobiped_bringup.pipeline import REFERENCES  # noqa: PLC0415  (light: its imports are the configs')
+
+    hop.add_argument("--reference", choices=(*REFERENCES, "all"), default="all",
+                     help="the model-based plan from the simulator's own q and tau_e,J of run 1 (paper: Step 2, the "
+                          "paper's experiment; the one route that reads the simulator's truth), from run 1's joint "
+                          "angles alone (positions: Steps 1 and 2), from its measured angles and the driver's torque "
+                          "estimate (replay: Step 2 gives back run 1's motor angles; a baseline), or all three side by "
+                          "side (all, the default: paper the study's own)")
     hop.add_argument("--out", help="output folder (default: runs/hop-<UTC>/, bags in bags/hop-<UTC>/)")
     hop.add_argument("--in-process", action="store_true", help="run without DDS (same plant and controller code)")
     plan = sub.add_parser("plan", help="plan a reference (Steps 1-2), report what the actuation cannot give, plot it")
@@ -373,36 +330,8 @@ def main(argv: list[str] | None = None) -> int:
     plan.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                       help="override a model value, or planning.* (e.g. planning.step1.method=pd)")
     plan.add_argument("--out", help="output folder (default: runs/plan-<UTC>/)")
-    sweep = sub.add_parser("sweep", help="design study: vary config keys, recompute the motor requirements")
-    sweep.add_argument("--vary", action="append", default=[], metavar="KEY=VALUES",
-                       help="a,b,c or start:stop:n or start:stop:n:log; several --vary make a grid")
-    sweep.add_argument("--reference", help="a recording (bag) whose joint angles and tau_e,J are the motion")
-    sweep.add_argument("--plan", help="a plan (.npz) whose q_hat and tau_hat are the motion")
-    sweep.add_argument("--step3", action="store_true", help="also run each design in closed loop (duty, hop, energy, sigma_q)")
-    sweep.add_argument("--workers", type=int, help="processes (default: the machine's cores; 1: in this process)")
-    sweep.add_argument("--dask", metavar="ADDRESS", help="run on an existing Dask scheduler, e.g. tcp://127.0.0.1:8786")
-    sweep.add_argument("--frequency", type=float, default=2.0)
-    sweep.add_argument("--cycles", type=int, default=10)
-    sweep.add_argument("--config", help="ROS params file (default: config/biobiped1.yaml)")
-    sweep.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="the base design's overrides")
-    sweep.add_argument("--out", help="output folder (default: runs/sweep-<UTC>/); an existing one resumes")
-    dim = sub.add_parser("dimension", help="which catalogue motor-gearbox combinations can run a plan")
-    dim.add_argument("plan", help="a plan (.npz), e.g. runs/hop-<UTC>/model_based_plan.npz")
-    dim.add_argument("--catalogue", help="motors and gearboxes (default: config/motors.yaml)")
-    dim.add_argument("--margin", type=float, default=0.2, help="reserve on every limit (default 0.2 = 20 %%)")
-    dim.add_argument("--config", help="ROS params file (default: config/biobiped1.yaml): the structures and drive")
-    dim.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
-    dim.add_argument("--out", help="also write dimensioning.csv and .json here")
-    rob = sub.add_parser("robustness", help="Monte Carlo: the method on robots that differ from the model")
-    rob.add_argument("--spec", help="distributions (default: config/robustness.yaml)")
-    rob.add_argument("--samples", type=int, help="override the spec's sample count")
-    rob.add_argument("--seed", type=int, help="override the spec's seed")
-    rob.add_argument("--workers", type=int, help="processes (default: the machine's cores; 1: in this process)")
-    rob.add_argument("--dask", metavar="ADDRESS", help="run on an existing Dask scheduler")
-    rob.add_argument("--frequency", type=float, default=2.0)
-    rob.add_argument("--cycles", type=int, default=10)
-    rob.add_argument("--config", help="ROS params file (default: config/biobiped1.yaml)")
-    rob.add_argument("--out", help="output folder (default: runs/robustness-<UTC>/); an existing one resumes")
+    for command in sorted(entry_points(group=COMMANDS), key=lambda e: e.name):
+        command.load()(sub)             # the subcommands other packages add (biobiped_design: sweep, ...)
     record = sub.add_parser("record", help="record the stack's topics into a rosbag2-MCAP bag")
     record.add_argument("--out", help="bag folder (default: bags/record-<UTC>/)")
     record.add_argument("--topics", nargs="+", help="topics (default: all of the stack's, docs/architecture.md)")
@@ -425,6 +354,10 @@ def main(argv: list[str] | None = None) -> int:
                      help="multisamples a pixel (default: 0 for a video, 4 for --keyframes; see render.VIDEO_SAMPLES)")
     ren.add_argument("--config", help="the plant config the bag's robot was built from (default: the installed one)")
     ren.add_argument("--keyframes", metavar="OUT.png", help="render the standing keyframes q_flex and q_ex instead")
+    ren.add_argument("--camera", default="oblique",
+                     help="a preset of biobiped_viz.render.CAMERAS: oblique (default: 30 deg off the hip axis, "
+                          "both legs in view), side (along it), front; another name is refused")
+    ren.add_argument("--label", help="the name written on each frame (default: the bag's folder name)")
     fix = sub.add_parser("bag-repair", help="rebuild a killed recorder's bag (metadata and MCAP summary)")
     fix.add_argument("bag")
     info = sub.add_parser("bag-info", help="topics, types, counts and duration of a bag")
@@ -436,13 +369,16 @@ def main(argv: list[str] | None = None) -> int:
     if args.command == "run":
         if len(rest) < 2:
             parser.error("usage: biobiped run PACKAGE EXECUTABLE [ARGS ...]")
-        path = resolve_executable(rest[0], rest[1])
-        _loopback()
+        try:
+            path = resolve_executable(rest[0], rest[1])
+        except ExecutableNotFound as err:
+            raise SystemExit(f"biobiped run: {err}") from None
+        loopback()
         os.execv(str(path), [str(path), *rest[2:]])
     if args.command == "view":
-        from biobiped_bringup.view import main as view_main  # noqa: PLC0415
+        from biobiped_viz.view import main as view_main  # noqa: PLC0415
 
-        _loopback()
+        loopback()
         return view_main(rest)
     if args.command == "model":
         from biobiped_sim.model_info import main as model_main  # noqa: PLC0415
@@ -450,9 +386,22 @@ def main(argv: list[str] | None = None) -> int:
         return model_main(rest)
     if rest:
         parser.error(f"unrecognized arguments: {' '.join(rest)}")
-    return {"hop": cmd_hop, "plan": cmd_plan, "sweep": cmd_sweep, "dimension": cmd_dimension,
-            "robustness": cmd_robustness, "record": cmd_record, "play": cmd_play, "bag-info": cmd_bag_info,
+    if getattr(args, "handler", None) is not None:
+        return args.handler(args)
+    return {"hop": cmd_hop, "plan": cmd_plan, "record": cmd_record, "play": cmd_play, "bag-info": cmd_bag_info,
             "bag-repair": cmd_bag_repair, "render": cmd_render}[args.command](args)
+
+
+def run() -> typing.NoReturn:
+    """The ``biobiped`` console script: :func:`main`, then the process ends; with ``os._exit``
+    (:func:`biobiped_ros.executor.end_process`) once a study kept its runs' rclpy objects
+    undestroyed (:func:`biobiped_ros.executor.retire`), so that the interpreter's teardown does not
+    destroy them either."""
+    code = main()
+    executor = sys.modules.get("biobiped_ros.executor")
+    if executor is not None and executor.retired():
+        executor.end_process(code)
+    sys.exit(code)
 
 
 def recorder_main() -> int:
@@ -461,4 +410,4 @@ def recorder_main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    run()

@@ -4,7 +4,7 @@
 ``scripts/calibrate.py``, ``scripts/energy_budget.py`` and the tests run. Each control period k:
 the plant's read-out of its state (what the sim publishes, stamped t_k), the controller's command
 for that state, the plant advanced one period under it. It returns the run's samples as a
-:class:`biobiped_bringup.metrics.Run`, equal to what :func:`biobiped_bringup.runs.load_run` reads from
+:class:`biobiped_data.runs.Run`, equal to what :func:`biobiped_data.runs.load_run` reads from
 the bag of the same run (tests/test_closed_loop.py checks it to the bit), so the metrics are the
 same code on either.
 """
@@ -15,8 +15,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-from biobiped_bringup.metrics import Run
 from biobiped_control.controller import Controller
+from biobiped_data.runs import Run
 from biobiped_model.motor import IMPEDANCE, MotorCommand
 from biobiped_sim.plant import Plant
 from biobiped_sim.sensors import Sensors

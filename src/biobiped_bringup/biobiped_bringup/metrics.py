@@ -1,6 +1,6 @@
 """The study's metrics, as functions of a run's arrays (:class:`Run`).
 
-A :class:`Run` comes from a bag (:func:`biobiped_bringup.runs.load_run`, what the study does) or
+A :class:`biobiped_data.runs.Run` comes from a bag (:func:`biobiped_data.runs.load_run`, what the study does) or
 straight from an in-process closed loop (:func:`biobiped_bringup.closed_loop.run_closed_loop`, what
 scripts/calibrate.py does); both give the same arrays for the same run, so every figure is computed
 by the same code whichever way the run was made.
@@ -17,16 +17,19 @@ Definitions (also written into report.md):
 - electrical energy: the net electrical energy of the whole run, sum over the motors of the
   drives' energy counters (MotorStates.energy, u i integrated at the physics rate) at the run's
   last sample minus its first;
+- energy of the samples: the same from the published u and i (the drive's means over each control
+  period), sum over the samples after the first of u i times the period: within 1 % of the
+  counters when the samples describe what the drives did;
 - Table 2: per joint of the left leg, the standard deviation over the window of the model-based
   run minus the open-loop run, sample by sample: sigma_q, sigma_theta [deg], sigma_u [V], sigma_i [A].
 """
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 
+from biobiped_bringup.errors import BringupError
+from biobiped_data.runs import Run
 from biobiped_model.config import motor_names
 
 PAPER_TABLE2 = {
@@ -40,39 +43,6 @@ PAPER_HOP_HEIGHT_M = 0.26
 LEFT = {"hip": 0, "knee": 1, "ankle": 2}
 
 
-@dataclasses.dataclass(frozen=True)
-class Run:
-    """One run's samples, aligned on the stamps every stream has."""
-
-    stamps: np.ndarray          # (N,) [ns]
-    q: np.ndarray               # (N, 6) [rad]
-    q_dot: np.ndarray           # (N, 6) [rad/s]
-    effort: np.ndarray          # (N, 6) tau_e,J: what the elastic structures apply to the joints [N m]
-    theta: np.ndarray           # (N, 6) [rad]
-    theta_dot: np.ndarray       # (N, 6) [rad/s]
-    voltage: np.ndarray         # (N, 6) [V]
-    current: np.ndarray         # (N, 6) [A]
-    energy: np.ndarray          # (N, 6) electrical energy counters [J]
-    in_contact: np.ndarray      # (N, 2) bool: left, right foot
-    grf: np.ndarray             # (N, 2) vertical force per foot [N]
-    height: np.ndarray          # (N,) hip height [m]
-    tendon_names: tuple[str, ...]
-    tendon_force: np.ndarray    # (N, S) [N] (b-SEA: N m)
-    slack: np.ndarray           # (N, S) bool
-    feedforward: np.ndarray     # (N, 6) commanded u_ff [V] (0 where no impedance command)
-    measured_q: np.ndarray      # (N, 6) what the joint encoders delivered (/joint_states) [rad]
-    measured_effort: np.ndarray  # (N, 6) the driver's tau_e,J estimate from measured angles (/joint_states) [N m]
-    source: str = "ground_truth"  # where q, theta, voltage, current, energy came from: "ground_truth" or "measured"
-
-    @property
-    def time(self) -> np.ndarray:
-        return (self.stamps - self.stamps[0]) * 1e-9
-
-    @property
-    def period(self) -> float:
-        return float(np.median(np.diff(self.time)))
-
-
 def cycle_slices(run: Run, frequency: float) -> list[slice]:
     """Index ranges of the whole cycles of the evaluation window (the first cycle left out)."""
     per_cycle = int(round(1.0 / frequency / run.period))
@@ -80,7 +50,7 @@ def cycle_slices(run: Run, frequency: float) -> list[slice]:
     return [slice(c * per_cycle, (c + 1) * per_cycle) for c in range(1, n_cycles)]
 
 
-class MetricsError(ValueError):
+class MetricsError(BringupError, ValueError):
     """A run too short (or otherwise unfit) for the metrics."""
 
 
@@ -92,9 +62,16 @@ def run_metrics(run: Run, frequency: float, cycles: int) -> dict:
     hop = float(np.mean([np.ptp(run.height[s]) for s in slices]))
     energy = float(np.sum(run.energy[-1] - run.energy[0]))
     return {"duty_factor": duty, "hop_height_m": hop, "electrical_energy_J": energy,
+            "samples_energy_J": samples_energy(run),
             "cycles": cycles, "frequency_hz": frequency,
             "duty_factor_per_cycle": [float(run.in_contact[s, 0].mean()) for s in slices],
             "hop_height_per_cycle_m": [float(np.ptp(run.height[s])) for s in slices]}
+
+
+def samples_energy(run: Run) -> float:
+    """The run's electrical energy from its samples' u and i [J]: each sample's are the means over
+    the control period that ends at its stamp, so the first sample's period is before the run."""
+    return float(np.sum(run.voltage[1:] * run.current[1:]) * run.period)
 
 
 def table2(open_loop: Run, model_based: Run, frequency: float) -> dict:

@@ -14,17 +14,12 @@ import time
 
 import rclpy
 from rclpy.node import Node
-from rclpy.qos import QoSProfile
 from std_srvs.srv import Trigger
 
-from biobiped_bringup.bags import TOPICS, TRANSIENT_LOCAL, BagWriter, GapCounter, leading_stamp, message_class, rosbags_qos
-from biobiped_ros import qos
-
-
-def qos_for(topic: str) -> QoSProfile:
-    """The subscription/publication QoS a recorder or player uses on a stack topic
-    (docs/architecture.md, "Topics"): reliable and deep; transient local for the plan."""
-    return qos.TRAJECTORY if topic in TRANSIENT_LOCAL else qos.RECORDING
+from biobiped_data.bag_writer import BagWriter, leading_stamp, rosbags_qos
+from biobiped_data.bags import GapCounter, message_class
+from biobiped_data.topics import TOPICS, qos_for
+from biobiped_ros.peers import PeerWatch, sim_states
 
 
 class Recorder(Node):
@@ -39,6 +34,7 @@ class Recorder(Node):
             self.create_subscription(message_class(type_name), topic,
                                      lambda data, t=topic: self.on_message(t, data), qos_for(topic), raw=True)
         self.create_service(Trigger, "~/heard", self.on_heard)
+        self.peers = PeerWatch(self, sim_states(list(self.topics)))     # says so when no sim publishes
 
     def on_heard(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         """Success once every topic but /diagnostics has delivered a message: whoever starts a run

@@ -8,9 +8,19 @@ import pathlib
 import numpy as np
 
 from biobiped_bringup import metrics as m
+from biobiped_data.report_html import write_html
 
 JOINTS = ("hip", "knee", "ankle")
 
+
+
+#: What each plan route made the model-based plan from (pipeline.make_plan), as the report says it.
+ROUTES = {"replay": "Step 2 ran on the open loop's /joint_states (measured angles, the driver's τ_e,J estimate "
+                    "from the measured motor angles with the planner's model): a replay of its measured motor "
+                    "angles, the baseline — not the method",
+          "positions": "Steps 1 and 2 ran on the open loop's measured joint angles alone",
+          "paper": "Step 2 ran on the simulator's own q and τ_e,J of the open loop (its ground truth: the paper's "
+                   "experiment, the one route that reads the simulator's truth)"}
 
 def _plots(out: pathlib.Path, runs: dict, frequency: float) -> list[str]:
     import matplotlib  # noqa: PLC0415
@@ -87,18 +97,52 @@ def _plots(out: pathlib.Path, runs: dict, frequency: float) -> list[str]:
 
 
 def _differences(result: dict) -> list[str]:
-    diff = result.get("robot_differs_from_model", {})
-    if not diff:
-        return ["The simulated robot and the model are the same.", ""]
-    lines = ["Where the simulated robot differs from the model:", "", "| key | robot | model |", "|---|---|---|"]
-    lines += [f"| `{k}` | {v['robot']} | {v['model']} |" for k, v in diff.items()]
-    return lines + [""]
+    """Every way the simulated robot differs from the planner's and controller's model: what only
+    the robot has (its losses, drive and sensors, which the model does not know), and parameters
+    the two hold different values of."""
+    only, diff = result.get("robot_only", {}), result.get("robot_differs_from_model", {})
+    diff = {k: v for k, v in diff.items() if k not in only}
+    lines = []
+    if only:
+        lines += ["What only the simulated robot has (the planner's inverse and the controller do not know it):", "",
+                  "| key | robot |", "|---|---|"] + [f"| `{k}` | {v} |" for k, v in only.items()] + [""]
+    if diff:
+        lines += ["Where the robot's and the model's parameters differ:", "", "| key | robot | model |", "|---|---|---|"]
+        lines += [f"| `{k}` | {v['robot']} | {v['model']} |" for k, v in diff.items()] + [""]
+    if not lines:
+        lines = ["The simulated robot and the model are the same (no unmodelled physics, exact sensors, the same "
+                 "parameters).", ""]
+    return lines
+
+
+def _routes(result: dict) -> list[str]:
+    """The plan routes' model-based runs side by side."""
+    routes = result.get("routes", {})
+    if len(routes) < 2:
+        return []
+    e_open = result["runs"]["open_loop"]["electrical_energy_J"]
+    lines = ["## The plan routes side by side", "",
+             "Each route's model-based run against the same open loop (σ per joint hip / knee / ankle). "
+             "`paper` is the study's own: the tables above are its.", "",
+             "| route | made from | duty | hop [m] | σ_q [°] | σ_θ [°] | σ_u [V] | σ_i [A] | energy [J] | vs open loop |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for ref, route in routes.items():
+        t = route["table2"]
+        cells = [" / ".join(f"{t[key][j]:.2f}" for j in JOINTS)
+                 for key in ("sigma_q_deg", "sigma_theta_deg", "sigma_u_V", "sigma_i_A")]
+        lines.append(f"| `{ref}` | {ROUTES[ref]} | {route['duty_factor']:.3f} | {route['hop_height_m']:.3f} | "
+                     + " | ".join(cells) + f" | {route['electrical_energy_J']:.1f} | "
+                     f"{route['electrical_energy_J'] / e_open:.3f}× |")
+    p = result["paper_table2"]["sigma_q_deg"]
+    lines += ["", f"The paper's Table 2: σ_q {p['hip']:.2f} / {p['knee']:.2f} / {p['ankle']:.2f}°. Bags: "
+              + ", ".join(f"`{route['bag']}`" for route in routes.values()) + ".", ""]
+    return lines
 
 
 def _pictures(out: pathlib.Path, runs: dict, frequency: float, robot) -> list[str]:
-    """The robot seen (biobiped_bringup.render): the Fig. 3 filmstrip of both runs, a video of each
+    """The robot seen (biobiped_viz.render): the Fig. 3 filmstrip of both runs, a video of each
     and one of both side by side; the report's lines for them, or why there are none."""
-    from biobiped_bringup import render  # noqa: PLC0415
+    from biobiped_viz import render  # noqa: PLC0415
 
     labels = {"open_loop": "open loop", "model_based": "model based"}
     try:
@@ -110,9 +154,11 @@ def _pictures(out: pathlib.Path, runs: dict, frequency: float, robot) -> list[st
         # The videos: each frame of both runs drawn once, and handed to the three encoders (each in
         # its own ffmpeg process, encoding while the next frame is drawn).
         renderer.set_samples(render.VIDEO_SAMPLES)
+        renderer.frame_run(list(runs.values()))        # one scale for both halves of the side-by-side
         writers = {r: render.VideoWriter(out / f"{r}.mp4") for r in runs}
         both = render.VideoWriter(out / "side_by_side.mp4")
-        streams = [renderer.run_frames(run, render.frame_times(run)) for run in runs.values()]
+        streams = [renderer.run_frames(run, render.frame_times(run), label=labels[r], clock=True)
+                   for r, run in runs.items()]
         for frames in itertools.zip_longest(*streams):
             for writer, frame in zip(writers.values(), frames, strict=True):
                 if frame is not None:
@@ -126,8 +172,9 @@ def _pictures(out: pathlib.Path, runs: dict, frequency: float, robot) -> list[st
     return ["![filmstrip](filmstrip.png)", "",
             "Snapshots over the second cycle of each run with the left foot's vertical GRF beneath, "
             "as the paper's Fig. 3 (cables orange while taut, grey while slack; a foot in contact red, "
-            "its GRF a green arrow). Videos: [open loop](open_loop.mp4), [model based](model_based.mp4), "
-            "[both side by side](side_by_side.mp4) (left: open loop).", ""]
+            "its GRF a green arrow beside it). The videos name their run and its sim time on every frame:", "",
+            "[open loop](open_loop.mp4) [model based](model_based.mp4)", "",
+            "[both side by side](side_by_side.mp4) (left: open loop)", ""]
 
 
 def write_report(out: pathlib.Path, result: dict, runs: dict, frequency: float, robot=None) -> pathlib.Path:
@@ -140,7 +187,7 @@ def write_report(out: pathlib.Path, result: dict, runs: dict, frequency: float, 
              f"{'in process' if result['execution'] == 'in_process' else 'over ROS 2 (lockstep, separate processes)'}; "
              f"bags: `{r['open_loop']['bag']}`, `{r['model_based']['bag']}`.", "",
              f"**Conditions**: {result['conditions']['text']}. The planner and controller use the model; "
-             f"Step 2 ran on the open loop's /joint_states (measured angles, the driver's τ_e,J estimate); "
+             f"{ROUTES.get(result['plan_from']['reference'], result['plan_from']['reference'])}; "
              f"the metrics below are from the {result['conditions']['metrics_from'].replace('_', ' ')} topics.", "",
              *_differences(result), *(["## The robot", "", *pictures] if pictures else []),
              "## Hopping", "", "| | open loop | model based | paper |", "|---|---|---|---|",
@@ -157,7 +204,18 @@ def write_report(out: pathlib.Path, result: dict, runs: dict, frequency: float, 
         ours, paper = result["table2"][key], result["paper_table2"][key]
         lines.append(f"| {label} | " + " | ".join(f"{ours[j]:.4f}" for j in JOINTS) + " | "
                      + " | ".join(f"{paper[j]:.4f}" for j in JOINTS) + " |")
-    lines += ["", "## Drives", "", "| run | motor | peak |u| [V] | RMS u [V] | peak |i| [A] | RMS i [A] | feedforward share |",
+    lines += ["", *_routes(result)]
+    lines += ["## Energy from the samples", "",
+              "| run | energy counters [J] | u i of the samples [J] | ratio |", "|---|---|---|---|"]
+    energies = {"open_loop": r["open_loop"]} | {
+        (f"model_based ({ref})" if len(result.get("routes", {})) > 1 else "model_based"): route
+        for ref, route in (result.get("routes") or {"": r["model_based"]}).items()}
+    for run_name, run in energies.items():
+        lines.append(f"| {run_name} | {run['electrical_energy_J']:.2f} | {run['samples_energy_J']:.2f} | "
+                     f"{run['samples_energy_J'] / run['electrical_energy_J']:.4f} |")
+    lines += ["", "The published u and i are the drive's means over each control period (as a drive reports its "
+              "averaged current and applied voltage); the counters integrate u i at the physics rate.", ""]
+    lines += ["## Drives", "", "| run | motor | peak |u| [V] | RMS u [V] | peak |i| [A] | RMS i [A] | feedforward share |",
               "|---|---|---|---|---|---|---|"]
     for run_name, drives in result["drives"].items():
         for motor, d in drives.items():
@@ -180,4 +238,5 @@ def write_report(out: pathlib.Path, result: dict, runs: dict, frequency: float, 
               "## Plots", ""] + [f"![{p}]({p})" for p in plots]
     path = out / "report.md"
     path.write_text("\n".join(lines) + "\n")
+    write_html(path)              # report.html: the same, one self-contained page
     return path

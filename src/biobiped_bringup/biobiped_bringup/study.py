@@ -13,249 +13,43 @@ same plant, planner and controller code in this process without DDS and writes t
 
 from __future__ import annotations
 
-import dataclasses
 import importlib
 import json
 import os
 import pathlib
-import random
 import signal
-import subprocess
 import threading
 import time
 from collections.abc import Callable
 
-import yaml
-
-from biobiped_bringup.bags import TOPICS, BagError
+from biobiped_bringup import pipeline
+from biobiped_bringup.configs import (
+    Configs,
+    conditions_text,
+    controller_config,
+    params_file,
+    planning_config,
+    robot_and_model,
+    split_overrides,
+)
+from biobiped_bringup.errors import BringupError
+from biobiped_data.bags import BagError
 from biobiped_model import params
-from biobiped_model.config import ROBOT_ONLY, ROBOT_SENSORS, PlantConfig, default_config_path, load_plant_config
+from biobiped_ros.domains import private_domain
+from biobiped_ros.executables import ExecutableNotFound
+from biobiped_ros.processes import ProcessError, Supervisor
 
-RUNS = ("open_loop", "model_based")
-REFERENCES = ("recorded", "positions")   # what the model-based plan is made from (run_study)
+RUNS, REFERENCES = pipeline.RUNS, pipeline.REFERENCES
 
 
-class StudyError(RuntimeError):
+class StudyError(BringupError, RuntimeError):
     """The study could not run; the message says where it stopped."""
 
 
-def say(text: str) -> None:
-    print(f"[hop] {text}", flush=True)
-
-
-# ----------------------------------------------------------------------------- configuration
-def split_overrides(overrides) -> tuple[list[str], list[str]]:
-    plant = [o for o in overrides if not o.startswith(("planning.", "controller."))]
-    rest = [o for o in overrides if o.startswith(("planning.", "controller."))]
-    return plant, rest
-
-
-@dataclasses.dataclass(frozen=True)
-class Configs:
-    """The simulated robot (truth) and the model the planner and controller use: one schema."""
-
-    robot: PlantConfig
-    model: PlantConfig
-    physics: str          # "paper": the robot's unmodelled physics on; "ideal": the robot is the model
-    sensors: str          # "ideal": exact; "robot": the robot's encoders (ROBOT_SENSORS)
-
-    def differences(self) -> dict[str, dict]:
-        """Every dotted key where the robot differs from the model: {key: {robot, model}}."""
-        robot, model = params.flatten(self.robot), params.flatten(self.model)
-        return {k: {"robot": robot[k], "model": model[k]} for k in robot if robot[k] != model[k]}
-
-
-def robot_and_model(config: str | None, both=(), robot_only=(), model_only=(), ideal: bool = False,
-                    sensors: str = "ideal") -> Configs:
-    """The robot and the model from the params file (section ``/**``), ``--set`` on both,
-    ``--plant-set`` on the robot only and ``--model-set`` on the model only; ``ideal``: the robot
-    without unmodelled physics or current limit; ``sensors`` ``robot``: the robot's encoders.
-
-    Raises:
-        ConfigError: a bad key or value, or a robot-only key (unmodelled, drive, sensors) given to the model.
-    """
-    if sensors not in ("ideal", "robot"):
-        raise params.ConfigError(f"--sensors {sensors!r}; valid: ideal, robot")
-    for text in model_only:
-        key = params.parse_override(text)[0]
-        if key.split(".")[0] in ROBOT_ONLY:
-            raise params.ConfigError(f"--model-set {text}: {key} is the simulated robot's only (the model has no "
-                                     f"{key.split('.')[0]}); use --plant-set")
-    base = load_plant_config(config, both)
-    model = params.override(base, model_only, "--model-set:")
-    robot = base.ideal() if ideal else base
-    if sensors == "robot":
-        robot = robot.replace(**ROBOT_SENSORS)
-    robot = params.override(robot, robot_only, "--plant-set:")
-    return Configs(robot, model, "ideal" if ideal else "paper", sensors)
-
-
-def conditions_text(configs: Configs) -> str:
-    """One line naming the conditions a study ran under."""
-    physics = {"paper": "the robot's unmodelled physics on (joint and cable damping, gearbox and hip friction, "
-                        "drive current limit), which the planner's inverse neglects, as in the paper",
-               "ideal": "the robot is the model (no unmodelled physics, no drive current limit)"}.get(
-        configs.physics, configs.physics)
-    sensors = {"ideal": "exact sensors", "robot": "the robot's encoders (grid, noise, latency)"}.get(
-        configs.sensors, configs.sensors)
-    other = [k for k in configs.differences() if k.split(".")[0] not in ROBOT_ONLY]
-    errors = f"; parameter errors in {', '.join(other)}" if other else ""
-    return f"{physics}; {sensors}{errors}"
-
-
-def node_config(cls, config: str | None, node: str, key: str, overrides):
-    """``cls`` from the ``node`` section's ``key`` subtree of the params file (the values the node
-    itself would read), with the ``--set key.x=...`` overrides on top."""
-    path = default_config_path() if config is None else config
-    section = params.read_params_file(path, node).get(key, {})
-    if not isinstance(section, dict):
-        raise params.ConfigError(f"{path}: {node}.ros__parameters.{key} must be a mapping")
-    own = [o[len(key) + 1:] for o in overrides if o.startswith(key + ".")]
-    try:
-        return params.load(cls, None, own, values=section)
-    except params.ConfigError as err:
-        raise params.ConfigError(f"{path} ({node}) / --set {key}: {str(err).removeprefix('config: ')}") from None
-
-
-def planning_config(config: str | None, overrides, frequency: float, cycles: int):
-    from biobiped_planning.config import PlanningConfig  # noqa: PLC0415
-
-    cfg = node_config(PlanningConfig, config, "planning_node", "planning", overrides)
-    return dataclasses.replace(cfg, excitation=dataclasses.replace(cfg.excitation, frequency=frequency, cycles=cycles))
-
-
-def controller_config(config: str | None, mode: str, overrides):
-    from biobiped_control.config import ControllerConfig  # noqa: PLC0415
-
-    cfg = node_config(ControllerConfig, config, "controller_node", "controller", overrides)
-    return dataclasses.replace(cfg, mode=mode)
-
-
-# ----------------------------------------------------------------------------- in-process runs
-def run_in_process(configs: Configs | PlantConfig, trajectory, controller_cfg, periods: int, bag: pathlib.Path,
-                   label: str):
-    """Closes the loop robot <-> controller here (:func:`run_closed_loop`, the robot's sensors in
-    between), writing the bag the ROS path's recorder writes; returns the run's samples. A single
-    PlantConfig is the robot and the model at once."""
-    from rclpy.serialization import serialize_message  # noqa: PLC0415
-
-    from biobiped_bringup.bags import BagWriter, rosbags_qos  # noqa: PLC0415
-    from biobiped_bringup.closed_loop import run_closed_loop  # noqa: PLC0415
-    from biobiped_bringup.recorder import qos_for  # noqa: PLC0415
-    from biobiped_control.controller import Controller  # noqa: PLC0415
-    from biobiped_ros import qos  # noqa: PLC0415
-    from biobiped_ros.bag_writer import SCENE_TOPIC, SCENE_TOPICS  # noqa: PLC0415
-    from biobiped_ros.messages import STATE_TOPICS, StateMessages, msg_from_command  # noqa: PLC0415
-    from biobiped_ros.trajectory_msgs import to_msg  # noqa: PLC0415
-    from biobiped_sim.plant import Plant  # noqa: PLC0415
-    from biobiped_sim.scene import SCENE_RATE, RobotScene, scene_periods  # noqa: PLC0415
-    from biobiped_sim.sensors import Sensors  # noqa: PLC0415
-
-    if isinstance(configs, PlantConfig):
-        configs = Configs(configs, configs, "as given", "as given")
-    plant = Plant(configs.robot)
-    plant.reset("q_flex")
-    messages = StateMessages(plant)
-    sensors = Sensors(configs.robot, configs.model, plant.readout_layout())
-    controller = Controller(controller_cfg, configs.model, trajectory)
-    topics = {t: ty for t, ty in TOPICS.items() if t != "/diagnostics"}
-    writer = BagWriter(bag, {**topics, **SCENE_TOPICS},
-                       {**{t: rosbags_qos(qos_for(t)) for t in topics}, SCENE_TOPIC: rosbags_qos(qos.STATE)})
-    period = configs.robot.simulation.control_period
-    every = max(1, periods // 10)
-    scene, scene_every = RobotScene(plant.model), scene_periods(SCENE_RATE, period)
-    layout, structures = plant.readout_layout(), plant.index.structure_names
-
-    def on_state(ns: int, truth, measured) -> None:
-        for name, data in messages.serialize(ns, measured, truth).items():       # serialized, in the sim's order
-            writer.write(STATE_TOPICS[name][0], ns, data)
-        if (ns // int(round(period * 1e9))) % scene_every == 0:                  # the sim node's scenes, as its tap
-            writer.write(SCENE_TOPIC, ns, scene.from_readout(plant.data, truth, layout, structures, ns))
-
-    def on_command(ns: int, command, fault: str) -> None:
-        writer.write("/biobiped/motor_commands", ns, serialize_message(msg_from_command(command, ns)))
-
-    def progress(k: int) -> None:
-        if k % every == 0:
-            say(f"{label}: {k * period:6.2f} s of {periods * period:.2f} s simulated")
-
-    try:
-        writer.write("/biobiped/trajectory", 0, serialize_message(to_msg(trajectory)))
-        return run_closed_loop(plant, controller, periods, sensors=sensors, on_state=on_state,
-                               on_command=on_command, progress=progress)
-    finally:
-        writer.close()
+say = pipeline.say
 
 
 # ----------------------------------------------------------------------------- runs over ROS
-class Processes:
-    """Child processes of one run, with logs; stopped in reverse order."""
-
-    def __init__(self, logs: pathlib.Path, env: dict):
-        self.logs = logs
-        self.env = env
-        self.children: list[tuple[str, subprocess.Popen]] = []
-
-    def start(self, name: str, argv: list[str]) -> subprocess.Popen:
-        log = open(self.logs / f"{name}.log", "w")  # noqa: SIM115  (closed with the process)
-        proc = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT, env=self.env)
-        self.children.append((name, proc))
-        return proc
-
-    def check(self) -> None:
-        for name, proc in self.children:
-            if proc.poll() is not None:
-                tail = (self.logs / f"{name}.log").read_text()[-2000:]
-                raise StudyError(f"{name} exited with code {proc.returncode}; its log ends:\n{tail}")
-
-    def cpu_seconds(self) -> dict[str, float]:
-        """CPU time (user + system) each running child has used so far [s]."""
-        import psutil  # noqa: PLC0415
-
-        out = {}
-        for name, proc in self.children:
-            try:
-                times = psutil.Process(proc.pid).cpu_times()
-            except psutil.Error:          # exited meanwhile: check() says so
-                continue
-            out[name] = times.user + times.system
-        return out
-
-    def send(self, name: str, sig) -> None:
-        """Sends ``sig`` to the child ``name`` if it runs, without waiting."""
-        for n, proc in self.children:
-            if n == name and proc.poll() is None:
-                proc.send_signal(sig)
-
-    def wait(self, name: str, timeout: float = 30.0) -> None:
-        """Waits for the child ``name`` to exit (signalled already); killed after ``timeout``."""
-        self.stop(name, None, timeout)
-
-    def stop(self, name: str, sig=signal.SIGINT, timeout: float = 30.0) -> None:
-        for n, proc in self.children:
-            if n == name and proc.poll() is None:
-                if sig is not None:
-                    proc.send_signal(sig)
-                try:
-                    proc.wait(timeout=timeout)
-                except subprocess.TimeoutExpired:
-                    proc.kill()
-                    proc.wait()
-
-    def stop_all(self) -> None:
-        for name, _ in reversed(self.children):
-            self.stop(name, signal.SIGINT, timeout=15.0)
-
-
-def params_file(path: pathlib.Path, model: PlantConfig, sections: dict) -> pathlib.Path:
-    """A ROS params file with the model in ``/**`` (every key, resolved) and node sections."""
-    doc = {"/**": {"ros__parameters": params.unflatten(params.flatten(model))}}
-    for node, values in sections.items():
-        doc[node] = {"ros__parameters": values}
-    path.write_text(yaml.safe_dump(doc, sort_keys=False))
-    return path
-
-
 class RosRun:
     """One run of the study over ROS 2: sim_node (lockstep, recording its bag), planning_node and
     controller_node as child processes in a ROS domain of their own, and this process watching the
@@ -290,19 +84,17 @@ class RosRun:
             "controller_node": {"use_sim_time": True, "controller": flat_controller},
         })
         self.ros_args = ["--ros-args", "--params-file", str(file)]
-        self.procs = Processes(self.logs, self.env)
+        self.procs = Supervisor(self.logs, self.env)
         self.period = configs.robot.simulation.control_period
         self.began: float | None = None
 
     def start(self, *names: str) -> None:
         """Starts these nodes (all when none is named) unless they run already."""
-        from biobiped_ros.executables import resolve_executable  # noqa: PLC0415
-
-        running = {n for n, _ in self.procs.children}
+        started = {c.name for c in self.procs.children}
         for name, package in self.NODES:
-            if (not names or name in names) and name not in running:
+            if (not names or name in names) and name not in started:
                 self.began = time.monotonic() if self.began is None else self.began
-                self.procs.start(name, [str(resolve_executable(package, name)), *self.ros_args])
+                self.procs.start_node(package, name, *self.ros_args)
 
     def stop(self) -> None:
         self.procs.stop_all()
@@ -318,7 +110,7 @@ class RosRun:
         from lifecycle_msgs.srv import GetState  # noqa: PLC0415
         from std_srvs.srv import SetBool  # noqa: PLC0415
 
-        from biobiped_ros.ros_params import spin_until  # noqa: PLC0415
+        from biobiped_ros.executor import retire, spin_until  # noqa: PLC0415
 
         label, periods, period, procs = self.label, self.periods, self.period, self.procs
         target_ns = int(round(periods * period * 1e9))
@@ -410,36 +202,83 @@ class RosRun:
             procs.stop("controller_node", signal.SIGTERM)
         finally:
             procs.stop_all()
-            monitor.destroy_node()
+            # kept, not destroyed: the study goes on after this run, and destroying the monitor's
+            # entities once its peers are gone can deadlock in Fast DDS (biobiped_ros.executor.retire);
+            # its participant goes when the process ends
+            retire(monitor)
             rclpy.shutdown()
+
+
+class OverRos(pipeline.RecordedRuns):
+    """:class:`biobiped_bringup.pipeline.Runner` over ROS 2: each run a :class:`RosRun` in a domain of
+    its own (a private one, then the next two in turn), so that the second run's sim and
+    controller start while the first run's nodes stop (their start-up, ~3 s here, overlaps the stop
+    and Step 2), and its planning node once the plan is written."""
+
+    def __init__(self, configs: Configs, planning_cfg, controllers: dict, periods: int, bags: pathlib.Path,
+                 work: pathlib.Path, plan_path: pathlib.Path, model_based: tuple[str, ...] = ("model_based",)):
+        self.bags, self.periods, self.period = bags, periods, configs.model.simulation.control_period
+        self.plan_path = plan_path
+        # a private domain, not the workspace's, where a user's nodes may run (biobiped_ros.domains)
+        domain = private_domain()
+        self.runs = {"open_loop": RosRun(configs, planning_cfg, controllers["open_loop"], periods, bags / "open_loop",
+                                         "open_loop", work, "excitation", domain=domain)}
+        # each model-based run in the next domain (alternating, so that two in a row never share one)
+        for k, name in enumerate(model_based):
+            self.runs[name] = RosRun(configs, planning_cfg, controllers.get(name, controllers["model_based"]), periods,
+                                     bags / name, name, work, "file", str(pipeline.plan_file(plan_path, name)),
+                                     domain=domain + 1 + k % 2)
+
+    def run(self, name: str, trajectory) -> None:
+        if name == "open_loop":
+            # What this process needs after the runs (MuJoCo, numba's kernels, SciPy: ~1.9 s of CPU
+            # here) is imported while run 1's loop runs, which leaves a core part-idle: not while its
+            # nodes start, each of them importing the same on two cores.
+            importer = threading.Thread(target=lambda: [importlib.import_module(n) for n in AFTER_THE_RUNS],
+                                        name="imports", daemon=True)
+            self.runs["open_loop"].run(after_start=importer.start,
+                                       after_loop=lambda: self.runs["model_based"].start("sim_node", "controller_node"))
+            importer.join()
+        else:
+            trajectory.save(pipeline.plan_file(self.plan_path, name))   # what its planning node publishes
+            self.runs[name].run()
+
+    def stop(self) -> None:
+        for run in self.runs.values():
+            run.stop()
 
 
 # ----------------------------------------------------------------------------- the study
 #: the modules the study uses after its runs (imported during run 1's loop on the ROS path)
-AFTER_THE_RUNS = ("biobiped_bringup.metrics", "biobiped_bringup.report", "biobiped_bringup.runs",
+AFTER_THE_RUNS = ("biobiped_bringup.metrics", "biobiped_bringup.report", "biobiped_data.runs",
                   "biobiped_planning.excitation", "biobiped_planning.reference", "biobiped_planning.steps",
                   "biobiped_sim.plant")
 
 def run_study(cycles: int = 10, frequency: float = 2.0, config: str | None = None, overrides=(),
               out: str | None = None, in_process: bool = False, root: pathlib.Path | None = None,
               plant_overrides=(), model_overrides=(), ideal: bool = False, sensors: str = "ideal",
-              reference: str = "recorded") -> dict:
+              reference: str = "all") -> dict:
     """The study. ``overrides`` (``--set``) change the robot and the model, ``plant_overrides``
     (``--plant-set``) the simulated robot only, ``model_overrides`` (``--model-set``) the planner's
     and controller's model only; ``ideal``: the robot is the model (no unmodelled physics, no drive
     current limit); ``sensors``: ``ideal`` (exact) or ``robot`` (the robot's encoders); ``reference``:
-    what the model-based plan is made from — ``recorded`` (run 1's joint angles and tau_e,J, Step 2
-    only: the paper's route) or ``positions`` (run 1's joint angles alone: Step 1 with
-    ``planning.step1.method``, then Step 2)."""
+    what the model-based plan is made from (:func:`biobiped_bringup.pipeline.make_plan`) — ``paper``
+    (the default: the simulator's own q and tau_e,J of run 1, Step 2 only: the paper's experiment, the
+    one route that reads the simulator's truth), ``positions`` (run 1's joint angles alone: Step 1
+    with ``planning.step1.method``, then Step 2) or ``replay`` (run 1's measured joint angles and the
+    driver's tau_e,J estimate from its measured motor angles, Step 2 only: with the planner's own
+    model a replay of run 1's motor angles, the baseline), or ``all`` (the default: the three side by
+    side, ``paper`` the study's own — its ``model_based`` run, Table 2 and the headline figures)."""
 
     root = pathlib.Path(root or os.getcwd())
     if cycles < 2:
         raise StudyError("--cycles must be at least 2 (the first cycle is a transient and is not evaluated)")
     if not frequency > 0:
         raise StudyError("--frequency must be positive")
-    if reference not in REFERENCES:
-        raise StudyError(f"--reference {reference!r}: valid are {', '.join(REFERENCES)}")
-    os.environ.setdefault("ROS_DOMAIN_ID", str(random.randint(120, 199)))
+    if reference not in (*REFERENCES, "all"):
+        raise StudyError(f"--reference {reference!r}: valid are {', '.join(REFERENCES)}, all")
+    references = REFERENCES if reference == "all" else (reference,)
+    names = {ref: pipeline.run_name(ref, k == 0) for k, ref in enumerate(references)}
     both, node_overrides = split_overrides(overrides)
     try:
         for flag, given in (("--plant-set", plant_overrides), ("--model-set", model_overrides)):
@@ -462,7 +301,7 @@ def run_study(cycles: int = 10, frequency: float = 2.0, config: str | None = Non
         bags_dir = root / "bags" / f"hop-{stamp}"
     out_dir.mkdir(parents=True, exist_ok=True)
     bags_dir.mkdir(parents=True, exist_ok=True)
-    bags = {r: bags_dir / r for r in RUNS}
+    bags = {r: bags_dir / r for r in ("open_loop", *names.values())}
     for path in bags.values():
         if path.exists():
             raise StudyError(f"{path} exists already; choose another --out")
@@ -474,74 +313,32 @@ def run_study(cycles: int = 10, frequency: float = 2.0, config: str | None = Non
 
     t0 = time.monotonic()
     plan_path = out_dir / "model_based_plan.npz"
-    runs_over_ros: dict[str, RosRun] = {}
-    if not in_process:
-        # Each run in a domain of its own: the second run's sim and controller start while the first
-        # run's nodes stop (their start-up, ~3 s here, overlaps the stop and Step 2), and its planning
-        # node once the plan is written.
-        domain = int(os.environ["ROS_DOMAIN_ID"])
-        runs_over_ros = {
-            "open_loop": RosRun(configs, planning_cfg, open_cfg, periods, bags["open_loop"], "open_loop", out_dir,
-                                "excitation", domain=domain),
-            "model_based": RosRun(configs, planning_cfg, model_cfg, periods, bags["model_based"], "model_based",
-                                  out_dir, "file", str(plan_path), domain=domain + 1 if domain < 232 else domain - 1),
-        }
-        # What this process needs after the runs (MuJoCo, numba's kernels, SciPy: ~1.9 s of CPU here)
-        # is imported while run 1's loop runs, which leaves a core part-idle: not while its nodes
-        # start, each of them importing the same on two cores.
-        importer = threading.Thread(target=lambda: [importlib.import_module(n) for n in AFTER_THE_RUNS],
-                                    name="imports", daemon=True)
-    try:
-        say("run 1/2: open-loop excitation (PD tracking of sinusoidal motor positions)")
-        if not in_process:
-            runs_over_ros["open_loop"].run(
-                after_start=importer.start,
-                after_loop=lambda: runs_over_ros["model_based"].start("sim_node", "controller_node"))
-            importer.join()
-        from biobiped_bringup import metrics as m  # noqa: PLC0415
-        from biobiped_bringup.report import write_report  # noqa: PLC0415
-        from biobiped_bringup.runs import load_run  # noqa: PLC0415
-        from biobiped_planning.excitation import excitation  # noqa: PLC0415
-        from biobiped_planning.reference import JointReference, from_bag  # noqa: PLC0415
-        from biobiped_planning.steps import plan as make_plan  # noqa: PLC0415
-        from biobiped_sim.plant import Plant  # noqa: PLC0415
+    controllers = {"open_loop": open_cfg, "model_based": model_cfg}
+    if in_process:
+        runner = pipeline.InProcess(configs.robot, configs.model, planning_cfg, frequency, cycles, bags=bags_dir,
+                                    controllers=controllers, plan_path=plan_path,
+                                    label=lambda name: name.replace("_", " "))
+    else:
+        runner = OverRos(configs, planning_cfg, controllers, periods, bags_dir, out_dir, plan_path,
+                         tuple(names.values()))
 
-        if in_process:
-            pattern = excitation(Plant(plant_config), frequency, cycles, planning_cfg.excitation.phase)
-            run_in_process(configs, pattern, open_cfg, periods, bags["open_loop"], "open loop")
-        if reference == "recorded":
-            say("Step 2 on run 1's bag (its measured joint angles and the driver's tau_e,J estimate, /joint_states)")
-        else:
-            say(f"Steps 1 ({planning_cfg.step1.method}) and 2 on run 1's joint angles alone (/joint_states positions)")
-        try:
-            # Exactly the planned run: a controller stopped a period late leaves one more state in the
-            # bag, and the zero-phase filters would carry it into every sample of the plan.
-            recorded = from_bag(bags["open_loop"]).until(periods * period)
-            if reference == "positions":
-                recorded = JointReference(recorded.time, recorded.position, None, f"{recorded.source} (positions only)")
-            plan = make_plan(recorded, plant_config, planning_cfg)
-        except (ValueError, BagError) as err:
-            raise StudyError(f"planning on {bags['open_loop']}: {err}") from None
-        plan.save(plan_path)
+    def on_plan(plan) -> None:
         for violation in plan.violations[:10]:
             say(f"  plan clamped: {violation}")
-        say("run 2/2: model-based feedforward + PD")
-        if in_process:
-            run_in_process(configs, plan, model_cfg, periods, bags["model_based"], "model based")
-        else:
-            runs_over_ros["model_based"].run()
+
+    try:
+        outcome = pipeline.hop(runner, plant_config, planning_cfg, references, on_plan=on_plan, say=say)
+    except (pipeline.PipelineError, BagError, ProcessError, ExecutableNotFound) as err:
+        raise StudyError(str(err)) from None
     finally:
-        for run in runs_over_ros.values():      # a run that failed leaves nothing running
-            run.stop()
+        if not in_process:
+            runner.stop()                    # a run that failed leaves nothing running
+    from biobiped_bringup import metrics as m  # noqa: PLC0415
+    from biobiped_bringup.report import write_report  # noqa: PLC0415
 
     say("metrics from the bags")
-    try:
-        runs = {r: load_run(bags[r], periods * period) for r in RUNS}
-        for r, run in runs.items():
-            if run.stamps.size != periods + 1:
-                raise BagError(f"{bags[r]}: {run.stamps.size} complete control periods, expected {periods + 1}")
-    except BagError as err:
-        raise StudyError(str(err)) from None
+    plan = outcome.plan
+    runs = {"open_loop": outcome.open_loop, "model_based": outcome.model_based}
     result = {
         "runs": {r: {"bag": str(bags[r]), **m.run_metrics(runs[r], frequency, cycles)} for r in RUNS},
         "table2": m.table2(runs["open_loop"], runs["model_based"], frequency),
@@ -552,12 +349,18 @@ def run_study(cycles: int = 10, frequency: float = 2.0, config: str | None = Non
         "limits": {"supply_voltage_V": plant_config.motor.supply_voltage,
                    "current_limit_A": model_cfg.limits.current},
         "plan_violations": [str(v) for v in plan.violations],
-        "plan_from": {"reference": reference,
-                      "step1": planning_cfg.step1.method if reference == "positions" else "none (recorded tau_e,J)"},
+        "plan_from": {"reference": references[0], "step1": _step1_text(references[0], planning_cfg)},
+        "routes": {ref: {"bag": str(bags[names[ref]]), "plan": str(pipeline.plan_file(plan_path, names[ref])),
+                         "step1": _step1_text(ref, planning_cfg),
+                         **m.run_metrics(run, frequency, cycles),
+                         "table2": m.table2(runs["open_loop"], run, frequency),
+                         "plan_violations": len(route_plan.violations)}
+                   for ref, (route_plan, run) in outcome.routes.items()},
         "execution": "in_process" if in_process else "ros",
         "conditions": {"physics": configs.physics, "sensors": configs.sensors, "text": conditions_text(configs),
                        "metrics_from": runs["open_loop"].source},
         "robot_differs_from_model": configs.differences(),
+        "robot_only": configs.robot_only(),
         "robot": params.flatten(configs.robot),
         "model": params.flatten(configs.model),
         "wall_time_s": round(time.monotonic() - t0, 1),
@@ -566,6 +369,12 @@ def run_study(cycles: int = 10, frequency: float = 2.0, config: str | None = Non
     write_report(out_dir, result, runs, frequency, configs.robot)
     print_summary(result, out_dir)
     return result
+
+
+def _step1_text(reference: str, planning_cfg) -> str:
+    return (planning_cfg.step1.method if reference == "positions" else
+            "none (the simulator's own tau_e,J of run 1: the paper's experiment)" if reference == "paper"
+            else "none (the driver's tau_e,J estimate from run 1's measured angles)")
 
 
 def print_summary(result: dict, out_dir: pathlib.Path) -> None:
@@ -585,6 +394,15 @@ def print_summary(result: dict, out_dir: pathlib.Path) -> None:
     for key, label in units.items():
         ours, paper = result["table2"][key], result["paper_table2"][key]
         lines.append(f"{label:14s}" + "".join(f"{ours[j]:8.3f} |{paper[j]:6.3f}" for j in ("hip", "knee", "ankle")))
-    lines += ["", f"report: {out_dir / 'report.md'}", f"metrics: {out_dir / 'metrics.json'}",
+    if len(result["routes"]) > 1:
+        lines += ["", "Plan routes side by side (model-based runs; sigma_q hip / knee / ankle [deg], energy vs open loop)"]
+        e_open = r["open_loop"]["electrical_energy_J"]
+        for ref, route in result["routes"].items():
+            q = route["table2"]["sigma_q_deg"]
+            lines.append(f"  {ref:10s} duty {route['duty_factor']:.3f}  hop {route['hop_height_m']:.3f} m  sigma_q "
+                         f"{q['hip']:.3f} / {q['knee']:.3f} / {q['ankle']:.3f}  energy "
+                         f"{route['electrical_energy_J'] / e_open:.3f}x")
+    lines += ["", f"report: {out_dir / 'report.md'} (one page with the plots and videos: {out_dir / 'report.html'})",
+              f"metrics: {out_dir / 'metrics.json'}",
               f"bags: {result['runs']['open_loop']['bag']}, {result['runs']['model_based']['bag']}"]
     print("\n".join(lines), flush=True)

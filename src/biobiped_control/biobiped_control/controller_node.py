@@ -45,8 +45,10 @@ from biobiped_model.trajectory import MotorTrajectory
 from biobiped_msgs.msg import MotorCommands, MotorStates
 from biobiped_msgs.msg import MotorTrajectory as MotorTrajectoryMsg
 from biobiped_ros import qos
+from biobiped_ros.executor import bounded_teardown, end_process, spin_until, stop_on_signals
 from biobiped_ros.messages import CommandEncoder, MessageError, StateDecoder, stamp
-from biobiped_ros.ros_params import declare_config, end_process, spin_until, stop_on_signals
+from biobiped_ros.peers import PeerWatch
+from biobiped_ros.ros_params import declare_config
 from biobiped_ros.trajectory_msgs import from_msg
 
 
@@ -145,7 +147,7 @@ class ControllerNode(LifecycleNode):
         return result
 
     def hot_entities(self) -> tuple[list, list]:
-        """What the 1 kHz loop waits on while active (biobiped_ros.ros_params.spin_until): the two
+        """What the 1 kHz loop waits on while active (biobiped_ros.executor.spin_until): the two
         state subscriptions, /clock when on sim time, the rate timer; the rest is polled."""
         return self._hot if self.active else ([], [])
 
@@ -296,7 +298,7 @@ class ControllerNode(LifecycleNode):
 
 
 def main(args=None) -> typing.NoReturn:
-    """The executable: :func:`run`, then the process ends (biobiped_ros.ros_params.end_process)."""
+    """The executable: :func:`run`, then the process ends (biobiped_ros.executor.end_process)."""
     end_process(run(args))
 
 
@@ -312,6 +314,8 @@ def run(args=None) -> int:
     try:
         if node.trigger_configure() != TransitionCallbackReturn.SUCCESS:
             return 2
+        # says so when no sim (or robot) publishes states, or no planner the plan
+        PeerWatch(node, ["/joint_states", "/biobiped/motor_states", "/biobiped/trajectory"])
         spin_until(node, lambda: stop.is_set() or node.trajectory is not None)   # the plan is transient local
         if stop.is_set():
             return 0
@@ -320,8 +324,9 @@ def run(args=None) -> int:
         spin_until(node, stop.is_set)
     finally:
         node.stop("shutting down")
-        node.destroy_node()
-        rclpy.shutdown()
+        with bounded_teardown():
+            node.destroy_node()
+            rclpy.shutdown()
     return 0
 
 

@@ -46,12 +46,12 @@ class Segment:
 
 @dataclasses.dataclass(frozen=True)
 class Foot:
-    mass: float = param(0.2696, unit="kg", low=0.01, high=10.0)
-    length: float = param(0.1582, unit="m", low=0.05, high=0.5, doc="heel to toe")
+    mass: float = param(0.2143, unit="kg", low=0.01, high=10.0)
+    length: float = param(0.1482, unit="m", low=0.05, high=0.5, doc="heel to toe")
     ankle_height: float = param(0.06, unit="m", low=0.0, high=0.3, doc="ankle above the sole")
-    heel_distance: float = param(0.0475, unit="m", low=0.0, high=0.3,
+    heel_distance: float = param(0.0482, unit="m", low=0.0, high=0.3,
                                  doc="heel behind the ankle, along the sole")
-    sole_pitch_at_zero_deg: float = param(16.76, unit="deg", low=-60.0, high=60.0,
+    sole_pitch_at_zero_deg: float = param(12.51, unit="deg", low=-60.0, high=60.0,
                                           doc="toe-up pitch of the sole at q = 0")
 
     @property
@@ -61,7 +61,7 @@ class Foot:
 
 @dataclasses.dataclass(frozen=True)
 class Trunk:
-    mass: float = param(4.9676, unit="kg", low=0.1, high=100.0)
+    mass: float = param(6.0, unit="kg", low=0.1, high=100.0)
     com_height: float = param(0.15, unit="m", low=-0.5, high=1.0, doc="centre of mass above the hips")
     hip_width: float = param(0.18, unit="m", low=0.05, high=0.6, doc="lateral hip-to-hip distance")
 
@@ -69,8 +69,8 @@ class Trunk:
 @dataclasses.dataclass(frozen=True)
 class Robot:
     trunk: Trunk = param(Trunk())
-    thigh: Segment = param(Segment(mass=1.9128, length=0.32))
-    shank: Segment = param(Segment(mass=0.3338, length=0.32))
+    thigh: Segment = param(Segment(mass=1.5714, length=0.32))
+    shank: Segment = param(Segment(mass=0.2143, length=0.32))
     foot: Foot = param(Foot())
 
 
@@ -110,7 +110,7 @@ class Motor:
 class TorsionalSEA:
     """Bidirectional SEA (hip GL-ILIO): tau = k_e (theta - q)."""
 
-    stiffness: float = param(208.1, unit="N m/rad", low=1.0, high=1e4, doc="k_e")
+    stiffness: float = param(185.1, unit="N m/rad", low=1.0, high=1e4, doc="k_e")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -167,7 +167,7 @@ class BiStructure:
 class Structures:
     gl_ilio: TorsionalSEA = param(TorsionalSEA())
     vas: MonoStructure = param(MonoStructure(stiffness=15.5e3, attachment=4, rest_angle_deg=-70.0,
-                                             guide_point=(0.0427, 0.15), lever_angle_deg=20.0))
+                                             guide_point=(0.0532, 0.15), lever_angle_deg=26.68))
     pl: MonoStructure = param(MonoStructure(stiffness=6.7e3, attachment=1, rest_angle_deg=-70.0,
                                             guide_point=(-0.04, 0.15), lever_angle_deg=225.0))
     sol: MonoStructure = param(MonoStructure(stiffness=13.3e3, attachment=4, rest_angle_deg=15.0,
@@ -181,7 +181,7 @@ class Structures:
     gas: BiStructure = param(BiStructure(stiffness=10e3, attachment=3, rest_angles_deg=(-26.0, 13.0),
                                          guide_point=(-0.03, 0.05), lever_angle_deg=180.0))
     attachment_levers: tuple[float, ...] = param(
-        (0.0246, 0.0369, 0.0492, 0.0615), unit="m", low=0.001, high=0.2, length=4,
+        (0.025, 0.0375, 0.05, 0.0625), unit="m", low=0.001, high=0.2, length=4,
         doc="lever distance of attachment numbers 1..4")
 
     def lever(self, attachment: int) -> float:
@@ -216,10 +216,24 @@ class Unmodelled:
                                  doc="viscous damping in every leg joint (bearings)")
     cable_damping: float = param(5.0, unit="N s/m", low=0.0, high=1e4,
                                  doc="viscous damping along every cable spring (u-SEAs and passive), while taut")
+    cable_guide_friction: float = param(0.12, low=0.0, high=1.0,
+                                        doc="mu of a u-SEA cable over its guide (the capstan equation)")
+    cable_wrap_deg: float = param(75.0, unit="deg", low=0.0, high=360.0,
+                                  doc="the angle a u-SEA cable wraps its guide by")
+    cable_slide_velocity: float = param(0.02, unit="m/s", low=1e-4, high=1.0,
+                                        doc="v_s of the guide friction: the sliding speed over which it changes direction")
     bsea_damping: float = param(0.2, unit="N m s/rad", low=0.0, high=100.0,
                                 doc="viscous damping across the hip b-SEA's spring")
     gearbox_friction: float = param(0.2, unit="N m", low=0.0, high=100.0,
-                                    doc="Coulomb friction of every motor's gearbox, output side")
+                                    doc="Coulomb friction of every motor's gearbox, output side, at no load")
+    gearbox_backlash_deg: float = param(1.0, unit="deg", low=0.0, high=10.0,
+                                        doc="the gearhead's play at the output: a dead band between the motor's "
+                                            "and the output's angle (0: none)")
+    gearbox_output_inertia: float = param(5e-5, unit="kg m^2", low=1e-7, high=1.0,
+                                          doc="what turns on the output side of the play (last stage, shaft, spool)")
+    gearbox_efficiency: float = param(0.7, low=0.05, high=1.0,
+                                      doc="the gearhead's efficiency under load: a Coulomb friction of (1 - efficiency) "
+                                          "|tau_m| on top of the no-load friction (1: none)")
     hip_friction: float = param(0.1, unit="N m", low=0.0, high=100.0,
                                 doc="Coulomb friction of the hip transmission, on top of its gearbox's")
     hip_damping: float = param(0.05, unit="N m s/rad", low=0.0, high=100.0,
@@ -228,10 +242,13 @@ class Unmodelled:
 
 @dataclasses.dataclass(frozen=True)
 class Drive:
-    """The motor drive's own current loop: it clamps |i| at the physics rate (the supply clamps u)."""
+    """The motor drive's own current loop (it clamps |i| at the physics rate; the supply clamps u)
+    and the winding's inductance, which the planner's quasi-static electrics neglect."""
 
     limit_current: bool = param(True, doc="enforce current_limit inside the drive")
-    current_limit: float = param(30.0, unit="A", low=0.1, high=1e4, doc="|i| the current loop allows")
+    current_limit: float = param(15.0, unit="A", low=0.1, high=1e4, doc="|i| the current loop allows")
+    inductance: float = param(1.2e-4, unit="H", low=0.0, high=1e-2,
+                              doc="armature inductance L (0: the current follows the voltage at once)")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -264,8 +281,14 @@ class Sensors:
 ROBOT_SENSORS = {"sensors.joint_counts": 16384, "sensors.motor_counts": 132000, "sensors.joint_noise_deg": 0.01,
                  "sensors.motor_noise_deg": 0.0, "sensors.latency": 1e-3}
 #: ``--ideal``: the robot is the model (no unmodelled physics, no current limit, exact sensors):
-#: every field of Unmodelled at zero, every field of Sensors at its default.
-IDEAL_ROBOT = {**{f"unmodelled.{f.name}": 0.0 for f in dataclasses.fields(Unmodelled)}, "drive.limit_current": False,
+#: every loss of Unmodelled at zero (the gearhead's efficiency 1; the guide friction's v_s and the
+#: output's inertia, which act only with friction or play, kept), no inductance, every field of
+#: Sensors at its default.
+IDEAL_ROBOT = {**{f"unmodelled.{f.name}": 0.0 for f in dataclasses.fields(Unmodelled)
+                  if f.name not in ("gearbox_efficiency", "cable_slide_velocity", "gearbox_output_inertia")},
+               "unmodelled.gearbox_efficiency": 1.0,
+               "drive.limit_current": False,
+               "drive.inductance": 0.0,
                **{f"sensors.{f.name}": getattr(Sensors(), f.name) for f in dataclasses.fields(Sensors) if f.name != "seed"}}
 #: Groups only the simulated robot has: giving one to the model (planner, controller) is an error.
 ROBOT_ONLY = ("unmodelled", "drive", "sensors")

@@ -8,11 +8,13 @@
   robot's driver can estimate tau_e,J from measured angles every control period);
 - :func:`contact_point`: the paper's contact law at one point (documented in
   :mod:`biobiped_model.contact`), with its stick-slip state in and out;
-- :func:`damped_cable_tension`: the same cable with viscous damping along it while taut (the
-  simulated robot's; the planner's inverse neglects it, as the paper's does);
+- :func:`damped_cable_tension`: the same cable with viscous damping along it while taut, and
+  :func:`guide_tension`, the friction of a cable over its guide (the simulated robot's; the
+  planner's inverse neglects both, as the paper's does damping);
 - :func:`drive_voltage` and :func:`armature_current`, ufuncs: the drive law a motor command asks
-  for, saturated at the supply, and the armature's quasi-static electrics; :func:`current_window`,
-  the voltages a drive whose current loop clamps |i| can apply
+  for, saturated at the supply, and the armature's quasi-static electrics; :func:`current_weights`,
+  the armature's current over a step with its inductance; :func:`current_window`, the voltages a
+  drive whose current loop clamps |i| can apply
   (:mod:`biobiped_model.motor` documents both; the plant's read-outs and messages use them).
 
 No MuJoCo or rclpy import: the planner and the controller use these on their own. Compiled
@@ -55,17 +57,50 @@ def damped_cable_tension(length, rest_length, stiffness, winding, rate, damping)
 
 
 @numba.njit(cache=True)
-def current_window(theta_dot, back_emf_constant, resistance, current_limit, supply):
-    """The voltages [lo, hi] a drive applies when its current loop keeps |i| <= current_limit and
-    the supply bounds |u| (i = (u - k_v n_g theta_dot) / R_a). Where the back-EMF alone is beyond
-    the supply plus the allowed drop, the window is the supply's edge on that side."""
+def guide_tension(tension, sliding, wrap_friction, slide_velocity):
+    """The tension on the joint's side of a cable guide [N] when the spring's side carries
+    ``tension`` (the capstan equation): T exp(mu phi tanh(v / v_s)). ``sliding``: v, the rate at
+    which the joint's side pulls the cable out over the guide [m/s] (v > 0: the joint pulls against
+    the spring, so its side carries more); ``wrap_friction``: mu phi, the friction coefficient times
+    the angle of wrap [rad]; ``slide_velocity``: v_s, the speed over which the friction turns from
+    one direction to the other [m/s]. Sliding fast, the ratio is exp(+-mu phi)."""
+    if wrap_friction == 0.0 or tension == 0.0:
+        return tension
+    return tension * math.exp(wrap_friction * math.tanh(sliding / slide_velocity))
+
+
+@numba.njit(cache=True)
+def current_window(theta_dot, back_emf_constant, resistance, current_limit, supply, current=0.0, decay=0.0):
+    """The voltages [lo, hi] a drive applies over one step when its current loop keeps |i| <=
+    current_limit and the supply bounds |u|. The current after the step is decay i0 + (1 - decay)
+    (u - k_v n_g theta_dot) / R_a (:func:`current_step`; ``current``: i0, ``decay``: exp(-h L^-1 R_a),
+    0 without inductance, where i = (u - k_v n_g theta_dot) / R_a). Where the back-EMF alone is
+    beyond the supply plus the allowed drop, the window is the supply's edge on that side."""
     emf = back_emf_constant * theta_dot
-    drop = resistance * current_limit
-    lo = emf - drop if emf - drop > -supply else -supply
-    hi = emf + drop if emf + drop < supply else supply
+    centre = emf - resistance * decay * current / (1.0 - decay)
+    drop = resistance * current_limit / (1.0 - decay)
+    lo = centre - drop if centre - drop > -supply else -supply
+    hi = centre + drop if centre + drop < supply else supply
     if lo > hi:                      # emf - R I > supply (or the mirror): as near as the supply gets
-        lo = hi = supply if emf > 0.0 else -supply
+        lo = hi = supply if centre > 0.0 else -supply
     return lo, hi
+
+
+@numba.njit(cache=True)
+def current_weights(inductance, resistance, step):
+    """The armature's electrics over a step h of constant voltage u and speed (L di/dt = u - R_a i
+    - k_v n_g theta_dot, solved exactly): with i_inf = (u - k_v n_g theta_dot) / R_a,
+
+        i(h) = e i0 + (1 - e) i_inf,          e = exp(-h R_a / L)
+        mean of i over the step = g i0 + (1 - g) i_inf,     g = (L / (R_a h)) (1 - e)
+        mean of i^2 = i_inf^2 + 2 i_inf (i0 - i_inf) g + (i0 - i_inf)^2 g2,   g2 = (L / (2 R_a h)) (1 - e^2)
+
+    Returns (e, g, g2); all 0 without inductance (the current follows the voltage at once)."""
+    if inductance <= 0.0:
+        return 0.0, 0.0, 0.0
+    tau = inductance / resistance
+    e = math.exp(-step / tau)
+    return e, tau / step * (1.0 - e), tau / (2.0 * step) * (1.0 - e * e)
 
 
 @numba.njit(cache=True)

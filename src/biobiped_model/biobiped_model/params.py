@@ -22,8 +22,10 @@ from typing import Any
 
 import yaml
 
+from biobiped_model.errors import ModelError
 
-class ConfigError(ValueError):
+
+class ConfigError(ModelError, ValueError):
     """A configuration value is missing, unknown, of the wrong type or out of range."""
 
 

@@ -13,12 +13,13 @@ import pathlib
 import numpy as np
 
 from biobiped_model.config import joint_names, motor_names
+from biobiped_model.errors import ModelError
 
 ARRAYS = ("time", "position", "velocity", "acceleration", "torque", "feedforward_voltage",
           "feedforward_current", "joint_position", "joint_torque")
 
 
-class TrajectoryError(ValueError):
+class TrajectoryError(ModelError, ValueError):
     """A trajectory file or message is malformed."""
 
 

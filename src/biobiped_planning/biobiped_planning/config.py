@@ -45,7 +45,7 @@ class Excitation:
 
     frequency: float = param(2.0, unit="Hz", low=0.01, high=50.0, doc="f0")
     cycles: int = param(10, low=1, high=100000)
-    phase_deg: float = param(145.9, unit="deg", low=-360.0, high=360.0,
+    phase_deg: float = param(141.6, unit="deg", low=-360.0, high=360.0,
                              doc="phi of y = A sin(w t + phi) + B; -90 starts at rest in q_flex's motor positions")
 
     @property

@@ -17,13 +17,17 @@ from __future__ import annotations
 
 import numpy as np
 
+from biobiped_model.config import PlantConfig
 from biobiped_model.trajectory import MotorTrajectory
 from biobiped_sim.plant import Plant
 
 
-def excitation(plant: Plant, frequency: float, cycles: int, phase: float = -np.pi / 2) -> MotorTrajectory:
+def excitation(model: PlantConfig, frequency: float, cycles: int, phase: float = -np.pi / 2) -> MotorTrajectory:
     """The excitation motor trajectory for ``cycles`` periods at ``frequency`` [Hz] with phase
-    ``phase`` [rad], sampled at the plant's control period."""
+    ``phase`` [rad], sampled at the control period, from the standing poses of the planner's
+    ``model`` — without any of the robot's own physics (``model.ideal()``: its gearhead play, for
+    one, would shift the standing motor angles)."""
+    plant = Plant(model.ideal())
     flex, ex = plant.standing["q_flex"], plant.standing["q_ex"]
     period = plant.control_period
     t = np.arange(int(round(cycles / frequency / period)) + 1) * period

@@ -11,8 +11,10 @@ from __future__ import annotations
 import numpy as np
 from scipy import signal
 
+from biobiped_planning.errors import PlanningError
 
-class FilterError(ValueError):
+
+class FilterError(PlanningError):
     """A signal is too short for its filter."""
 
 

@@ -28,7 +28,8 @@ from biobiped_msgs.srv import Replan
 from biobiped_planning.config import PlanningConfig
 from biobiped_planning.sources import SOURCES, make_plan
 from biobiped_ros import qos
-from biobiped_ros.ros_params import declare_config, end_process, run_node
+from biobiped_ros.executor import end_process, run_node
+from biobiped_ros.ros_params import declare_config
 from biobiped_ros.trajectory_msgs import to_msg
 
 
@@ -76,7 +77,7 @@ class PlanningNode(Node):
             response.message = self.replan(source, path, plant_config, planning)
             response.success = True
             response.samples = self.trajectory.time.size
-        except ValueError as err:   # ConfigError, ReferenceError, PlanningError, TrajectoryError, ...
+        except ValueError as err:   # ConfigError, InvalidReferenceError, PlanningError, TrajectoryError, ...
             response.success = False
             response.message = f"replan failed, the last plan stays published: {err}"
             self.get_logger().error(response.message)
@@ -84,7 +85,7 @@ class PlanningNode(Node):
 
 
 def main(args=None) -> typing.NoReturn:
-    """The executable: runs the node, then ends the process (biobiped_ros.ros_params.end_process)."""
+    """The executable: runs the node, then ends the process (biobiped_ros.executor.end_process)."""
     end_process(run_node(PlanningNode, "planning_node", args))
 
 

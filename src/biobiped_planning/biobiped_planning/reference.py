@@ -16,9 +16,10 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from biobiped_model.config import joint_names
+from biobiped_planning.errors import PlanningError
 
 
-class ReferenceError(ValueError):
+class InvalidReferenceError(PlanningError):
     """A reference is malformed; the message says what and where."""
 
 
@@ -60,21 +61,21 @@ class JointReference:
 
 
 def validate(time: np.ndarray, position: np.ndarray, torque: np.ndarray | None, where: str) -> None:
-    """Checks shape, finiteness and monotonic time; raises :class:`ReferenceError` naming the spot."""
+    """Checks shape, finiteness and monotonic time; raises :class:`InvalidReferenceError` naming the spot."""
     time = np.asarray(time)
     position = np.asarray(position)
     if time.ndim != 1 or position.shape != (time.size, 6):
-        raise ReferenceError(f"{where}: expected {time.size} samples of 6 joints, got positions of shape "
+        raise InvalidReferenceError(f"{where}: expected {time.size} samples of 6 joints, got positions of shape "
                              f"{position.shape}")
     if time.size < 2:
-        raise ReferenceError(f"{where}: needs at least 2 samples, got {time.size}")
+        raise InvalidReferenceError(f"{where}: needs at least 2 samples, got {time.size}")
     bad_t = ~np.isfinite(time)
     if bad_t.any():
-        raise ReferenceError(f"{where}: time is not finite at sample {int(np.flatnonzero(bad_t)[0])}")
+        raise InvalidReferenceError(f"{where}: time is not finite at sample {int(np.flatnonzero(bad_t)[0])}")
     step = np.diff(time)
     if np.any(step <= 0):
         i = int(np.flatnonzero(step <= 0)[0])
-        raise ReferenceError(f"{where}: time is not increasing at sample {i + 1} "
+        raise InvalidReferenceError(f"{where}: time is not increasing at sample {i + 1} "
                              f"(t = {float(time[i + 1])!r} s after {float(time[i])!r} s)")
     for name, values in (("position", position), ("torque", torque)):
         if values is None:
@@ -82,7 +83,7 @@ def validate(time: np.ndarray, position: np.ndarray, torque: np.ndarray | None, 
         bad = ~np.isfinite(np.asarray(values, float))
         if bad.any():
             k, j = (int(x[0]) for x in np.nonzero(bad))
-            raise ReferenceError(f"{where}: {name} of joint {joint_names()[j]} is {float(values[k, j])!r} "
+            raise InvalidReferenceError(f"{where}: {name} of joint {joint_names()[j]} is {float(values[k, j])!r} "
                                  f"at sample {k} (t = {time[k]:.6f} s)")
 
 
@@ -107,18 +108,18 @@ def keyframes(times: Sequence[float], postures_deg: Sequence[Sequence[float]], p
     try:
         q = np.radians(np.asarray(postures_deg, float))
     except ValueError:
-        raise ReferenceError("keyframes: expected one posture of 3 or 6 angles per time, the same for all") from None
+        raise InvalidReferenceError("keyframes: expected one posture of 3 or 6 angles per time, the same for all") from None
     if q.ndim != 2 or q.shape[0] != t.size or q.shape[1] not in (3, 6):
-        raise ReferenceError(f"keyframes: expected one posture of 3 or 6 angles per time ({t.size}), "
+        raise InvalidReferenceError(f"keyframes: expected one posture of 3 or 6 angles per time ({t.size}), "
                              f"got shape {q.shape}")
     if q.shape[1] == 3:
         q = np.tile(q, (1, 2))
     if t.size < 2 or t[0] != 0.0 or np.any(np.diff(t) <= 0):
-        raise ReferenceError(f"keyframes: times must start at 0 and increase, got {t.tolist()}")
+        raise InvalidReferenceError(f"keyframes: times must start at 0 and increase, got {t.tolist()}")
     if periodic and not np.allclose(q[0], q[-1]):
-        raise ReferenceError("keyframes: a periodic reference must end in the posture it starts in")
+        raise InvalidReferenceError("keyframes: a periodic reference must end in the posture it starts in")
     if repeat < 1 or (repeat > 1 and not periodic):
-        raise ReferenceError(f"keyframes: repeat {repeat} needs a periodic reference and must be >= 1")
+        raise InvalidReferenceError(f"keyframes: repeat {repeat} needs a periodic reference and must be >= 1")
     if periodic:
         q[-1] = q[0]
     spline = CubicSpline(t, q, bc_type="periodic" if periodic else "clamped", extrapolate="periodic" if periodic else False)
@@ -143,19 +144,19 @@ def from_keyframes_file(path: str | pathlib.Path, period: float) -> JointReferen
     from biobiped_model.params import read_section  # noqa: PLC0415
 
     path = pathlib.Path(path)
-    spec = read_section(path, "keyframes", KEYFRAME_KEYS, ReferenceError)
+    spec = read_section(path, "keyframes", KEYFRAME_KEYS, InvalidReferenceError)
     for key in ("times", "postures_deg"):
         if key not in spec:
-            raise ReferenceError(f"{path}: keyframes: missing {key!r}")
+            raise InvalidReferenceError(f"{path}: keyframes: missing {key!r}")
     try:
         times = np.asarray(spec["times"], float)
         periodic, repeat = bool(spec.get("periodic", False)), int(spec.get("repeat", 1))
     except (TypeError, ValueError) as err:
-        raise ReferenceError(f"{path}: keyframes: {err}") from None
+        raise InvalidReferenceError(f"{path}: keyframes: {err}") from None
     try:
         reference = keyframes(times, spec["postures_deg"], period, periodic, repeat)
-    except ReferenceError as err:
-        raise ReferenceError(f"{path}: {err}") from None
+    except InvalidReferenceError as err:
+        raise InvalidReferenceError(f"{path}: {err}") from None
     return dataclasses.replace(reference, source=f"{path.name}: {reference.source}")
 
 
@@ -187,7 +188,7 @@ def settled_cycles(reference: JointReference, frequency: float, tolerance_deg: f
     per = int(round(1.0 / frequency / reference.sample_period))
     whole = (reference.time.size - 1) // per
     if whole < 1:
-        raise ReferenceError(f"{reference.source}: holds no whole cycle at {frequency:g} Hz")
+        raise InvalidReferenceError(f"{reference.source}: holds no whole cycle at {frequency:g} Hz")
     last = reference.position[(whole - 1) * per:whole * per]
     first = whole - 1
     while first > 0:
@@ -216,7 +217,7 @@ def mean_cycle(reference: JointReference, frequency: float, cycles: int, skip: i
     if skip is None:
         skip = settled_cycles(reference, frequency) if whole >= 1 else 0
     if whole - skip < 1:
-        raise ReferenceError(f"mean_cycle: {reference.source} holds {whole} whole cycles at {frequency:g} Hz; "
+        raise InvalidReferenceError(f"mean_cycle: {reference.source} holds {whole} whole cycles at {frequency:g} Hz; "
                              f"needs more than the {skip} skipped")
     stack = np.stack([reference.position[c * per:(c + 1) * per] for c in range(skip, whole)])
     mean = stack.mean(axis=0)
@@ -264,20 +265,20 @@ def from_spec(spec: Mapping, period: float) -> JointReference:
     known = {"flex_deg", "ex_deg", "frequency", "duration"}
     unknown = set(spec) - known
     if unknown:
-        raise ReferenceError(f"sinusoid spec: unknown key {sorted(unknown)[0]!r}; valid: {', '.join(sorted(known))}")
+        raise InvalidReferenceError(f"sinusoid spec: unknown key {sorted(unknown)[0]!r}; valid: {', '.join(sorted(known))}")
     missing = known - set(spec)
     if missing:
-        raise ReferenceError(f"sinusoid spec: missing key {sorted(missing)[0]!r}")
+        raise InvalidReferenceError(f"sinusoid spec: missing key {sorted(missing)[0]!r}")
     try:
         flex = np.radians(np.asarray(spec["flex_deg"], float))
         ex = np.radians(np.asarray(spec["ex_deg"], float))
         frequency, duration = float(spec["frequency"]), float(spec["duration"])
     except (TypeError, ValueError) as err:
-        raise ReferenceError(f"sinusoid spec: {err}") from None
+        raise InvalidReferenceError(f"sinusoid spec: {err}") from None
     if flex.shape != (3,) or ex.shape != (3,):
-        raise ReferenceError("sinusoid spec: flex_deg and ex_deg need 3 angles (hip, knee, ankle)")
+        raise InvalidReferenceError("sinusoid spec: flex_deg and ex_deg need 3 angles (hip, knee, ankle)")
     if not (frequency > 0 and duration > 0):
-        raise ReferenceError(f"sinusoid spec: frequency and duration must be positive, got {frequency}, {duration}")
+        raise InvalidReferenceError(f"sinusoid spec: frequency and duration must be positive, got {frequency}, {duration}")
     return sinusoid(flex, ex, frequency, duration, period)
 
 
@@ -289,66 +290,60 @@ def from_csv(path: str | pathlib.Path) -> JointReference:
         with path.open(newline="") as f:
             rows = list(csv.reader(f))
     except OSError as err:
-        raise ReferenceError(f"{path}: {err.strerror}") from None
+        raise InvalidReferenceError(f"{path}: {err.strerror}") from None
     if len(rows) < 2:
-        raise ReferenceError(f"{path}: needs a header and at least one row")
+        raise InvalidReferenceError(f"{path}: needs a header and at least one row")
     header = [h.strip() for h in rows[0]]
     if not header:
-        raise ReferenceError(f"{path}: line 1 is empty; expected the header (t, then one column per joint)")
+        raise InvalidReferenceError(f"{path}: line 1 is empty; expected the header (t, then one column per joint)")
     if header[0] != "t":
-        raise ReferenceError(f"{path}: the first column must be 't' (time in s), got {header[0]!r}")
+        raise InvalidReferenceError(f"{path}: the first column must be 't' (time in s), got {header[0]!r}")
     columns = {}
     for k, name in enumerate(header[1:], start=1):
         base, deg = (name[:-4], True) if name.endswith("_deg") else (name, False)
         if base not in joint_names():
-            raise ReferenceError(f"{path}: unknown joint column {name!r}; valid: {', '.join(joint_names())}")
+            raise InvalidReferenceError(f"{path}: unknown joint column {name!r}; valid: {', '.join(joint_names())}")
         columns[base] = (k, deg)
     missing = [j for j in joint_names() if j not in columns]
     if missing:
-        raise ReferenceError(f"{path}: missing joint column(s) {', '.join(missing)}")
+        raise InvalidReferenceError(f"{path}: missing joint column(s) {', '.join(missing)}")
     data = np.full((len(rows) - 1, len(header)), np.nan)
     for r, row in enumerate(rows[1:]):
         if len(row) != len(header):
-            raise ReferenceError(f"{path}: line {r + 2} has {len(row)} values, the header {len(header)}")
+            raise InvalidReferenceError(f"{path}: line {r + 2} has {len(row)} values, the header {len(header)}")
         for c, value in enumerate(row):
             try:
                 data[r, c] = float(value)
             except ValueError:
-                raise ReferenceError(f"{path}: line {r + 2}, column {header[c]!r}: {value!r} is not a number") from None
+                raise InvalidReferenceError(f"{path}: line {r + 2}, column {header[c]!r}: {value!r} is not a number") from None
     q = np.stack([data[:, columns[j][0]] * (np.pi / 180 if columns[j][1] else 1.0) for j in joint_names()], -1)
     return JointReference(data[:, 0], q, None, str(path))
 
 
 def from_bag(path: str | pathlib.Path, topic: str = "/joint_states") -> JointReference:
-    """q and tau_e,J from a bag's ``/joint_states`` (positions and efforts), by joint name."""
-    from rosbags.highlevel import AnyReader  # noqa: PLC0415
+    """q and tau_e,J from a bag's ``/joint_states`` (positions and efforts), by joint name, read by
+    the data layer's reader (:func:`biobiped_data.bags.read_messages`: a killed recorder's bag is
+    repaired on reading)."""
+    from biobiped_data.bags import BagError, read_messages  # noqa: PLC0415
 
     path = pathlib.Path(path)
     times, positions, efforts = [], [], []
     try:
-        with AnyReader([path]) as reader:
-            connections = [c for c in reader.connections if c.topic == topic]
-            if not connections:
-                raise ReferenceError(f"{path}: no topic {topic!r}; it has "
-                                     f"{', '.join(sorted({c.topic for c in reader.connections}))}")
-            for connection, _, raw in reader.messages(connections=connections):
-                msg = reader.deserialize(raw, connection.msgtype)
-                names = list(msg.name)
-                try:
-                    order = [names.index(j) for j in joint_names()]
-                except ValueError:
-                    raise ReferenceError(f"{path}: {topic} lacks joint(s) "
-                                         f"{', '.join(j for j in joint_names() if j not in names)}") from None
-                stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-                if times and stamp == times[-1]:
-                    continue    # a republished state
-                times.append(stamp)
-                positions.append(np.asarray(msg.position)[order])
-                efforts.append(np.asarray(msg.effort)[order] if len(msg.effort) == len(names) else np.full(6, np.nan))
-    except ReferenceError:
-        raise
-    except Exception as err:  # noqa: BLE001  (rosbags raises many kinds for unreadable bags)
-        raise ReferenceError(f"{path}: cannot read the bag: {err}") from None
+        for _, _, msg in read_messages(path, [topic]):
+            names = list(msg.name)
+            try:
+                order = [names.index(j) for j in joint_names()]
+            except ValueError:
+                raise InvalidReferenceError(f"{path}: {topic} lacks joint(s) "
+                                            f"{', '.join(j for j in joint_names() if j not in names)}") from None
+            stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+            if times and stamp == times[-1]:
+                continue    # a republished state
+            times.append(stamp)
+            positions.append(np.asarray(msg.position)[order])
+            efforts.append(np.asarray(msg.effort)[order] if len(msg.effort) == len(names) else np.full(6, np.nan))
+    except BagError as err:
+        raise InvalidReferenceError(str(err)) from None
     if not times:
-        raise ReferenceError(f"{path}: {topic} has no messages")
+        raise InvalidReferenceError(f"{path}: {topic} has no messages")
     return JointReference(np.asarray(times), np.asarray(positions), np.asarray(efforts), str(path))

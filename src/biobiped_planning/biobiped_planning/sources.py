@@ -61,10 +61,9 @@ def make_plan(source: str, path: str, plant_config: PlantConfig, planning: Plann
     """The plan of a source. Raises ValueError subclasses naming the problem."""
     from biobiped_planning.excitation import excitation  # noqa: PLC0415
     from biobiped_planning.steps import plan  # noqa: PLC0415
-    from biobiped_sim.plant import Plant  # noqa: PLC0415
 
     if source == "excitation":
-        return excitation(Plant(plant_config), planning.excitation.frequency, planning.excitation.cycles,
+        return excitation(plant_config, planning.excitation.frequency, planning.excitation.cycles,
                           planning.excitation.phase)
     if source == "file":
         if not path:

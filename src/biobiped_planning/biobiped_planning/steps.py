@@ -29,14 +29,16 @@ from biobiped_model.actuation import Actuation
 from biobiped_model.config import PlantConfig, joint_names, motor_names
 from biobiped_model.motor import MotorModel
 from biobiped_model.trajectory import MotorTrajectory, Violation
+from biobiped_planning import prescribed
 from biobiped_planning.config import PlanningConfig
+from biobiped_planning.errors import PlanningError
 from biobiped_planning.filtering import derivative, lowpass
-from biobiped_planning.reference import JointReference, ReferenceError, resample
+from biobiped_planning.reference import InvalidReferenceError, JointReference, resample
 from biobiped_sim.plant import Plant
 
 
-class PlanningError(ValueError):
-    """A plan cannot be made as asked (violations with ``on_violation: fail``, bad input)."""
+class OrbitNotFound(PlanningError):
+    """Step 1 of a periodic reference found no periodic orbit of the rigid model's slide."""
 
 
 def _uniform(reference: JointReference, period: float) -> JointReference:
@@ -46,7 +48,7 @@ def _uniform(reference: JointReference, period: float) -> JointReference:
     return resample(reference, period)
 
 
-def step1(reference: JointReference, plant_config: PlantConfig, planning: PlanningConfig) -> JointReference:
+def step1_pd(reference: JointReference, plant_config: PlantConfig, planning: PlanningConfig) -> JointReference:
     """Rigid forward dynamics with low-gain joint PD: q_hat(t) and tau_hat_e,J(t) at the control rate."""
     plant = Plant(plant_config.ideal(), rigid=True)     # the paper's model: no damping, no friction
     reference = _uniform(reference, plant.control_period)
@@ -81,7 +83,110 @@ def smooth_derivatives(reference: JointReference, times: np.ndarray) -> tuple[np
 ORBIT_TOLERANCE = (1e-4, 1e-3)   # m, m/s: the slide's state at a cycle's start repeats to this on the periodic
                                  # orbit (small against the hop's 0.25 m and 2 m/s, and the contact's ~6 mm
                                  # static penetration)
-ORBIT_MAX_CYCLES = 30
+ORBIT_MAX_CYCLES = 300           # cycles the search may run (the starts' first cycles and Newton's) before it gives up
+ORBIT_GRID = ((0.0, 0.05, 0.1, 0.15, 0.2, 0.3), (-1.0, 0.0, 1.0, 2.0))   # m above standing, m/s: the search's
+                                 # flight starts (a hop's height and take-off speed ranges: 0.25 m is 2.2 m/s)
+ORBIT_WARMUP = 3                 # forward cycles from standing before the search (the slide leaves the ground)
+ORBIT_NEWTON = 8                 # Newton iterations per attempt (it converges in 2-4 where it converges)
+ORBIT_STEP = (1e-6, 1e-5)        # m, m/s: the finite-difference steps of F's Jacobian (100x below the tolerance)
+
+
+def _find_orbit(run_cycle, contact, slide: np.ndarray, source: str) -> int:
+    """Puts the rigid model on its periodic orbit: finds a stable fixed point x of the cycle map F
+    (x: the slide's position and velocity at the cycle's start; F: one cycle of the prescribed
+    joints, ``run_cycle``, which advances ``slide`` and ``contact`` in place) and leaves ``slide``
+    and ``contact`` at F(x). Returns the cycles run.
+
+    Forward iteration alone is not enough. A hop's cycle map has unstable periodic orbits beside
+    the stable one (on the ideal robot's study hop: hops of 0.102, 0.129, 0.134 and 0.178 m, with
+    multipliers of magnitude 2.5-5.3, beside the stable 0.251 m orbit, multipliers 0.005 and 0.49),
+    and from standing the slide wanders among them before it settles: 22-134 cycles there, changed
+    by a 1e-12 rad change of the reference. So the cycle count, and whether a fixed count reached
+    the orbit, depended on a machine's last bits. Instead, Newton's method on F(x) - x (F's Jacobian
+    by finite differences, :data:`ORBIT_STEP`; the step halved until the residual falls; at most
+    :data:`ORBIT_NEWTON` iterations) from a fixed set of starts: standing (after
+    :data:`ORBIT_WARMUP` cycles), and the slide in flight
+    over :data:`ORBIT_GRID`, tried in the order of how little one cycle moves them. The first fixed
+    point found (residual below :data:`ORBIT_TOLERANCE`) that is stable (both multipliers inside
+    the unit circle: an orbit the robot settles on) is taken. Newton's quadratic convergence ends on
+    the same orbit whatever the last bits of its start (tests/test_step1_prescribed.py perturbs the
+    reference by 1e-8 rad).
+
+    Raises:
+        OrbitNotFound: no stable orbit within :data:`ORBIT_MAX_CYCLES` cycles.
+    """
+    tol, h = np.asarray(ORBIT_TOLERANCE), np.asarray(ORBIT_STEP)
+    fields = ("anchor", "sticking", "in_contact", "slip_velocity")
+    cycles, unstable = 0, []
+
+    def evaluate(x: np.ndarray, state: tuple) -> tuple[np.ndarray, tuple]:
+        nonlocal cycles
+        for name, value in zip(fields, state, strict=True):
+            getattr(contact, name)[:] = value
+        slide[:] = x
+        run_cycle()
+        cycles += 1
+        return slide.copy(), tuple(getattr(contact, name).copy() for name in fields)
+
+    def size(residual: np.ndarray) -> float:
+        return float(np.max(np.abs(residual) / tol))
+
+    def jacobian(x: np.ndarray, state: tuple, fx: np.ndarray) -> np.ndarray:
+        out = np.empty((2, 2))
+        for i in range(2):
+            out[:, i] = (evaluate(x + h[i] * np.eye(2)[i], state)[0] - fx) / h[i]
+        return out
+
+    def newton(x: np.ndarray, state: tuple) -> tuple | None:
+        """A stable fixed point from ``x``: (F(x*), its contact state), or None."""
+        fx, f_state = evaluate(x, state)
+        for _ in range(ORBIT_NEWTON):
+            jac = jacobian(x, state, fx)
+            if size(fx - x) < 1.0:
+                radius = float(np.max(np.abs(np.linalg.eigvals(jac))))
+                if radius < 1.0:
+                    return fx, f_state
+                unstable.append(f"{x[0]:.4f} m, {x[1]:.3f} m/s (multiplier {radius:.2f})")
+                return None
+            try:
+                delta = np.linalg.solve(jac - np.eye(2), x - fx)
+            except np.linalg.LinAlgError:
+                return None
+            for _ in range(4):
+                f_trial, f_t_state = evaluate(x + delta, state)
+                if size(f_trial - (x + delta)) < size(fx - x):
+                    break
+                delta = delta / 2.0
+            else:
+                return None
+            x, fx, f_state = x + delta, f_trial, f_t_state
+            if cycles > ORBIT_MAX_CYCLES:
+                return None
+        return None
+
+    at_rest = slide.copy()                               # standing, at rest
+    standing = at_rest, tuple(getattr(contact, name).copy() for name in fields)
+    for _ in range(ORBIT_WARMUP):                        # from standing, until the slide has left the ground
+        standing = evaluate(*standing)
+    # the starts: that, and the slide in flight (no point in contact) over
+    # a grid of heights and velocities at the cycle's start, ranked by how far one cycle moves them
+    airborne = tuple(np.zeros_like(v) for v in standing[1])
+    starts = [standing] + [(at_rest + (dz, v), airborne) for dz in ORBIT_GRID[0] for v in ORBIT_GRID[1]]
+    moved = [size(evaluate(*start)[0] - start[0]) for start in starts]
+    found = None
+    for i in np.argsort(moved, kind="stable"):
+        found = newton(*starts[i])
+        if found is not None or cycles >= ORBIT_MAX_CYCLES:
+            break
+    if found is None:
+        raise OrbitNotFound(
+            f"{source}: the rigid model's slide found no stable periodic orbit in {cycles} cycles"
+            + (f" (unstable ones at the cycle's start: {'; '.join(unstable)})" if unstable else "")
+            + ": the reference's motion may not be periodic for the rigid model")
+    for name, value in zip(fields, found[1], strict=True):
+        getattr(contact, name)[:] = value
+    slide[:] = found[0]
+    return cycles
 
 
 def step1_prescribed(reference: JointReference, plant_config: PlantConfig,
@@ -91,22 +196,22 @@ def step1_prescribed(reference: JointReference, plant_config: PlantConfig,
     matrix, the alternative to the PD the paper names): the joints follow q_d(t), with q_dot_d and
     q_ddot_d from the reference's smooth form at every physics step; what it does not prescribe —
     the trunk's slide and the contact forces, with the paper's contact law — follows from the
-    rigid robot's dynamics (:func:`biobiped_sim.prescribed.run`, compiled). Same MuJoCo model as
+    rigid robot's dynamics (:func:`biobiped_planning.prescribed.run`, compiled). Same MuJoCo model as
     the plant, without its elastic structures and the robot's unmodelled physics.
 
     The slide starts at rest, standing in ``planning.step1.keyframe`` (as the robot starts) or at
     ``initial_height`` (the hip's [m]). A periodic reference (``reference.period``, with its smooth
-    form) starts instead on the rigid model's periodic orbit: its first cycle is run from that start
-    until the slide's state at the cycle's start repeats (:data:`ORBIT_TOLERANCE`, at most
-    :data:`ORBIT_MAX_CYCLES` cycles), and the plan continues from there, so that every cycle of it
-    is the same. ``kink_rule``: re-stick a slipping point at a rounded kink of its speed (the rule
-    and its basis: :mod:`biobiped_sim.prescribed`); False: the law's v_stic alone.
+    form) starts instead on the rigid model's stable periodic orbit (:func:`_find_orbit`: Newton's
+    method on the slide's state at the cycle's start), so that every cycle of the plan is the same;
+    :class:`OrbitNotFound` when there is none. ``kink_rule``: re-stick a slipping point at a rounded
+    kink of its speed (the rule and its basis: :mod:`biobiped_planning.prescribed`); False: the law's
+    v_stic alone.
 
     Returns:
         q_hat (= q_d at the control rate) and tau_hat_e,J, with ``contact`` (per sample and point:
         0 off the ground, 1 slipping, 2 sticking), ``grf`` (vertical force per point), ``height``
         (the hip's) of the rigid model and, for a periodic reference, ``orbit_cycles`` (the cycles
-        run to reach the orbit; None if it was not reached) in ``extra``.
+        the orbit's search ran) in ``extra``.
     """
     plant = Plant(plant_config.ideal(), rigid=True)
     reference = _uniform(reference, plant.control_period)
@@ -124,14 +229,16 @@ def step1_prescribed(reference: JointReference, plant_config: PlantConfig,
     def joints(times: np.ndarray) -> tuple[np.ndarray, ...]:
         q, q_dot, q_ddot = (np.ascontiguousarray(a) for a in smooth_derivatives(reference, times))
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(q_ddot))):
-            raise ReferenceError(f"{reference.source}: the reference's smooth form is not finite")
+            raise InvalidReferenceError(f"{reference.source}: the reference's smooth form is not finite")
         return q, q_dot, q_ddot
 
     def run(motion: tuple[np.ndarray, ...]) -> tuple[np.ndarray, ...]:
         samples = (motion[0].shape[0] + sub - 1) // sub
         out = (np.zeros((samples, 6)), np.zeros(samples), np.zeros((samples, n_point), np.int64),
                np.zeros((samples, n_point)))
-        plant.run_prescribed(*motion, resolution, slide, *out)
+        b = plant.binding()
+        prescribed.run(b.model, b.data, b.mj, b.law, b.contact, b.qfrc_bias, b.joint_qpos, b.joint_dof, b.base_qpos,
+                       b.base_dof, b.motor_dof, *motion, plant.substeps, resolution, plant.dt, slide, *out)
         if not (np.all(np.isfinite(out[0])) and np.all(np.isfinite(slide))):
             raise PlanningError(f"{reference.source}: the rigid model diverged along the reference (non-finite torques)")
         return out
@@ -141,14 +248,8 @@ def step1_prescribed(reference: JointReference, plant_config: PlantConfig,
         per = int(round(reference.period / dt))
         if abs(per * dt - reference.period) > 1e-9:
             raise PlanningError(f"{reference.source}: period {reference.period} s is not a whole number of physics steps")
-        cycle = joints(reference.time[0] + np.arange(per) * dt)          # the same in every warm-up cycle
-        extra["orbit_cycles"] = None
-        for k in range(1, ORBIT_MAX_CYCLES + 1):
-            before = slide.copy()
-            run(cycle)
-            if np.all(np.abs(slide - before) < ORBIT_TOLERANCE):
-                extra["orbit_cycles"] = k
-                break
+        cycle = joints(reference.time[0] + np.arange(per) * dt)          # the same in every cycle of the search
+        extra["orbit_cycles"] = _find_orbit(lambda: run(cycle), plant.contact, slide, reference.source)
     n = reference.time.size
     fine = reference.time[0] + np.arange((n - 1) * sub + 1) * dt
     tau_hat, z, contact, grf = run(joints(np.minimum(fine, reference.time[-1])))
@@ -224,14 +325,14 @@ def step2(reference: JointReference, plant_config: PlantConfig, planning: Planni
         q = lowpass(reference.position, f.input_cutoff, period, f.order, f"{reference.source}: joint positions")
         tau = lowpass(reference.torque, f.input_cutoff, period, f.order, f"{reference.source}: joint torques")
     except ValueError as err:
-        raise ReferenceError(str(err)) from None
+        raise InvalidReferenceError(str(err)) from None
     actuation = Actuation(plant_config)
     inverse = actuation.inverse(q, tau)
     theta = bridge_slack(inverse.theta, np.nan_to_num(inverse.tension, nan=np.inf) < planning.slack_tension, period)
     try:
         theta = lowpass(theta, f.output_cutoff, period, f.order, f"{reference.source}: motor angles")
     except ValueError as err:
-        raise ReferenceError(str(err)) from None
+        raise InvalidReferenceError(str(err)) from None
     theta_dot, theta_ddot, torque, voltage = motor_feedforward(theta, q, period, plant_config, actuation)
     motor = MotorModel(plant_config.motor)
     supply = plant_config.motor.supply_voltage
@@ -253,7 +354,7 @@ def run_step1(reference: JointReference, plant_config: PlantConfig, planning: Pl
     if planning.step1.method == "prescribed":
         return step1_prescribed(reference, plant_config, planning)
     if planning.step1.method == "pd":
-        return step1(reference, plant_config, planning)
+        return step1_pd(reference, plant_config, planning)
     raise PlanningError(f"planning.step1.method {planning.step1.method!r}: valid are prescribed, pd")
 
 

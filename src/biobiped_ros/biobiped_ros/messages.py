@@ -22,6 +22,7 @@ from sensor_msgs.msg import JointState
 
 from biobiped_model.motor import MotorCommand
 from biobiped_msgs.msg import FootContacts, MotorCommands, MotorStates, TendonStates
+from biobiped_ros.errors import RosError
 
 
 class _Names(Protocol):
@@ -263,7 +264,7 @@ class StateMessages:
         return {name: bytes(view[a:b]) for name, a, b in self._spans}
 
 
-class MessageError(ValueError):
+class MessageError(RosError, ValueError):
     """Serialized message bytes that cannot be decoded (truncated, corrupt, another type)."""
 
 
@@ -280,7 +281,8 @@ class _CdrReader:
 
     def _need(self, n: int) -> None:
         if self.at + n > len(self.data):
-            raise MessageError(f"{self.what}: truncated at byte {self.at} of {len(self.data)} (needs {n} more)")
+            raise MessageError(f"{self.what}: truncated at byte {len(self.data)} (a field at byte {self.at} "
+                               f"needs {n} bytes)")
 
     def align(self, n: int) -> None:
         self.at += -(self.at - 4) % n

@@ -9,12 +9,13 @@ from collections.abc import Sequence
 import numpy as np
 
 from biobiped_model.motor import IMPEDANCE, VOLTAGE, MotorCommand
+from biobiped_sim.errors import SimError
 
 #: The value arrays of a command, in the rows of :class:`biobiped_sim.kernel.Commands.values`.
 FIELDS = MotorCommand.ARRAYS[1:]
 
 
-class CommandError(ValueError):
+class CommandError(SimError, ValueError):
     """A motor command is malformed (names, lengths, modes, non-finite values)."""
 
 

@@ -22,13 +22,9 @@ process to step a plant compiles them (a few seconds), the rest load them.
 
 from __future__ import annotations
 
-import glob
 import math
-import os
 from typing import NamedTuple
 
-import llvmlite.binding
-import mujoco
 import numba
 import numpy as np
 
@@ -41,20 +37,9 @@ from biobiped_model.laws import (
     current_window,
     damped_cable_tension,
     drive_voltage,
+    guide_tension,
 )
-
-_LIBRARY = sorted(glob.glob(os.path.join(os.path.dirname(mujoco.__file__), "libmujoco.so*")))
-if not _LIBRARY:
-    raise ImportError(f"no libmujoco.so* beside {mujoco.__file__}: the compiled plant step needs MuJoCo's C library")
-# MuJoCo's C functions, bound by symbol name (so the compiled functions can be cached): the
-# library the mujoco module loaded, made visible to numba's linker.
-llvmlite.binding.load_library_permanently(_LIBRARY[0])
-_POINTER = numba.types.uint64        # addresses are passed as integers (x86-64 / aarch64 ABI)
-_mj_step1 = numba.types.ExternalFunction("mj_step1", numba.types.void(_POINTER, _POINTER))
-_mj_step2 = numba.types.ExternalFunction("mj_step2", numba.types.void(_POINTER, _POINTER))
-# mj_applyFT(m, d, force[3], torque[3], point[3], body, qfrc_target[nv])
-_mj_apply_ft = numba.types.ExternalFunction(
-    "mj_applyFT", numba.types.void(_POINTER, _POINTER, _POINTER, _POINTER, _POINTER, numba.types.int32, _POINTER))
+from biobiped_sim.mujoco_c import mj_apply_ft, mj_step1, mj_step2
 
 
 # ----------------------------------------------------------------------------- records
@@ -75,15 +60,19 @@ class MjViews(NamedTuple):
 
 
 class Cables(NamedTuple):
-    """The u-SEA cables (VAS, SOL), whose force the plant adds: F = cable_tension(||l(q)||, L0, k, r_M theta)."""
+    """The cable structures, u-SEAs (VAS, SOL) and passive (PL, TA; RF, BF, GAS when attached),
+    whose force the plant adds: F = cable_tension(||l(q)||, L0, k, r_M theta) on the spring (theta
+    = 0 for a passive one), damped while taut; a u-SEA's joint side carries guide_tension of it."""
 
     tendon: np.ndarray          # int64 (n,): MuJoCo tendon of each cable path
-    motor_qpos: np.ndarray      # int64 (n,): qpos address of its winding motor
-    motor_dof: np.ndarray       # int64 (n,): dof of that motor
+    motor_qpos: np.ndarray      # int64 (n,): qpos address of its winding motor, -1 for a passive cable
+    motor_dof: np.ndarray       # int64 (n,): dof of that motor, -1 for a passive cable
     rest_length: np.ndarray     # float64 (n,): L0 [m]
     stiffness: np.ndarray       # float64 (n,): k_e [N/m]
     spool_radius: float         # r_M [m]
     damping: float              # c along the cable while taut [N s/m] (the robot's; 0 in the model)
+    wrap_friction: float        # mu phi of a u-SEA's guide (the robot's; 0 in the model)
+    slide_velocity: float       # v_s of the guide friction [m/s]
     rigid: bool                 # the rigid model (Step 1): no cable force
     jac_entry: np.ndarray       # int64: where each cable's Jacobian entries sit in MjData.ten_J
     jac_col: np.ndarray         # int64: the dof of each entry
@@ -122,19 +111,26 @@ class JointPD(NamedTuple):
 class Forces(NamedTuple):
     """The explicit forces of the current state (written by :func:`prepare`)."""
 
-    usea_tension: np.ndarray    # (cables,) [N]
-    usea_qfrc: np.ndarray       # (nv,): the cables' generalized force
+    tension: np.ndarray         # (cables,): on the spring's (the motor's) side [N]
+    joint_tension: np.ndarray   # (cables,): on the joint's side of the guide [N]
+    cable_qfrc: np.ndarray      # (nv,): the cables' generalized force
     contact_qfrc: np.ndarray    # (nv,): the contact law's generalized force
     contact_force: np.ndarray   # (points, 3): the ground reaction force at each point, world [N]
     joint_qfrc: np.ndarray      # (nv,): the joint PD's (rigid model)
 
 
 class Drives(NamedTuple):
-    """The motors' MuJoCo actuators, the drives' current loop, and the constants of their energy counters."""
+    """The motors' MuJoCo actuators, the drives' current loop, and the constants of their energy counters.
+
+    The armature current is a state (the winding's inductance L, :func:`biobiped_model.laws.current_weights`):
+    over a step, its mean is lag i0 + (1 - lag) i_inf with i_inf = (u - k_v n_g theta_dot) / R_a. The
+    actuators carry the (1 - lag) part (gain and back-EMF times ``share`` = 1 - lag, so that MuJoCo
+    still integrates the velocity feedback implicitly), :func:`prepare` adds lag n_g k_t i0 on the
+    motor explicitly. Without inductance lag = decay = 0: the current follows the voltage at once."""
 
     drive_id: np.ndarray        # int64 (motors,): the drive actuator (u_ff + PD, as a torque)
     emf_id: np.ndarray          # int64 (motors,): the back-EMF actuator
-    torque_per_volt: float      # n_g k_t / R_a [N m/V]
+    torque_per_volt: float      # n_g k_t / R_a [N m/V] (the actuators' gain is share times it)
     torque_per_amp: float       # n_g k_t [N m/A]
     resistance: float           # R_a [Ohm]
     dt: float                   # physics step [s]
@@ -144,15 +140,31 @@ class Drives(NamedTuple):
     supply: float               # [V]
     motor_dof: np.ndarray       # int64 (motors,)
     forcerange: np.ndarray      # MjModel.actuator_forcerange (nu, 2), updated in place
+    share: float                # 1 - lag: the part of the step's mean current that follows this step's voltage
+    lag: float                  # g of current_weights
+    lag2: float                 # g2 of current_weights (the mean of i^2)
+    decay: float                # e of current_weights
+    current: np.ndarray         # float64 (motors,): the armature current now (the state) [A]
+    biasprm: np.ndarray         # MjModel.actuator_biasprm (nu, 10): the actuators' velocity gains (column 2)
+    start_velocity: np.ndarray  # float64 (motors,): scratch, the motors' speed before the step
+    friction: np.ndarray        # float64 (motors,): the transmission's Coulomb friction at no load [N m]
+    load_friction: float        # 1 - the gearhead's efficiency: its Coulomb friction per N m of motor torque
+    frictionloss: np.ndarray    # MjModel.dof_frictionloss (nv,), updated in place
 
 
 class Counters(NamedTuple):
-    """Per motor, updated every physics step."""
+    """Per motor, updated every physics step; the sums since the period started (the plant zeroes
+    them at the start of each :meth:`~biobiped_sim.plant.Plant.advance`): what the drive reports
+    for the period is their mean, as a real drive's sampled, averaged u and i."""
 
-    torque_sum: np.ndarray      # sum of the output torques since the period started [N m]
-    energy: np.ndarray          # electrical energy u i dt [J]
-    copper_loss: np.ndarray     # R_a i^2 dt [J]
-    current: np.ndarray         # the last step's armature current [A]
+    torque_sum: np.ndarray      # sum of the steps' mean output torques [N m]
+    energy: np.ndarray          # electrical energy, the integral of u i [J]
+    copper_loss: np.ndarray     # the integral of R_a i^2 [J]
+    current: np.ndarray         # the last step's mean armature current [A]
+    voltage_sum: np.ndarray     # sum of the steps' applied voltages [V]
+    current_sum: np.ndarray     # sum of the steps' mean currents [A]
+    steps: np.ndarray           # int64 (1,): steps summed
+    state_current: np.ndarray   # Drives.current (the same array): the armature current now [A]
 
 
 class Commands(NamedTuple):
@@ -188,6 +200,7 @@ class ReadoutIndex(NamedTuple):
     joint_damping: float        # the joints' own viscous damping, not a structure's: left out of tau_e,J [N m s/rad]
     limit_current: bool         # the drives clamp |i| at current_limit
     current_limit: float        # [A]
+    decay: float                # Drives.decay (0: no inductance)
 
 
 def bind(function, *args):
@@ -208,30 +221,36 @@ def prepare(m, d, mj, cables, law, state, pending, pd, forces, drives):
     force range for this step (the voltages that keep |i| within it at this state's velocity)."""
     qpos, qvel, ten_length, ten_j, site_xpos, sensordata = (mj.qpos, mj.qvel, mj.ten_length, mj.ten_J, mj.site_xpos,
                                                             mj.sensordata)
-    tension, usea_qfrc, contact_qfrc = forces.usea_tension, forces.usea_qfrc, forces.contact_qfrc
+    tension, joint_tension, cable_qfrc, contact_qfrc = (forces.tension, forces.joint_tension, forces.cable_qfrc,
+                                                        forces.contact_qfrc)
     contact_force, joint_qfrc = forces.contact_force, forces.joint_qfrc
     tendon, motor_qpos, motor_dof = cables.tendon, cables.motor_qpos, cables.motor_dof
     rest, stiffness, spool, cable_damping = cables.rest_length, cables.stiffness, cables.spool_radius, cables.damping
     entry, col, owner = cables.jac_entry, cables.jac_col, cables.jac_owner
-    _mj_step1(m, d)
-    # u-SEA cables: MuJoCo's path length and moment arms, the shared cable law; generalized
-    # force -F dL/dq, and -r_M F on the motor
+    mj_step1(m, d)
+    # cables: MuJoCo's path length and moment arms, the shared cable laws; generalized force
+    # -F_joint dL/dq on the joints, and -r_M F on a u-SEA's motor
     for k in range(tendon.size):
+        wound = motor_qpos[k] >= 0
+        winding = spool * qpos[motor_qpos[k]] if wound else 0.0
         if cable_damping == 0.0:
-            tension[k] = cable_tension(ten_length[tendon[k]], rest[k], stiffness[k], spool * qpos[motor_qpos[k]])
+            tension[k] = cable_tension(ten_length[tendon[k]], rest[k], stiffness[k], winding)
         else:
-            rate = mj.ten_velocity[tendon[k]] + spool * qvel[motor_dof[k]]
-            tension[k] = damped_cable_tension(ten_length[tendon[k]], rest[k], stiffness[k], spool * qpos[motor_qpos[k]],
-                                              rate, cable_damping)
+            rate = mj.ten_velocity[tendon[k]] + (spool * qvel[motor_dof[k]] if wound else 0.0)
+            tension[k] = damped_cable_tension(ten_length[tendon[k]], rest[k], stiffness[k], winding, rate,
+                                              cable_damping)
         if cables.rigid:
             tension[k] = tension[k] * 0.0
-    usea_qfrc[:] = 0.0
+        joint_tension[k] = (guide_tension(tension[k], mj.ten_velocity[tendon[k]], cables.wrap_friction,
+                                          cables.slide_velocity) if wound else tension[k])
+    cable_qfrc[:] = 0.0
     for e in range(entry.size):
-        usea_qfrc[col[e]] += tension[owner[e]] * ten_j[entry[e]]
-    for v in range(usea_qfrc.size):
-        usea_qfrc[v] = -usea_qfrc[v]
+        cable_qfrc[col[e]] += joint_tension[owner[e]] * ten_j[entry[e]]
+    for v in range(cable_qfrc.size):
+        cable_qfrc[v] = -cable_qfrc[v]
     for k in range(tendon.size):
-        usea_qfrc[motor_dof[k]] -= spool * tension[k]
+        if motor_qpos[k] >= 0:
+            cable_qfrc[motor_dof[k]] -= spool * tension[k]
     # the paper's contact law, per point
     contact_qfrc[:] = 0.0
     if law.on:
@@ -248,7 +267,7 @@ def prepare(m, d, mj, cables, law, state, pending, pd, forces, drives):
         row = contact_force.shape[1] * 8
         for i in range(sites.size):
             if contact_force[i, 2] != 0.0:
-                _mj_apply_ft(m, d, contact_force.ctypes.data + i * row, law.zero3.ctypes.data,
+                mj_apply_ft(m, d, contact_force.ctypes.data + i * row, law.zero3.ctypes.data,
                              site_xpos.ctypes.data + sites[i] * site_xpos.shape[1] * 8, law.body[i],
                              contact_qfrc.ctypes.data)
     if pd.on:
@@ -258,13 +277,17 @@ def prepare(m, d, mj, cables, law, state, pending, pd, forces, drives):
             joint_qfrc[v] = sp[4, j] + sp[2, j] * (sp[0, j] - qpos[joint_qpos[j]]) + sp[3, j] * (sp[1, j] - qvel[v])
     qfrc_applied = mj.qfrc_applied
     for v in range(qfrc_applied.size):
-        qfrc_applied[v] = usea_qfrc[v] + contact_qfrc[v] + joint_qfrc[v]
+        qfrc_applied[v] = cable_qfrc[v] + contact_qfrc[v] + joint_qfrc[v]
+    if drives.lag != 0.0:           # the part of the step's current the winding carries over
+        for j in range(drives.drive_id.size):
+            qfrc_applied[drives.motor_dof[j]] += drives.lag * drives.torque_per_amp * drives.current[j]
     if drives.limit_current:
+        gain = drives.share * drives.torque_per_volt
         for j in range(drives.drive_id.size):
             lo, hi = current_window(qvel[drives.motor_dof[j]], drives.back_emf, drives.resistance,
-                                    drives.current_limit, drives.supply)
-            drives.forcerange[drives.drive_id[j], 0] = drives.torque_per_volt * lo
-            drives.forcerange[drives.drive_id[j], 1] = drives.torque_per_volt * hi
+                                    drives.current_limit, drives.supply, drives.current[j], drives.decay)
+            drives.forcerange[drives.drive_id[j], 0] = gain * lo
+            drives.forcerange[drives.drive_id[j], 1] = gain * hi
 
 
 @numba.njit(cache=True)
@@ -276,7 +299,9 @@ def advance(steps, finish, flags, m, d, mj, cables, law, state, pending, pd, for
     """
     actuator_force, drive_id, emf_id = mj.actuator_force, drives.drive_id, drives.emf_id
     per_volt, per_amp, resistance, dt = drives.torque_per_volt, drives.torque_per_amp, drives.resistance, drives.dt
+    share, lag, lag2, decay, state_current = drives.share, drives.lag, drives.lag2, drives.decay, drives.current
     torque_sum, energy, copper, current = counters.torque_sum, counters.energy, counters.copper_loss, counters.current
+    voltage_sum, current_sum = counters.voltage_sum, counters.current_sum
     for _ in range(steps):
         if not flags[0]:
             prepare(m, d, mj, cables, law, state, pending, pd, forces, drives)
@@ -287,17 +312,41 @@ def advance(steps, finish, flags, m, d, mj, cables, law, state, pending, pd, for
             state.in_contact[:] = pending.in_contact
             state.slip_velocity[:] = pending.slip_velocity
             flags[1] = False
-        _mj_step2(m, d)
+        if lag != 0.0:
+            for j in range(drive_id.size):
+                drives.start_velocity[j] = mj.qvel[drives.motor_dof[j]]
+        mj_step2(m, d)
         flags[0] = False
-        # electrical energy of the step, from the drive torques MuJoCo applied over it
+        # the step's electrics, from the drive torques MuJoCo applied over it (Drives)
         for j in range(drive_id.size):
             drive = actuator_force[drive_id[j]]
-            voltage = drive / per_volt
-            torque = drive + actuator_force[emf_id[j]]
-            torque_sum[j] += torque
-            current[j] = torque / per_amp
-            energy[j] += voltage * current[j] * dt
-            copper[j] += resistance * current[j] * current[j] * dt
+            emf = actuator_force[emf_id[j]]
+            if lag != 0.0:
+                # MuJoCo's implicit step applied the velocity feedback at the step's end speed (its
+                # force at the start plus its velocity gain times the change): so does the current
+                # the winding carries on, else its lag would feed back the start's (a numerical chatter)
+                # (a drive at its window's edge holds its current there: the current loop, or the supply)
+                change = mj.qvel[drives.motor_dof[j]] - drives.start_velocity[j]
+                low, high = drives.forcerange[drive_id[j], 0], drives.forcerange[drive_id[j], 1]
+                if low < drive < high:
+                    drive = drive + drives.biasprm[drive_id[j], 2] * change
+                    emf = emf + drives.biasprm[emf_id[j], 2] * change
+            voltage = drive / (share * per_volt)
+            settled = (drive + emf) / (share * per_amp)    # i_inf
+            start = state_current[j]
+            mean = lag * start + share * settled
+            current[j] = mean
+            torque_sum[j] += per_amp * mean
+            voltage_sum[j] += voltage
+            current_sum[j] += mean
+            energy[j] += voltage * mean * dt
+            gap = start - settled
+            copper[j] += resistance * dt * (settled * settled + 2.0 * settled * gap * lag + gap * gap * lag2)
+            state_current[j] = decay * start + (1.0 - decay) * settled
+            # the gearhead's load-dependent friction, for the next step (MuJoCo's friction loss on
+            # the motor's dof: a Coulomb friction that sticks and slips)
+            drives.frictionloss[drives.motor_dof[j]] = drives.friction[j] + drives.load_friction * abs(per_amp * mean)
+        counters.steps[0] += 1
     if finish and not flags[0]:
         prepare(m, d, mj, cables, law, state, pending, pd, forces, drives)
         flags[0], flags[1] = True, law.on
@@ -308,7 +357,9 @@ def readout(mj, forces, commands, counters, index, out):
     """Everything the state messages carry, into ``out`` (layout: :mod:`biobiped_sim.readout`):
     q, q_dot, tau_e,J; theta, theta_dot, u, i, tau_m, energy; per structure elongation, force,
     slack (1.0 / 0.0); per foot in contact (1.0 / 0.0) and force (x, y, z); trunk height and
-    vertical velocity. The quantities of the plant's read-out methods, by the same laws.
+    vertical velocity. The quantities of the plant's read-out methods, by the same laws; u and i
+    (and tau_m = n_g k_t i) are the means over the steps since the period started, what the drive
+    applied now when none has run.
     ``forces.contact_force``: (heel, toe) per foot, (n, 3)."""
     qpos, qvel = mj.qpos, mj.qvel
     n_j, n_m = index.joint_qpos.size, index.motor_qpos.size
@@ -317,18 +368,23 @@ def readout(mj, forces, commands, counters, index, out):
         v = index.joint_dof[j]
         out[o + j] = qpos[index.joint_qpos[j]]
         out[o + n_j + j] = qvel[v]
-        out[o + 2 * n_j + j] = (mj.qfrc_passive[v] + index.joint_damping * qvel[v]) + forces.usea_qfrc[v] \
+        out[o + 2 * n_j + j] = (mj.qfrc_passive[v] + index.joint_damping * qvel[v]) + forces.cable_qfrc[v] \
             + forces.joint_qfrc[v]
     o += 3 * n_j
-    command = commands.values
+    command, steps = commands.values, counters.steps[0]
     for k in range(n_m):
         theta, theta_dot = qpos[index.motor_qpos[k]], qvel[index.motor_dof[k]]
-        u = drive_voltage(commands.mode[k], command[0, k], command[1, k], command[2, k], command[3, k], command[4, k],
-                          command[5, k], theta, theta_dot, index.supply)
-        if index.limit_current:
-            lo, hi = current_window(theta_dot, index.back_emf, index.resistance, index.current_limit, index.supply)
-            u = lo if u < lo else (hi if u > hi else u)
-        i = armature_current(u, theta_dot, index.back_emf, index.resistance)
+        if steps > 0:       # the means over the steps since the period started, as a drive reports them
+            u, i = counters.voltage_sum[k] / steps, counters.current_sum[k] / steps
+        else:               # none yet: what the drive applies now
+            u = drive_voltage(commands.mode[k], command[0, k], command[1, k], command[2, k], command[3, k],
+                              command[4, k], command[5, k], theta, theta_dot, index.supply)
+            start = counters.state_current[k]
+            if index.limit_current:
+                lo, hi = current_window(theta_dot, index.back_emf, index.resistance, index.current_limit,
+                                        index.supply, start, index.decay)
+                u = lo if u < lo else (hi if u > hi else u)
+            i = armature_current(u, theta_dot, index.back_emf, index.resistance) if index.decay == 0.0 else start
         out[o + k] = theta
         out[o + n_m + k] = theta_dot
         out[o + 2 * n_m + k] = u
@@ -372,8 +428,8 @@ def readout(mj, forces, commands, counters, index, out):
 def load_drives(commands, drives, ctrl, biasprm):
     """The drives' MuJoCo actuators for the commands in force (see :mod:`biobiped_sim.plant`):
     control u_ff + kp theta_d + kd theta_dot_d (IMPEDANCE) or the voltage (VOLTAGE), bias
-    -kp theta - kd theta_dot, all times the actuator's gain."""
-    mode, command, torque_per_volt = commands.mode, commands.values, drives.torque_per_volt
+    -kp theta - kd theta_dot, all times the actuator's gain (share n_g k_t / R_a)."""
+    mode, command, torque_per_volt = commands.mode, commands.values, drives.share * drives.torque_per_volt
     for k in range(drives.drive_id.size):
         a = drives.drive_id[k]
         if mode[k] == IMPEDANCE:

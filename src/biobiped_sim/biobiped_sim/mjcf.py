@@ -8,15 +8,20 @@ What is in the model, and why:
   body fixed to the trunk, with the reflected inertia n_g^2 (I_r + I_g) as its inertia and
   n_g^2 d_vg as joint damping. The trunk never rotates, so each motor DOF is exactly the 1-D motor
   dynamics of docs/architecture.md ("The plant model") (motor masses are lumped into the segments they sit on).
+- Gearhead play (``unmodelled.gearbox_backlash_deg`` > 0): each motor drives an output body
+  ``<side>_<joint>_output`` (its own small inertia) across a dead band, the fixed tendon
+  ``<side>_<joint>_play`` = theta_motor - theta_output limited to +-play/2 (MuJoCo's limit
+  constraint: the flanks); the SEAs attach to the output. Without play they attach to the motor.
 - Hip b-SEA ``<side>_gl_ilio``: a fixed tendon theta_H - q_H with stiffness k_e (exact, native).
-- Passive PL, TA (and RF, BF, GAS when enabled): spatial tendons guide -> fixation with a two-value
-  ``springlength`` (0, L0): a tension-only linear spring (exact, native).
-- u-SEAs VAS, SOL: spatial tendons of stiffness 0 that give MuJoCo's length and moment arms; the
-  plant adds the cable force k_e max(||l|| - L0 + r_M theta, 0) on joint and motor side each step,
-  since MuJoCo has no tendon that mixes a spatial path with a joint term.
+- Cables, u-SEAs VAS, SOL and passive PL, TA (and RF, BF, GAS when enabled): spatial tendons guide
+  -> fixation of stiffness 0 that give MuJoCo's length and moment arms; the plant adds the cable
+  force k_e max(||l|| - L0 + r_M theta, 0) (theta = 0 for a passive one), damped while taut, on the
+  joints and a u-SEA's motor each step (:class:`biobiped_sim.kernel.Cables`): MuJoCo has no tendon
+  that mixes a spatial path with a joint term, and its tendon damping would act while slack too.
 - Drives: per motor ``<motor>_drive`` (gain n_g k_t / R_a on the commanded voltage; the impedance
   gains go into its bias so that MuJoCo integrates -kd theta_dot implicitly; forcerange = the
-  supply saturation) and ``<motor>_emf`` (the back-EMF torque -(n_g k_t / R_a) k_v n_g theta_dot).
+  supply saturation) and ``<motor>_emf`` (the back-EMF torque -(n_g k_t / R_a) k_v n_g theta_dot),
+  both times :func:`drive_share` (1 without inductance; the plant adds the rest, kernel.Drives).
 - Contact points ``<side>_heel``, ``<side>_toe`` (sites with linear velocity sensors) for the
   paper's contact law; sphere geoms there collide with the floor only with ``contact.model: mujoco``.
 """
@@ -27,7 +32,8 @@ import math
 from collections.abc import Mapping, Sequence
 
 from biobiped_model.config import SIDES, PlantConfig
-from biobiped_model.geometry import USEAS, LegGeometry, cable_paths
+from biobiped_model.geometry import LegGeometry, cable_paths
+from biobiped_model.laws import current_weights
 
 #: Rotor bodies are tiny point masses; their inertia about the motor axis is the reflected inertia.
 ROTOR_MASS = 1e-3
@@ -42,6 +48,18 @@ def _xz(p: Sequence[float], y: float = 0.0) -> str:
     return _v(p[0], y, p[1])
 
 
+def winding(config: PlantConfig) -> tuple[float, float, float]:
+    """The robot's armature current over one physics step: (e, g, g2) of
+    :func:`biobiped_model.laws.current_weights` (all 0 without inductance)."""
+    return current_weights(config.drive.inductance, config.motor.armature_resistance, config.simulation.physics_step)
+
+
+def drive_share(config: PlantConfig) -> float:
+    """The part of a physics step's mean armature current that follows the step's own voltage
+    (1 - g of :func:`winding`; 1 without inductance)."""
+    return 1.0 - winding(config)[1]
+
+
 def build_xml(config: PlantConfig, keyframes: Mapping[str, Sequence[float]] | None = None) -> str:
     """The MJCF text of the robot and its scene.
 
@@ -54,17 +72,19 @@ def build_xml(config: PlantConfig, keyframes: Mapping[str, Sequence[float]] | No
     def friction(torque: float) -> str:
         """Coulomb friction of a dof: a MuJoCo friction-loss constraint, made as stiff as the step
         allows (time constant 4 physics steps, MuJoCo's default 0.02 s lets a held dof creep)."""
-        return (f' frictionloss="{torque!r}" solreffriction="{4 * sim.physics_step!r} 1"'
-                if torque > 0.0 else "")
+        return f' frictionloss="{torque!r}" solreffriction="{4 * sim.physics_step!r} 1"'
 
     leg = LegGeometry.from_config(config)
     paths = cable_paths(config)
     native_contact = config.contact.model == "mujoco"
     contype = 1 if native_contact else 0
-    g_per_volt = motor.torque_per_volt
+    # the actuators carry the part of each step's current that follows its voltage (kernel.Drives)
+    g_per_volt = motor.torque_per_volt * drive_share(config)
     emf = g_per_volt * motor.speed_constant * motor.gear_ratio
     saturation = g_per_volt * motor.supply_voltage
     rotor_inertia = motor.reflected_inertia
+    play, output_inertia = math.radians(unmodelled.gearbox_backlash_deg), unmodelled.gearbox_output_inertia
+    output = "output" if play > 0.0 else "motor"     # the joint the SEAs attach to
     substeps = sim.substeps
 
     out: list[str] = []
@@ -76,6 +96,15 @@ def build_xml(config: PlantConfig, keyframes: Mapping[str, Sequence[float]] | No
     w(f'  <option timestep="{sim.physics_step!r}" integrator="{sim.integrator}" '
       f'gravity="0 0 {-sim.gravity!r}"/>')
     w('  <visual><global offwidth="1280" offheight="720"/></visual>')
+    # what the pictures show (no physics): a lit sky gradient and a checkered floor (0.25 m squares),
+    # so that height and depth read, as in MuJoCo's and dm_control's scenes
+    w('  <asset>')
+    w('    <texture name="sky" type="skybox" builtin="gradient" rgb1="0.62 0.76 0.92" rgb2="0.16 0.2 0.28" '
+      'width="256" height="256"/>')
+    w('    <texture name="checker" type="2d" builtin="checker" rgb1="0.8 0.8 0.76" rgb2="0.6 0.6 0.56" '
+      'mark="edge" markrgb="0.42 0.42 0.4" width="256" height="256"/>')
+    w('    <material name="floor" texture="checker" texrepeat="12 12" reflectance="0"/>')
+    w('  </asset>')
     w('  <default>')
     w('    <default class="leg">')
     w(f'      <joint type="hinge" axis="0 -1 0" damping="{unmodelled.joint_damping!r}" armature="0"/>')
@@ -95,7 +124,7 @@ def build_xml(config: PlantConfig, keyframes: Mapping[str, Sequence[float]] | No
     w('  <worldbody>')
     w('    <light name="sun" pos="0 -2 3" dir="0 0.5 -1" directional="true"/>')
     w(f'    <geom name="floor" type="plane" size="3 3 0.1" contype="{contype}" conaffinity="{contype}" '
-      f'rgba="0.85 0.85 0.8 1"/>')
+      f'material="floor"/>')
     base_pos = "0 0 0" if sim.base == "slide" else _v(0, 0, sim.base_height)
     w(f'    <body name="trunk" pos="{base_pos}">')
     if sim.base == "slide":
@@ -124,6 +153,11 @@ def build_xml(config: PlantConfig, keyframes: Mapping[str, Sequence[float]] | No
             w(f'        <inertial pos="0 0 0" mass="{ROTOR_MASS!r}" diaginertia="{_v(rotor_inertia, rotor_inertia, rotor_inertia)}"/>')
             w(f'        <geom name="{side}_{joint}_rotor" class="rotor"/>')
             w('      </body>')
+            if play > 0.0:          # the gearhead's output, across its play from the rotor
+                w(f'      <body name="{side}_{joint}_output" pos="{pos}">')
+                w(f'        <joint name="{side}_{joint}_output" type="hinge" axis="0 -1 0" damping="0" armature="0"/>')
+                w(f'        <inertial pos="0 0 0" mass="{ROTOR_MASS!r}" diaginertia="{_v(*[output_inertia] * 3)}"/>')
+                w('      </body>')
     for side in SIDES:
         y = trunk.hip_width / 2 * (1 if side == "left" else -1)
         _leg_xml(w, config, leg, paths, side, y)
@@ -137,16 +171,19 @@ def build_xml(config: PlantConfig, keyframes: Mapping[str, Sequence[float]] | No
     for side in SIDES:
         w(f'    <fixed name="{side}_gl_ilio" stiffness="{config.structures.gl_ilio.stiffness!r}" springlength="0"'
           f'{damping(unmodelled.bsea_damping)}>')
-        w(f'      <joint joint="{side}_hip_motor" coef="1"/>')
+        w(f'      <joint joint="{side}_hip_{output}" coef="1"/>')
         w(f'      <joint joint="{side}_hip" coef="-1"/>')
         w('    </fixed>')
-        for name, path in paths.items():
-            if name in USEAS:       # force and damping from the plant's compiled step
-                spring = 'stiffness="0"'
-            else:                   # MuJoCo's tendon damping acts when slack too (see docs/architecture.md)
-                spring = (f'stiffness="{path.stiffness!r}" springlength="0 {path.rest_length!r}"'
-                          f'{damping(unmodelled.cable_damping)}')
-            w(f'    <spatial name="{side}_{name}" {spring} width="0.003" rgba="0.9 0.6 0.1 1">')
+        if play > 0.0:
+            for joint in ("hip", "knee", "ankle"):
+                # the play: theta_motor - theta_output within +-play/2, its flanks a stiff limit
+                w(f'    <fixed name="{side}_{joint}_play" limited="true" range="{_v(-play / 2, play / 2)}" '
+                  f'solreflimit="{2 * sim.physics_step!r} 1" solimplimit="0.99 0.999 0.001">')
+                w(f'      <joint joint="{side}_{joint}_motor" coef="1"/>')
+                w(f'      <joint joint="{side}_{joint}_output" coef="-1"/>')
+                w('    </fixed>')
+        for name in paths:          # force, damping (while taut) and guide friction from the plant's compiled step
+            w(f'    <spatial name="{side}_{name}" stiffness="0" width="0.003" rgba="0.9 0.6 0.1 1">')
             w(f'      <site site="{side}_{name}_guide"/>')
             w(f'      <site site="{side}_{name}_fixation"/>')
             w('    </spatial>')

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Sequence
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
@@ -39,13 +40,15 @@ from biobiped_model.geometry import cable_paths
 from biobiped_model.motor import VOLTAGE, MotorCommand, MotorModel
 from biobiped_sim import kernel, readout
 from biobiped_sim.commands import FIELDS, CommandError, CommandRows, status_error, value_block
+from biobiped_sim.errors import SimError
+from biobiped_sim.mjcf import winding
 from biobiped_sim.model import compile_model
 from biobiped_sim.statics import StandingPose
 
 __all__ = ["CommandError", "MotorCommand", "Plant", "PlantDiverged", "TendonState"]
 
 
-class PlantDiverged(RuntimeError):
+class PlantDiverged(SimError, RuntimeError):
     """The simulation produced non-finite state or MuJoCo reported a warning."""
 
 
@@ -55,6 +58,22 @@ class TendonState:
     elongation: np.ndarray   # [m] (b-SEA: theta - q [rad])
     force: np.ndarray        # [N] (b-SEA: torque [N m])
     slack: np.ndarray        # bool
+
+
+class PlantBinding(NamedTuple):
+    """A plant's compiled records (:meth:`Plant.binding`)."""
+
+    model: int                   # MjModel address
+    data: int                    # MjData address
+    mj: kernel.MjViews
+    law: kernel.ContactLaw
+    contact: kernel.ContactState
+    qfrc_bias: np.ndarray        # MjData.qfrc_bias (nv,)
+    joint_qpos: np.ndarray       # int64 (joints,)
+    joint_dof: np.ndarray        # int64 (joints,)
+    base_qpos: int               # the slide's
+    base_dof: int
+    motor_dof: np.ndarray        # int64 (motors,)
 
 
 class Plant:
@@ -95,17 +114,22 @@ class Plant:
         # What the compiled step works on (biobiped_sim.kernel's records), all updated in place.
         self._mj = kernel.MjViews(d.qpos, d.qvel, d.ten_length, d.ten_velocity, d.ten_J.reshape(-1), d.site_xpos, d.sensordata,
                                   d.qfrc_applied, d.qfrc_passive, d.xpos, d.actuator_force)
-        # MuJoCo keeps tendon Jacobians sparse (row pattern in the model): where each u-SEA's
-        # entries sit in data.ten_J, which dof each is, and which u-SEA it belongs to.
-        entries = [np.arange(m.ten_J_rowadr[t], m.ten_J_rowadr[t] + m.ten_J_rownnz[t]) for t in idx.usea_tendon]
+        # MuJoCo keeps tendon Jacobians sparse (row pattern in the model): where each cable's
+        # entries sit in data.ten_J, which dof each is, and which cable it belongs to.
+        entries = [np.arange(m.ten_J_rowadr[t], m.ten_J_rowadr[t] + m.ten_J_rownnz[t]) for t in idx.cable_tendon]
         jac_entry = np.concatenate(entries) if entries else np.zeros(0, int)
-        leg_name = [n.split("_", 1)[1] for n in idx.usea_names]
+        leg_name = [n.split("_", 1)[1] for n in idx.cable_names]
+        wound = idx.cable_motor >= 0
+        u = config.unmodelled
         self._cables = kernel.Cables(
-            tendon=idx.usea_tendon.astype(np.int64), motor_qpos=idx.motor_qpos[idx.usea_motor].astype(np.int64),
-            motor_dof=idx.motor_dof[idx.usea_motor].astype(np.int64),
+            tendon=idx.cable_tendon.astype(np.int64),
+            motor_qpos=np.where(wound, idx.output_qpos[idx.cable_motor], -1).astype(np.int64),
+            motor_dof=np.where(wound, idx.output_dof[idx.cable_motor], -1).astype(np.int64),
             rest_length=np.array([paths[n].rest_length for n in leg_name]),
             stiffness=np.array([paths[n].stiffness for n in leg_name]), spool_radius=float(config.motor.spool_radius),
-            damping=0.0 if rigid else float(config.unmodelled.cable_damping), rigid=bool(rigid), jac_entry=jac_entry.astype(np.int64),
+            damping=0.0 if rigid else float(u.cable_damping),
+            wrap_friction=0.0 if rigid else float(u.cable_guide_friction * np.radians(u.cable_wrap_deg)),
+            slide_velocity=float(u.cable_slide_velocity), rigid=bool(rigid), jac_entry=jac_entry.astype(np.int64),
             jac_col=(m.ten_J_colind[jac_entry] if entries else np.zeros(0, int)).astype(np.int64),
             jac_owner=np.concatenate([np.full(len(e), k) for k, e in enumerate(entries)]).astype(np.int64)
             if entries else np.zeros(0, np.int64))
@@ -120,15 +144,23 @@ class Plant:
                                             np.zeros(n_point, np.bool_), np.zeros(n_point))
         self._pd = kernel.JointPD(False, np.zeros((5, len(idx.joint_names))), idx.joint_qpos.astype(np.int64),
                                   idx.joint_dof.astype(np.int64))
-        self._forces = kernel.Forces(np.zeros(len(idx.usea_names)), np.zeros(m.nv), np.zeros(m.nv),
+        self._forces = kernel.Forces(np.zeros(len(idx.cable_names)), np.zeros(len(idx.cable_names)), np.zeros(m.nv),
+                                     np.zeros(m.nv),
                                      np.zeros((n_point, 3)), np.zeros(m.nv))
+        decay, lag, lag2 = winding(config)
+        self.armature_current = np.zeros(n_motor)    # the state of the winding's current [A]
         self._drives = kernel.Drives(idx.drive_actuator.astype(np.int64), idx.emf_actuator.astype(np.int64),
                                      float(config.motor.torque_per_volt), float(self.motor.torque_per_amp),
                                      float(config.motor.armature_resistance), float(self.dt),
                                      bool(config.drive.limit_current), float(config.drive.current_limit),
                                      float(self.motor.back_emf_constant), float(config.motor.supply_voltage),
-                                     idx.motor_dof.astype(np.int64), m.actuator_forcerange)
-        self._counters = kernel.Counters(np.zeros(n_motor), self.motor_energy, self.copper_loss, self.step_current)
+                                     idx.motor_dof.astype(np.int64), m.actuator_forcerange, float(1.0 - lag),
+                                     float(lag), float(lag2), float(decay), self.armature_current,
+                                     m.actuator_biasprm, np.zeros(n_motor), m.dof_frictionloss[idx.motor_dof].copy(),
+                                     float(1.0 - config.unmodelled.gearbox_efficiency), m.dof_frictionloss)
+        self._counters = kernel.Counters(np.zeros(n_motor), self.motor_energy, self.copper_loss, self.step_current,
+                                         np.zeros(n_motor), np.zeros(n_motor), np.zeros(1, np.int64),
+                                         self.armature_current)
         # the commands in force: mode, and the rows voltage, position, velocity, kp, kd, u_ff
         self._commands = kernel.Commands(np.full(n_motor, VOLTAGE, dtype=np.uint8), np.zeros((len(FIELDS), n_motor)))
         self._readout_index = readout.readout_index(idx, config, paths, self.motor)
@@ -170,6 +202,9 @@ class Plant:
             self.contact.in_contact = pose.contact_force[:, 2] > 0.0
         self.motor_energy[:] = 0.0
         self.copper_loss[:] = 0.0
+        self.armature_current[:] = 0.0
+        self.model.dof_frictionloss[self.index.motor_dof] = self._drives.friction
+        self.start_period()
         self.set_command(MotorCommand.voltages(self.index.motor_names, np.zeros(len(self.index.motor_names))))
         self._flags[:] = False
         self._prepare()
@@ -177,16 +212,23 @@ class Plant:
     def set_state(self, q: Sequence[float] | None = None, theta: Sequence[float] | None = None,
                   q_dot: Sequence[float] | None = None, theta_dot: Sequence[float] | None = None,
                   base_height: float | None = None, base_velocity: float | None = None) -> None:
-        """Sets parts of the state (joint and motor order as the read-outs) and re-evaluates it."""
+        """Sets parts of the state (joint and motor order as the read-outs) and re-evaluates it. With
+        gearhead play, each output moves with its motor (keeping where it sits in the play)."""
         d, idx = self.data, self.index
+        offset = d.qpos[idx.motor_qpos] - d.qpos[idx.output_qpos]
         for value, target, where in ((q, d.qpos, idx.joint_qpos), (theta, d.qpos, idx.motor_qpos),
                                      (q_dot, d.qvel, idx.joint_dof), (theta_dot, d.qvel, idx.motor_dof)):
             if value is not None:
                 target[where] = np.asarray(value, float)
+        if theta is not None:
+            d.qpos[idx.output_qpos] = d.qpos[idx.motor_qpos] - offset
+        if theta_dot is not None:
+            d.qvel[idx.output_dof] = d.qvel[idx.motor_dof]
         if base_height is not None:
             d.qpos[idx.base_qpos] = base_height
         if base_velocity is not None:
             d.qvel[idx.base_dof] = base_velocity
+        self.start_period()
         self._flags[:] = False
         self._prepare()
 
@@ -273,22 +315,16 @@ class Plant:
         self._advance(steps, finish, self._flags, self.model._address, self.data._address, self._mj, self._cables,
                       self._law, self._state, self._pending, self._pd, self._forces, self._drives, self._counters)
 
-    def run_prescribed(self, q: np.ndarray, q_dot: np.ndarray, q_ddot: np.ndarray, sample_period: float,
-                       slide: np.ndarray, tau_out: np.ndarray, z_out: np.ndarray, contact_out: np.ndarray,
-                       grf_out: np.ndarray) -> None:
-        """Step 1's hybrid dynamics along prescribed joints (:func:`biobiped_sim.prescribed.run`) on
-        this plant, from its contact state and ``slide`` (position, velocity; updated), writing
-        per sample into the ``*_out`` arrays. For the rigid model (``rigid=True``)."""
-        from biobiped_sim import prescribed  # noqa: PLC0415
-
-        if not self.rigid:
-            raise RuntimeError("run_prescribed integrates the rigid model; build Plant(config, rigid=True)")
+    def binding(self) -> PlantBinding:
+        """The compiled records of this plant, for compiled code outside the simulator that steps
+        the same MuJoCo model (the planner's prescribed Step 1, :mod:`biobiped_planning.prescribed`):
+        MuJoCo's addresses, the buffers' views, the contact law and its state (current: refreshed
+        here), and the index arrays. Valid while the plant lives."""
         idx = self.index
         self._contact_state()
-        prescribed.run(self.model._address, self.data._address, self._mj, self._law, self._state, self.data.qfrc_bias,
-                       self._joint_qpos, self._joint_dof, int(idx.base_qpos), int(idx.base_dof), self._motor_dof,
-                       q, q_dot, q_ddot, self.substeps, sample_period, self.dt, slide, tau_out, z_out, contact_out,
-                       grf_out)
+        return PlantBinding(self.model._address, self.data._address, self._mj, self._law, self._state,
+                            self.data.qfrc_bias, self._joint_qpos, self._joint_dof, int(idx.base_qpos),
+                            int(idx.base_dof), self._motor_dof)
 
     def step(self) -> None:
         """One physics step."""
@@ -300,12 +336,20 @@ class Plant:
         Raises:
             PlantDiverged: the state became non-finite or MuJoCo raised a warning.
         """
-        torque_sum = self._counters.torque_sum
-        torque_sum[:] = 0.0
+        self.start_period()
         self._run(periods * self.substeps, True)
-        self._period_torque = torque_sum / (periods * self.substeps)
+        self._period_torque = self._counters.torque_sum / (periods * self.substeps)
         if not kernel.healthy(self._mj.qpos, self._mj.qvel, self._warnings):
             self.check()
+
+    def start_period(self) -> None:
+        """Zeroes the sums the read-out's u and i are the means of (:meth:`advance` does, first):
+        after it, :meth:`step` by :meth:`step` they are the means over the steps since."""
+        c = self._counters
+        c.torque_sum[:] = 0.0
+        c.voltage_sum[:] = 0.0
+        c.current_sum[:] = 0.0
+        c.steps[0] = 0
 
     def check(self) -> None:
         """Raises :class:`PlantDiverged` on non-finite state or any MuJoCo warning."""
@@ -344,15 +388,16 @@ class Plant:
         return self.data.qvel[self.index.motor_dof].copy()
 
     def motor_voltages(self) -> np.ndarray:
-        """The voltage each drive applies now (after saturation) [V]."""
+        """The voltage each drive applied (after saturation), its mean over the last :meth:`advance`
+        (what it applies now before any) [V]."""
         return self._read("motor_voltage")
 
     def motor_currents(self) -> np.ndarray:
-        """Armature currents [A]."""
+        """Armature currents, their mean over the last :meth:`advance` (now before any) [A]."""
         return self._read("motor_current")
 
     def motor_torques(self) -> np.ndarray:
-        """Output-side motor torques n_g k_t i [N m]."""
+        """Output-side motor torques n_g k_t i, i as :meth:`motor_currents` [N m]."""
         return self._read("motor_torque")
 
     def mean_motor_torques(self) -> np.ndarray:
@@ -362,9 +407,9 @@ class Plant:
 
     def motor_loads(self) -> np.ndarray:
         """tau_e,M (6,): the transmission torque the elastic structures put on each motor [N m]."""
-        dof = self.index.motor_dof
+        dof = self.index.output_dof
         elastic = self.data.qfrc_passive[dof] + self.model.dof_damping[dof] * self.data.qvel[dof]
-        return -(elastic + self._forces.usea_qfrc[dof])
+        return -(elastic + self._forces.cable_qfrc[dof])
 
     def tendon_states(self) -> TendonState:
         """Per enabled structure: elongation, force, slack."""

@@ -14,6 +14,7 @@ import numpy as np
 from biobiped_model.config import PlantConfig
 from biobiped_model.geometry import CablePath
 from biobiped_model.motor import MotorModel
+from biobiped_sim import mjcf
 from biobiped_sim.kernel import ReadoutIndex
 from biobiped_sim.model import ModelIndex
 
@@ -42,13 +43,13 @@ def readout_index(index: ModelIndex, config: PlantConfig, paths: dict[str, Cable
     """Per structure the b-SEAs (row, motor and joint qpos) and the cables (row, MuJoCo tendon,
     winding motor qpos or -1 for a passive one; rest length and stiffness); counts, bodies, dofs
     and the laws' constants."""
-    usea_motor_qpos = {n: index.motor_qpos[index.usea_motor[k]] for k, n in enumerate(index.usea_names)}
+    usea_motor_qpos = {n: index.output_qpos[index.usea_motor[k]] for k, n in enumerate(index.usea_names)}
     hip, hip_motor, hip_joint, cable, tendon, winding, rest, stiffness = ([] for _ in range(8))
     for i, name in enumerate(index.structure_names):
         side, kind = name.split("_", 1)
         if kind == "gl_ilio":
             hip.append(i)
-            hip_motor.append(index.motor_qpos[index.motor_index(f"{side}_hip_motor")])
+            hip_motor.append(index.output_qpos[index.motor_index(f"{side}_hip_motor")])
             hip_joint.append(index.joint_qpos[index.joint_names.index(f"{side}_hip")])
             continue
         cable.append(i)
@@ -73,4 +74,5 @@ def readout_index(index: ModelIndex, config: PlantConfig, paths: dict[str, Cable
         resistance=float(config.motor.armature_resistance), torque_per_amp=float(motor.torque_per_amp),
         hip_stiffness=float(config.structures.gl_ilio.stiffness), spool_radius=float(config.motor.spool_radius),
         joint_damping=float(config.unmodelled.joint_damping), limit_current=bool(config.drive.limit_current),
-        current_limit=float(config.drive.current_limit))
+        current_limit=float(config.drive.current_limit),
+        decay=float(mjcf.winding(config)[0]))

@@ -30,9 +30,9 @@ estimate of tau_e,J from the measured angles with the nominal model) and the exa
 ``/biobiped/ground_truth/joint_states`` and ``/biobiped/ground_truth/motor_states`` (what the
 metrics use; a controller never subscribes to them).
 
-With ``sim.record``, the sim writes a bag of its own traffic (:class:`biobiped_ros.bag_writer.Tap`)
+With ``sim.record``, the sim writes a bag of its own traffic (:class:`biobiped_data.bag_writer.Tap`)
 and ``sim.scene_rate`` times per second of sim time the robot as a 3-D scene on
-``/biobiped/scene`` (:mod:`biobiped_sim.scene`: foxglove_msgs/SceneUpdate, for Foxglove), drawn
+``/biobiped/scene`` (through :mod:`biobiped_sim.hooks`: :mod:`biobiped_viz.scene`'s foxglove_msgs/SceneUpdate, for Foxglove), drawn
 from the simulated robot's own bodies — a camera on the rig, not something a controller reads.
 
 Parameters: every plant key of ``config/biobiped1.yaml`` (section ``/**``: the nominal model)
@@ -57,17 +57,19 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from std_srvs.srv import SetBool, Trigger
 
+from biobiped_data.bag_writer import BagError, Tap, leading_stamp, rosbags_qos
+from biobiped_data.topics import SCENE_TOPIC, SCENE_TOPICS, TOPICS
 from biobiped_model.config import PlantConfig
 from biobiped_model.params import param
 from biobiped_msgs.msg import MotorCommands
 from biobiped_msgs.msg import MotorTrajectory as MotorTrajectoryMsg
 from biobiped_msgs.srv import ResetToKeyframe
 from biobiped_ros import qos
-from biobiped_ros.bag_writer import SCENE_TOPIC, SCENE_TOPICS, TOPICS, BagError, Tap, leading_stamp, rosbags_qos
+from biobiped_ros.executor import end_process, run_node
 from biobiped_ros.messages import MEASURED, STATE_TOPICS, CommandDecoder, MessageError, StateMessages, stamp
-from biobiped_ros.ros_params import declare_config, end_process, on_change, run_node
+from biobiped_ros.ros_params import declare_config, on_change
+from biobiped_sim.hooks import SCENE_RATE, scene_periods, scene_source
 from biobiped_sim.plant import CommandError, MotorCommand, Plant, PlantDiverged
-from biobiped_sim.scene import SCENE_RATE, RobotScene, scene_periods
 from biobiped_sim.sensors import Sensors
 from biobiped_sim.sim_core import HOLD, STALE, SimLoop
 
@@ -156,7 +158,7 @@ class SimNode(Node):
             f"steps, keyframe {self.settings.initial_keyframe}, contact {self.plant_config.contact.model}")
 
     def hot_entities(self) -> tuple[list, list]:
-        """What the loop waits on (biobiped_ros.ros_params.spin_until): the commands, and in realtime
+        """What the loop waits on (biobiped_ros.executor.spin_until): the commands, and in realtime
         and free mode the period timer; services, the lockstep idle timer and the tap's
         subscriptions are polled."""
         return self._hot
@@ -174,8 +176,11 @@ class SimNode(Node):
         self._tap_topics = {name: topic for name, (topic, _) in STATE_TOPICS.items()}
         self._scene, self._scene_at = None, -1
         if self.settings.scene_rate > 0:
-            self._scene = RobotScene(self.plant.model)
+            self._scene = scene_source(self.plant.model)
             self._scene_every = scene_periods(self.settings.scene_rate, self.plant_config.simulation.control_period)
+            if self._scene is None:
+                self.get_logger().warning("sim.scene_rate: no scene source is installed (biobiped_viz); "
+                                          "the bag gets no /biobiped/scene")
         for topic, kind, profile in (("/diagnostics", DiagnosticArray, qos.DIAGNOSTICS),
                                      ("/biobiped/trajectory", MotorTrajectoryMsg, qos.TRAJECTORY)):
             self.create_subscription(kind, topic, lambda data, t=topic: self._tap_in(t, data), profile, raw=True)
@@ -369,7 +374,7 @@ class SimNode(Node):
 
 
 def main(args=None) -> typing.NoReturn:
-    """The executable: runs the node, then ends the process (biobiped_ros.ros_params.end_process)."""
+    """The executable: runs the node, then ends the process (biobiped_ros.executor.end_process)."""
     end_process(run_node(SimNode, "sim_node", args))
 
 

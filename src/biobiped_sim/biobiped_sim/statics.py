@@ -26,9 +26,10 @@ from biobiped_model.actuation import Actuation
 from biobiped_model.config import PlantConfig
 from biobiped_model.geometry import LegGeometry
 from biobiped_model.motor import MotorModel
+from biobiped_sim.errors import SimError
 
 
-class PostureError(ValueError):
+class PostureError(SimError, ValueError):
     """A posture cannot be held (a u-SEA would have to push, or the feet do not reach the ground)."""
 
 
@@ -38,7 +39,7 @@ class StandingPose:
 
     hip_height: float            # [m]
     q: np.ndarray                # joint angles (6,) [rad]
-    theta: np.ndarray            # motor angles (6,) [rad]
+    theta: np.ndarray            # motor angles (6,) [rad]: the motors' own (with gearhead play, beyond the output's)
     joint_torque: np.ndarray     # tau_e,J (6,) [N m]
     motor_load: np.ndarray       # tau_e,M (6,) [N m]
     voltage: np.ndarray          # holding voltage (6,) [V]
@@ -156,6 +157,11 @@ def standing_pose(model: mujoco.MjModel, index, config: PlantConfig,
     motor = MotorModel(config.motor)
     voltage = motor.voltage_for_torque(inverse.motor_load, 0.0)
     qpos = data.qpos.copy()
-    qpos[index.motor_qpos] = inverse.theta
-    return StandingPose(float(height), q, inverse.theta, joint_torque, inverse.motor_load,
+    qpos[index.output_qpos] = inverse.theta
+    # with gearhead play, each motor leans on the flank its torque (the load, at rest) pushes
+    play = np.radians(config.unmodelled.gearbox_backlash_deg)
+    theta = inverse.theta + (play / 2 * np.sign(inverse.motor_load) if index.output_qpos[0] != index.motor_qpos[0]
+                             else 0.0)
+    qpos[index.motor_qpos] = theta
+    return StandingPose(float(height), q, theta, joint_torque, inverse.motor_load,
                         voltage, contact_force, anchor, qpos, not message, message)

@@ -1,7 +1,7 @@
 """Writing rosbag2-MCAP bags: the writer with the chunk policy that a killed process survives, and
 the in-process tap a node records its own traffic with.
 
-Both ``biobiped_bringup.bags`` (the recorder, the in-process study, the player's reader side) and
+Both ``biobiped_data.bags`` (the recorder, the in-process study, the player's reader side) and
 ``sim_node`` (``sim.record``: the sim writes the bytes it publishes and receives, as rosbag2's
 composable recorder does, instead of a recorder process taking eight 1 kHz streams through DDS)
 write with :class:`BagWriter`.
@@ -15,25 +15,9 @@ import struct
 import threading
 import time
 
-#: The stack's topics (docs/architecture.md, "Topics") and their types: what ``biobiped record`` records by default.
-TOPICS = {
-    "/clock": "rosgraph_msgs/msg/Clock",
-    "/joint_states": "sensor_msgs/msg/JointState",
-    "/biobiped/motor_states": "biobiped_msgs/msg/MotorStates",
-    "/biobiped/motor_commands": "biobiped_msgs/msg/MotorCommands",
-    "/biobiped/tendon_states": "biobiped_msgs/msg/TendonStates",
-    "/biobiped/contacts": "biobiped_msgs/msg/FootContacts",
-    "/biobiped/trajectory": "biobiped_msgs/msg/MotorTrajectory",
-    "/biobiped/base_odometry": "nav_msgs/msg/Odometry",
-    "/biobiped/ground_truth/joint_states": "sensor_msgs/msg/JointState",
-    "/biobiped/ground_truth/motor_states": "biobiped_msgs/msg/MotorStates",
-    "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
-}
-#: The robot's 3-D scene (biobiped_sim.scene): written into the bags the sim and the in-process study
-#: write, served by the live view; not a ROS topic (no ROS package for its type is installed).
-SCENE_TOPIC = "/biobiped/scene"
-SCENE_TOPICS = {SCENE_TOPIC: "foxglove_msgs/msg/SceneUpdate"}
-TRANSIENT_LOCAL = {"/biobiped/trajectory"}
+from biobiped_data import rosbags_compat
+from biobiped_data.errors import DataError
+
 #: The writer closes its open MCAP chunk (and hands it to the operating system) when it holds this
 #: much wall time or this many bytes, so a killed recorder loses at most that (:func:`repair`): the
 #: issue's bound is 100 ms; at the study's ~4 MB/s 256 KiB is ~60 ms of data. rosbags' own policy
@@ -42,17 +26,21 @@ CHUNK_SECONDS = 0.05
 CHUNK_BYTES = 256 * 1024
 
 
-class BagError(ValueError):
+class BagError(DataError, ValueError):
     """A bag is missing, corrupt, truncated or lacks what was asked of it."""
 
 
+TYPES_GROUP = "biobiped_data.types"    # entry points: register(store) of message types no ROS package installs
+
+
 def typestore():
-    """rosbags' Jazzy type store with biobiped_msgs registered from the installed .msg files, and
-    foxglove_msgs (:mod:`biobiped_ros.foxglove_msgs`)."""
+    """rosbags' Jazzy type store with biobiped_msgs registered from the installed .msg files, and the
+    types the packages above install through the :data:`TYPES_GROUP` entry points (biobiped_viz:
+    foxglove_msgs, :mod:`biobiped_viz.foxglove_msgs`, for the robot's scene)."""
+    from importlib.metadata import entry_points  # noqa: PLC0415
+
     from ament_index_python.packages import get_package_share_directory  # noqa: PLC0415
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore  # noqa: PLC0415
-
-    from biobiped_ros import foxglove_msgs  # noqa: PLC0415
 
     store = get_typestore(Stores.ROS2_JAZZY)
     share = pathlib.Path(get_package_share_directory("biobiped_msgs")) / "msg"
@@ -60,7 +48,8 @@ def typestore():
     for path in sorted(share.glob("*.msg")):
         types.update(get_types_from_msg(path.read_text(), f"biobiped_msgs/msg/{path.stem}"))
     store.register(types)
-    foxglove_msgs.register(store)
+    for extra in sorted(entry_points(group=TYPES_GROUP), key=lambda e: e.name):
+        extra.load()(store)
     return store
 
 
@@ -108,17 +97,15 @@ class BagWriter:
     def write(self, topic: str, timestamp_ns: int, data: bytes) -> None:
         self.writer.write(self.connections[topic], int(timestamp_ns), bytes(data))
         self.counts[topic] += 1
-        # The chunk policy (CHUNK_SECONDS, CHUNK_BYTES) on rosbags' MCAP storage (rosbags 0.11.9:
-        # its McapWriter keeps the open chunk in .chunk and writes it with close_chunk()).
+        # The chunk policy (CHUNK_SECONDS, CHUNK_BYTES) on rosbags' MCAP storage (biobiped_data.rosbags_compat).
         storage = self.writer.storage
-        chunk = getattr(storage, "chunk", None)
-        if chunk is not None and chunk.bio.tell():
+        size = rosbags_compat.open_chunk_bytes(storage)
+        if size:
             now = time.monotonic()
             if self._chunk_opened is None:
                 self._chunk_opened = now
-            if chunk.bio.tell() >= CHUNK_BYTES or now - self._chunk_opened >= CHUNK_SECONDS:
-                storage.close_chunk()
-                storage.bio.flush()
+            if size >= CHUNK_BYTES or now - self._chunk_opened >= CHUNK_SECONDS:
+                rosbags_compat.close_chunk(storage)
                 self._chunk_opened = None
 
     def close(self) -> None:

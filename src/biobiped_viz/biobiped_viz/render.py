@@ -2,10 +2,13 @@
 
 MuJoCo's offscreen renderer draws the plant's own model (the MJCF the sim runs) in the state a
 bag recorded: joint angles, motor angles and the trunk height from the run's samples
-(:func:`biobiped_bringup.runs.load_run`), from a fixed side camera (so a pixel row is a height).
+(:func:`biobiped_data.runs.load_run`), from a fixed camera (:data:`CAMERAS`: by default 30 deg off
+the hip axis, so both legs read) that :meth:`RobotRenderer.frame_run` places from the run's own
+poses, so the whole robot stays inside the frame throughout. Each video frame can carry the run's
+name and its sim time (:func:`annotate`).
 Cables are MuJoCo's spatial tendons: orange while taut, grey and thin while slack (the run's
 ``/biobiped/tendon_states``); a foot in contact has its contact points red and an arrow of its
-ground reaction force (``/biobiped/contacts``; 0.25 m per body weight).
+ground reaction force (``/biobiped/contacts``; 0.25 m per body weight), standing beside the foot.
 
 Where no display exists MuJoCo needs EGL (``MUJOCO_GL=egl``, set by scripts/env.sh and here
 before MuJoCo is first imported); without a GL context :class:`RenderUnavailable` says why, and
@@ -20,6 +23,8 @@ import pathlib
 from collections.abc import Iterable
 
 import numpy as np
+
+from biobiped_viz.errors import VizError
 
 os.environ.setdefault("MUJOCO_GL", "egl")     # before mujoco is imported anywhere in this process
 
@@ -40,9 +45,14 @@ SLACK_RGBA = (0.55, 0.55, 0.55, 0.5)
 CONTACT_RGBA = (1.0, 0.1, 0.1, 1.0)
 FREE_RGBA = (0.35, 0.35, 0.35, 1.0)
 ARROW_PER_WEIGHT = 0.25       # m of arrow per body weight of vertical GRF
+GRF_OFFSET = 0.07             # m: the arrow stands this far outside its foot (away from the midplane), not over it
+#: camera presets, (azimuth, elevation) in degrees: ``oblique`` looks 30 deg off the hip axis, so the
+#: right leg does not hide behind the left; ``side`` along it (a pixel row is a height); ``front``
+CAMERAS = {"oblique": (120.0, -10.0), "side": (90.0, -8.0), "front": (180.0, -6.0)}
+FRAME_MARGIN = 1.12           # the robot's extent in the frame, times this
 
 
-class RenderUnavailable(RuntimeError):
+class RenderUnavailable(VizError, RuntimeError):
     """No OpenGL context could be made (no EGL, no display)."""
 
 
@@ -77,9 +87,14 @@ class PosedModel:
 
 
 class RobotRenderer(PosedModel):
-    """The plant's model drawn in given states from a fixed side camera."""
+    """The plant's model drawn in given states from a fixed camera (:data:`CAMERAS`)."""
 
-    def __init__(self, config, width: int = WIDTH, height: int = HEIGHT, samples: int = STILL_SAMPLES):
+    skybox = True       # the sky gradient behind the robot (bench/render.py draws without, to compare)
+
+    def __init__(self, config, width: int = WIDTH, height: int = HEIGHT, samples: int = STILL_SAMPLES,
+                 camera: str = "oblique"):
+        if camera not in CAMERAS:
+            raise ValueError(f"camera {camera!r}: valid are {', '.join(CAMERAS)}")
         super().__init__(config)
         self.size = (height, width)
         self.renderer = None
@@ -87,12 +102,45 @@ class RobotRenderer(PosedModel):
         self.camera = self.mujoco.MjvCamera()
         self.camera.lookat[:] = (0.0, 0.0, 0.47)
         self.camera.distance = 1.5
-        self.camera.azimuth = 90.0
-        self.camera.elevation = -8.0
+        self.camera.azimuth, self.camera.elevation = CAMERAS[camera]
         m = self.model
         self.tendons = {m.tendon(i).name: i for i in range(m.ntendon)}
         self.width0 = m.tendon_width.copy()
         self.mass = float(m.body_subtreemass[0]) * 9.81
+
+    def frame_run(self, runs, aspect: float | None = None, every: int = 20) -> None:
+        """Places the camera (its view direction kept) so that the robot of every run of ``runs``
+        (:class:`biobiped_data.runs.Run`; one run, or several drawn side by side at one scale) is
+        inside the frame at every ``every``-th sample, the floor at its feet in view; ``aspect``
+        (width / height) of the part of the frame that must hold it, the whole frame by default."""
+        mujoco, m, d = self.mujoco, self.model, self.data
+        runs = [runs] if hasattr(runs, "q") else list(runs)
+        solid = [g for g in range(m.ngeom) if m.geom_type[g] != mujoco.mjtGeom.mjGEOM_PLANE]
+        box = m.geom_aabb[solid]                  # each geom's box in its own frame: centre, half sizes
+        signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
+        local = box[:, None, :3] + signs[None] * box[:, None, 3:]
+        lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
+        for run in runs:
+            for k in range(0, len(run.q), max(1, every)):
+                self.pose(run.q[k], run.theta[k], float(run.height[k]))
+                rot = d.geom_xmat[solid].reshape(-1, 3, 3)
+                world = d.geom_xpos[solid][:, None, :] + np.einsum("nij,nkj->nki", rot, local)
+                lo = np.minimum(lo, world.reshape(-1, 3).min(axis=0))
+                hi = np.maximum(hi, world.reshape(-1, 3).max(axis=0))
+        lo[2] = min(lo[2], 0.0)                                   # the floor under the feet
+        az, el = np.radians(self.camera.azimuth), np.radians(self.camera.elevation)
+        forward = np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
+        right = np.array([np.sin(az), -np.cos(az), 0.0])
+        up = np.cross(right, forward)
+        centre = 0.5 * (lo + hi)
+        rel = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]) - centre
+        tan = np.tan(np.radians(m.vis.global_.fovy) / 2)
+        aspect = aspect or self.size[1] / self.size[0]
+        # each corner of the robot's box inside the view cone, with the margin: a corner nearer the
+        # camera than the centre (rel @ forward < 0) needs the camera further back
+        need = np.maximum(np.abs(rel @ up) / tan, np.abs(rel @ right) / (tan * aspect)) * FRAME_MARGIN - rel @ forward
+        self.camera.lookat[:] = centre
+        self.camera.distance = float(need.max())
 
     def set_samples(self, samples: int) -> None:
         """Draws from now on with ``samples`` multisamples a pixel (0 or 1: none); a new GL context."""
@@ -129,7 +177,7 @@ class RobotRenderer(PosedModel):
                 m.site_rgba[self.points[f"{side}_{point}"]] = CONTACT_RGBA if touching else FREE_RGBA
             if touching and force > 0:
                 at = 0.5 * (d.site_xpos[self.points[f"{side}_heel"]] + d.site_xpos[self.points[f"{side}_toe"]])
-                at = np.array([at[0], at[1], 0.0])
+                at = np.array([at[0], at[1] + np.sign(at[1]) * GRF_OFFSET, 0.0])
                 arrows.append((at, at + [0.0, 0.0, ARROW_PER_WEIGHT * force / self.mass]))
         return self._draw(arrows)
 
@@ -150,6 +198,7 @@ class RobotRenderer(PosedModel):
         scene = self.renderer.scene
         for flag in (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION):
             scene.flags[flag] = False           # 4x the frame rate on a software renderer
+        scene.flags[mujoco.mjtRndFlag.mjRND_SKYBOX] = self.skybox
         for start, end in arrows:
             if scene.ngeom < scene.maxgeom:
                 geom = scene.geoms[scene.ngeom]
@@ -159,13 +208,48 @@ class RobotRenderer(PosedModel):
                 scene.ngeom += 1
         return self.renderer.render().copy()
 
-    def run_frames(self, run, times: Iterable[float]) -> Iterable[np.ndarray]:
-        """Frames of a run (:class:`biobiped_bringup.metrics.Run`) at the given times [s from its start]."""
+    def masks(self, names: Iterable[str]) -> dict[str, np.ndarray]:
+        """Which pixels each named geom covers in the state last drawn (MuJoCo's segmentation
+        rendering, from the same camera): a bool (HEIGHT, WIDTH) array by name."""
+        mujoco, r = self.mujoco, self.renderer
+        r.enable_segmentation_rendering()
+        try:
+            r.update_scene(self.data, self.camera)
+            seg = r.render()
+        finally:
+            r.disable_segmentation_rendering()
+        geoms = seg[..., 1] == int(mujoco.mjtObj.mjOBJ_GEOM)
+        return {name: geoms & (seg[..., 0] == self.model.geom(name).id) for name in names}
+
+    def run_frames(self, run, times: Iterable[float], label: str | None = None,
+                   clock: bool = False) -> Iterable[np.ndarray]:
+        """Frames of a run (:class:`biobiped_data.runs.Run`) at the given times [s from its start];
+        with ``label`` the run's name on each, with ``clock`` its sim time (:func:`annotate`)."""
         t = (run.stamps - run.stamps[0]) * 1e-9
         for when in times:
             k = int(np.clip(np.searchsorted(t, when), 0, t.size - 1))
-            yield self.frame(run.q[k], run.theta[k], float(run.height[k]), run.tendon_names, run.slack[k],
-                             run.in_contact[k], run.grf[k])
+            image = self.frame(run.q[k], run.theta[k], float(run.height[k]), run.tendon_names, run.slack[k],
+                               run.in_contact[k], run.grf[k])
+            yield annotate(image, label, t[k] if clock else None) if label or clock else image
+
+
+def annotate(image: np.ndarray, label: str | None = None, time: float | None = None) -> np.ndarray:
+    """``image`` with ``label`` at its top left and ``t = <time> s`` at its top right, white on a
+    dark box (Pillow's own font, a 24th of the image's height)."""
+    from PIL import Image, ImageDraw, ImageFont  # noqa: PLC0415
+
+    picture = Image.fromarray(image)
+    draw = ImageDraw.Draw(picture, "RGBA")
+    font = ImageFont.load_default(size=max(10, image.shape[0] // 24))
+    pad = max(4, image.shape[0] // 60)
+    for text, anchor, xy in ((label, "la", (pad, pad)),
+                             (None if time is None else f"t = {time:5.2f} s", "ra", (image.shape[1] - pad, pad))):
+        if text:
+            box = draw.textbbox(xy, text, font=font, anchor=anchor)
+            draw.rectangle((box[0] - pad // 2, box[1] - pad // 2, box[2] + pad // 2, box[3] + pad // 2),
+                           fill=(0, 0, 0, 150))
+            draw.text(xy, text, font=font, fill=(255, 255, 255, 255), anchor=anchor)
+    return np.asarray(picture)
 
 
 def frame_times(run, start: float = 0.0, stop: float | None = None, fps: float = FPS) -> np.ndarray:
@@ -242,6 +326,7 @@ def filmstrip(renderer: RobotRenderer, runs: dict, frequency: float, path: str |
 
     period = 1.0 / frequency
     instants = cycle * period + np.arange(snapshots) * period / snapshots
+    renderer.frame_run(list(runs.values()), aspect=0.6 * renderer.size[1] / renderer.size[0])   # the crop below
     fig, axes = plt.subplots(2 * len(runs), snapshots, figsize=(2.0 * snapshots, 4.4 * len(runs)),
                              gridspec_kw={"height_ratios": [3, 1.4] * len(runs)})
     axes = np.atleast_2d(axes)
@@ -253,7 +338,7 @@ def filmstrip(renderer: RobotRenderer, runs: dict, frequency: float, path: str |
             ax.set_xticks([])
             ax.set_yticks([])
             ax.set_title(f"{instants[k] - cycle * period:.3f} s", fontsize=8)
-        axes[2 * r, 0].set_ylabel(label)
+        axes[2 * r, 0].set_ylabel(label, fontsize=11, fontweight="bold")
         gs = axes[2 * r + 1, 0].get_gridspec()
         for ax in axes[2 * r + 1]:
             ax.remove()

@@ -19,12 +19,14 @@ import dataclasses
 
 import numpy as np
 
+from biobiped_data.errors import DataError
+
 #: CDR primitive types: NumPy dtype (little endian; the walk refuses big-endian data)
 PRIMITIVES = {"bool": "u1", "byte": "u1", "char": "u1", "uint8": "u1", "int8": "i1", "uint16": "<u2", "int16": "<i2",
               "uint32": "<u4", "int32": "<i4", "uint64": "<u8", "int64": "<i8", "float32": "<f4", "float64": "<f8"}
 
 
-class LayoutError(ValueError):
+class LayoutError(DataError, ValueError):
     """The message is not one the walk reads (big endian, truncated, an unsupported field)."""
 
 

@@ -1,10 +1,10 @@
 """``biobiped view``: the running stack in Foxglove, over Foxglove's WebSocket protocol.
 
-A node subscribes raw to the stack's topics (:data:`biobiped_bringup.bags.TOPICS`) and forwards
+A node subscribes raw to the stack's topics (:data:`biobiped_data.bags.TOPICS`) and forwards
 each message's CDR bytes unchanged on a channel of the same name, with its ``ros2msg`` schema
 (rosbags' message definitions, the same the bags carry). It also draws the robot as a 3-D scene
 in Foxglove's own schema — ``/biobiped/scene`` (foxglove_msgs/msg/SceneUpdate as ROS 2 CDR, the
-scene the sim's bags carry: :mod:`biobiped_sim.scene`) — at ``--scene-rate`` from the latest
+scene the sim's bags carry: :mod:`biobiped_viz.scene`) — at ``--scene-rate`` from the latest
 ground-truth joint and motor states, trunk height, tendon and contact states, posed with the
 plant's own model (MuJoCo's forward kinematics of the MJCF the sim runs). The server binds to
 127.0.0.1 unless ``--host`` says otherwise.
@@ -20,16 +20,16 @@ import numpy as np
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-from biobiped_ros.bag_writer import SCENE_TOPIC
+from biobiped_data.topics import SCENE_TOPIC
 
 
 class Scene:
-    """The robot's scene (:class:`biobiped_sim.scene.RobotScene`) posed from recorded states with
-    the plant's own model (:class:`biobiped_bringup.render.PosedModel`)."""
+    """The robot's scene (:class:`biobiped_viz.scene.RobotScene`) posed from recorded states with
+    the plant's own model (:class:`biobiped_viz.render.PosedModel`)."""
 
     def __init__(self, config):
-        from biobiped_bringup.render import PosedModel  # noqa: PLC0415
-        from biobiped_sim.scene import RobotScene  # noqa: PLC0415
+        from biobiped_viz.render import PosedModel  # noqa: PLC0415
+        from biobiped_viz.scene import RobotScene  # noqa: PLC0415
 
         self.posed = PosedModel(config)
         self.scene = RobotScene(self.posed.model)
@@ -44,7 +44,7 @@ class Scene:
 
 def ros2msg_schemas(topics: dict[str, str]) -> dict[str, tuple[str, bytes]]:
     """topic -> (type name, ros2msg definition with its dependencies), as the bags' MCAP carries them."""
-    from biobiped_bringup.bags import typestore  # noqa: PLC0415
+    from biobiped_data.bag_writer import typestore  # noqa: PLC0415
 
     store = typestore()
     return {t: (name, store.generate_msgdef(name, ros_version=2)[0].encode()) for t, name in topics.items()}
@@ -57,10 +57,10 @@ class LiveView:
                  topics: dict[str, str] | None = None):
         import foxglove  # noqa: PLC0415
 
-        from biobiped_bringup.bags import TOPICS, message_class  # noqa: PLC0415
-        from biobiped_bringup.recorder import qos_for  # noqa: PLC0415
-        from biobiped_ros.bag_writer import SCENE_TOPICS  # noqa: PLC0415
+        from biobiped_data.bags import message_class  # noqa: PLC0415
+        from biobiped_data.topics import SCENE_TOPICS, TOPICS, qos_for  # noqa: PLC0415
         from biobiped_ros.messages import StateDecoder  # noqa: PLC0415
+        from biobiped_ros.peers import PeerWatch, sim_states  # noqa: PLC0415
 
         self.node = node
         self.topics = dict(topics or TOPICS)
@@ -72,6 +72,7 @@ class LiveView:
         for topic in self.topics:
             node.create_subscription(message_class(self.topics[topic]), topic,
                                      lambda data, t=topic: self.on_message(t, data), qos_for(topic), raw=True)
+        self.peers = PeerWatch(node, sim_states(list(self.topics)))     # says so when no sim publishes
         self.scene_channel = self.channels[SCENE_TOPIC]
         self.scene = Scene(config)
         self.decoders = {t: StateDecoder(k) for t, k in (("/biobiped/ground_truth/joint_states", "JointState"),
@@ -87,7 +88,7 @@ class LiveView:
         return self.server.port
 
     def on_message(self, topic: str, data: bytes) -> None:
-        from biobiped_bringup.recorder import leading_stamp  # noqa: PLC0415
+        from biobiped_data.bag_writer import leading_stamp  # noqa: PLC0415
 
         stamp = leading_stamp(data)
         self.channels[topic].log(bytes(data), log_time=stamp if stamp is not None else time.time_ns())
@@ -96,7 +97,7 @@ class LiveView:
     def _state(self):
         from rclpy.serialization import deserialize_message  # noqa: PLC0415
 
-        from biobiped_bringup.bags import message_class  # noqa: PLC0415
+        from biobiped_data.bags import message_class  # noqa: PLC0415
 
         truth = "/biobiped/ground_truth/joint_states" in self.latest
         jt = "/biobiped/ground_truth/joint_states" if truth else "/joint_states"
@@ -149,7 +150,7 @@ def main(argv: list[str] | None = None) -> int:
     from rclpy.signals import SignalHandlerOptions  # noqa: PLC0415
 
     from biobiped_model.config import load_plant_config  # noqa: PLC0415
-    from biobiped_ros.ros_params import spin_until, stop_on_signals  # noqa: PLC0415
+    from biobiped_ros.executor import bounded_teardown, spin_until, stop_on_signals  # noqa: PLC0415
 
     parser = arguments()
     args = parser.parse_args(argv)
@@ -169,8 +170,9 @@ def main(argv: list[str] | None = None) -> int:
         spin_until(node, stop.is_set)
     finally:
         view.close()
-        node.destroy_node()
-        rclpy.shutdown()
+        with bounded_teardown():
+            node.destroy_node()
+            rclpy.shutdown()
     return 0
 
 

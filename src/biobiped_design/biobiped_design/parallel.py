@@ -84,6 +84,7 @@ def run_tasks(function: Callable[[dict], dict], tasks: Sequence[tuple[str, dict]
             from distributed import Client, as_completed  # noqa: PLC0415
 
             with Client(dask, timeout="30s") as client:
+                announce_workers(client, dask, label)
                 futures = [client.submit(_guarded, function, k, t, key=f"{label}-{k}", pure=False) for k, t in todo]
                 for future in as_completed(futures):
                     keep(future.result())
@@ -98,6 +99,26 @@ def run_tasks(function: Callable[[dict], dict], tasks: Sequence[tuple[str, dict]
                     keep(future.result())
     bar.close()
     return [done[k] for k in keys]
+
+
+def announce_workers(client, address: str, label: str, wait: float = 5.0, say=print) -> int:
+    """Says how many workers the scheduler at ``address`` has; with none, says that the tasks wait
+    for one, and again every ``wait`` s until one comes (a scheduler without workers runs
+    nothing, silently). Returns the count it found last."""
+    def count() -> int:
+        return len(client.scheduler_info(n_workers=-1).get("workers", {}))
+
+    found = count()
+    say(f"{label}: the Dask scheduler at {address} has {found} worker(s)", flush=True)
+    while found == 0:
+        say(f"{label}: waiting for a worker to join {address} (start one with `dask worker {address}`)", flush=True)
+        try:
+            client.wait_for_workers(1, timeout=wait)
+        except TimeoutError:
+            continue
+        found = count()
+        say(f"{label}: {found} worker(s) joined", flush=True)
+    return found
 
 
 def _jsonable(value):

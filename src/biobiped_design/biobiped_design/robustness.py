@@ -5,7 +5,9 @@ its masses, stiffnesses, R_a, contact stiffness, ... differ from the nominal mod
 planner and controller keep. Per sample, what a hardware user would do: run the open-loop
 excitation on that robot, Step 2 on its measured recording (its encoders) with the nominal model,
 then the model-based run; recorded are sigma_q (model based minus open loop), the energy of both
-runs, and whether each hops (:func:`biobiped_bringup.design.hops`). This is the paper's single pass;
+runs, and whether each hops: every evaluated cycle flies at least half as long as the nominal
+robot's open loop does (:func:`biobiped_bringup.pipeline.hops`). Each plan route of ``routes`` is
+run on the same open loop (:func:`biobiped_bringup.pipeline.hop`). This is the paper's single pass;
 no refinement of the plan from measured runs is done yet.
 
 Spec::
@@ -14,6 +16,7 @@ Spec::
       samples: 200
       seed: 1
       sensors: robot            # robot | ideal
+      routes: [paper, positions, replay]   # the plan routes, each per sample (the first is the headline)
       vary:                     # per key: relative: r -> nominal x (1 + U(-r, r));
         robot.trunk.mass: {relative: 0.10}          # factor: [lo, hi] -> nominal x log-uniform(lo, hi)
         contact.stiffness: {factor: [0.5, 2.0]}
@@ -32,16 +35,19 @@ import time
 
 import numpy as np
 
-from biobiped_bringup.design import JOINTS, closed_loop_figures
-from biobiped_bringup.parallel import run_tasks
+from biobiped_bringup.pipeline import FLIGHT_S, JOINTS, REFERENCES, closed_loop_figures
+from biobiped_data.report_html import write_html
+from biobiped_design.errors import DesignError
+from biobiped_design.parallel import run_tasks
 from biobiped_model import params
 from biobiped_model.config import PlantConfig
 from biobiped_model.params import ConfigError
 
-SPEC_KEYS = ("samples", "seed", "sensors", "vary")
+SPEC_KEYS = ("samples", "seed", "sensors", "routes", "vary")
+FLIGHT_SHARE = 0.5    # a sample hops when every cycle flies at least this share of the nominal open loop's flight
 
 
-class RobustnessError(ValueError):
+class RobustnessError(DesignError, ValueError):
     """A Monte Carlo that cannot start as asked."""
 
 
@@ -51,6 +57,7 @@ class Spec:
     seed: int
     sensors: str
     vary: dict          # key -> ("relative", r) | ("factor", lo, hi)
+    routes: tuple[str, ...] = REFERENCES
 
 
 def load_spec(path: str | pathlib.Path) -> Spec:
@@ -65,6 +72,10 @@ def load_spec(path: str | pathlib.Path) -> Spec:
         raise ConfigError(f"{path}: sensors {sensors!r}; valid: robot, ideal")
     if samples < 1:
         raise ConfigError(f"{path}: samples must be >= 1")
+    routes = spec.get("routes", list(REFERENCES))
+    if not (isinstance(routes, list) and routes and all(r in REFERENCES for r in routes)
+            and len(set(routes)) == len(routes)):
+        raise ConfigError(f"{path}: routes {routes!r}; expected a list of distinct routes of {', '.join(REFERENCES)}")
     vary = {}
     for key, law in (spec.get("vary") or {}).items():
         hint, _ = params.leaf(PlantConfig, key)
@@ -82,7 +93,7 @@ def load_spec(path: str | pathlib.Path) -> Spec:
                     and 0 < value[0] <= value[1]):
                 raise ConfigError(f"{path}: vary {key}: factor {value!r} must be [lo, hi] with 0 < lo <= hi")
             vary[key] = ("factor", float(value[0]), float(value[1]))
-    return Spec(samples, seed, sensors, vary)
+    return Spec(samples, seed, sensors, vary, tuple(routes))
 
 
 def draw(spec: Spec, nominal: PlantConfig, k: int) -> dict:
@@ -99,7 +110,8 @@ def draw(spec: Spec, nominal: PlantConfig, k: int) -> dict:
     return out
 
 
-def sample_tasks(spec: Spec, configs, planning, frequency: float, cycles: int) -> list[tuple[str, dict]]:
+def sample_tasks(spec: Spec, configs, planning, frequency: float, cycles: int,
+                 min_flight: float = FLIGHT_S) -> list[tuple[str, dict]]:
     """The (key, task) of every sample: its robot drawn (:func:`draw`) and built (validated) on
     ``configs.robot``, the model ``configs.model``.
 
@@ -110,45 +122,65 @@ def sample_tasks(spec: Spec, configs, planning, frequency: float, cycles: int) -
         overrides = draw(spec, configs.robot, k)
         robot = params.override(configs.robot, [f"{key}={json.dumps(v)}" for key, v in overrides.items()], f"sample {k}:")
         tasks.append((f"sample-{k}", {"k": k, "overrides": overrides, "robot": robot, "model": configs.model,
-                                      "planning": planning, "frequency": frequency, "cycles": cycles}))
+                                      "planning": planning, "frequency": frequency, "cycles": cycles,
+                                      "routes": spec.routes, "min_flight": min_flight}))
     return tasks
 
 
 def sample_task(task: dict) -> dict:
-    """One sample: the study's workflow on that robot (:func:`biobiped_bringup.design.closed_loop_figures`)."""
+    """One sample: the study's workflow on that robot (:func:`biobiped_bringup.pipeline.closed_loop_figures`)."""
     row = {"sample": task["k"], **{f"robot:{k}": v for k, v in task["overrides"].items()}}
-    row.update(closed_loop_figures(task["robot"], task["model"], task["planning"], task["frequency"], task["cycles"]))
+    row.update(closed_loop_figures(task["robot"], task["model"], task["planning"], task["frequency"], task["cycles"],
+                                   task["routes"], task["min_flight"]))
     return row
+
+
+def nominal_flight(configs, planning, frequency: float, cycles: int) -> float:
+    """The nominal robot's open-loop flight per cycle [s], the mean over the evaluated cycles."""
+    from biobiped_bringup.pipeline import InProcess, flight_times  # noqa: PLC0415
+
+    runner = InProcess(configs.robot, configs.model, planning, frequency, cycles)
+    runner.run("open_loop", None)
+    return float(np.mean(flight_times(runner.samples("open_loop"), frequency)))
 
 
 def run_robustness(spec_path: str, out: pathlib.Path, config: str | None = None, samples: int | None = None,
                    seed: int | None = None, workers: int | None = None, dask: str | None = None,
                    frequency: float = 2.0, cycles: int = 10) -> list[dict]:
-    from biobiped_bringup.study import planning_config, robot_and_model  # noqa: PLC0415
+    from biobiped_bringup.configs import planning_config, robot_and_model  # noqa: PLC0415
 
     try:
         spec = load_spec(spec_path)
         spec = dataclasses.replace(spec, samples=samples or spec.samples, seed=spec.seed if seed is None else seed)
         configs = robot_and_model(config, sensors=spec.sensors)
         planning = planning_config(config, [], frequency, cycles)
-        tasks = sample_tasks(spec, configs, planning, frequency, cycles)
+        tasks = sample_tasks(spec, configs, planning, frequency, cycles)      # every robot valid before any run
     except ValueError as err:
         raise RobustnessError(str(err)) from None
+    flight = nominal_flight(configs, planning, frequency, cycles)
+    print(f"[robustness] the nominal open loop flies {flight:.3f} s per cycle: a sample hops when every cycle "
+          f"flies at least {FLIGHT_SHARE * flight:.3f} s", flush=True)
+    for _, task in tasks:
+        task["min_flight"] = FLIGHT_SHARE * flight
     out.mkdir(parents=True, exist_ok=True)
-    (out / "spec.json").write_text(json.dumps(dataclasses.asdict(spec), indent=2) + "\n")
+    (out / "spec.json").write_text(json.dumps({**dataclasses.asdict(spec), "nominal_flight_s": flight,
+                                               "min_flight_s": FLIGHT_SHARE * flight}, indent=2) + "\n")
     start = time.monotonic()
     rows = run_tasks(sample_task, tasks, out / "journal.jsonl", workers, dask, label="samples")
     elapsed = time.monotonic() - start
-    from biobiped_bringup.sweep import write_table  # noqa: PLC0415
+    from biobiped_design.sweep import write_table  # noqa: PLC0415
 
     write_table(rows, out / "results.csv")
-    summary = summarize(rows)
+    summary = summarize(rows, spec.routes)
+    summary["min_flight_s"] = FLIGHT_SHARE * flight
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     write_report(rows, spec, summary, out, elapsed)
     return rows
 
 
-def summarize(rows: list[dict]) -> dict:
+def summarize(rows: list[dict], routes: tuple[str, ...] = ("paper",)) -> dict:
+    """The share of samples that hop, the median sigma_q and energy ratio: of the first route, and
+    per route under ``routes`` (columns ``<route>:...`` when several ran)."""
     from biobiped_bringup.metrics import PAPER_TABLE2  # noqa: PLC0415
 
     ok = [r for r in rows if r["status"] == "ok"]
@@ -156,11 +188,16 @@ def summarize(rows: list[dict]) -> dict:
     if not ok:
         return out
     out["open_loop_hops"] = float(np.mean([bool(r["open_loop_hops"]) for r in ok]))
-    out["model_based_hops"] = float(np.mean([bool(r["model_based_hops"]) for r in ok]))
-    out["median_sigma_q_deg"] = {j: float(np.median([r[f"sigma_q_{j}_deg"] for r in ok])) for j in JOINTS}
     out["paper_sigma_q_deg"] = PAPER_TABLE2["sigma_q_deg"]
-    out["median_energy_ratio"] = float(np.median([r["energy_ratio"] for r in ok]))
-    out["energy_ratio_p90"] = float(np.percentile([r["energy_ratio"] for r in ok], 90))
+
+    def of(prefix: str) -> dict:
+        ratio = [r[f"{prefix}energy_ratio"] for r in ok]
+        return {"model_based_hops": float(np.mean([bool(r[f"{prefix}model_based_hops"]) for r in ok])),
+                "median_sigma_q_deg": {j: float(np.median([r[f"{prefix}sigma_q_{j}_deg"] for r in ok])) for j in JOINTS},
+                "median_energy_ratio": float(np.median(ratio)), "energy_ratio_p90": float(np.percentile(ratio, 90))}
+
+    out.update(of(""))
+    out["routes"] = {ref: of(f"{ref}:" if len(routes) > 1 else "") for ref in routes}
     return out
 
 
@@ -181,13 +218,18 @@ def write_report(rows, spec: Spec, summary: dict, out: pathlib.Path, elapsed: fl
     lines.append("")
     if ok:
         s = summary
-        lines += ["| figure | value |", "|---|---|",
-                  f"| hop kept, open loop | {100 * s['open_loop_hops']:.1f} % |",
-                  f"| hop kept, model based | {100 * s['model_based_hops']:.1f} % |",
-                  *[f"| median sigma_q {j} | {s['median_sigma_q_deg'][j]:.3f}° (paper {s['paper_sigma_q_deg'][j]:.3f}°) |"
-                    for j in JOINTS],
-                  f"| median energy, model based / open loop | {s['median_energy_ratio']:.4f} (90th percentile "
-                  f"{s['energy_ratio_p90']:.4f}) |", f"| failed samples | {s['failed']} |", ""]
+        paper = s["paper_sigma_q_deg"]
+        lines += [f"A hop is kept when every evaluated cycle flies at least {s.get('min_flight_s', 0):.3f} s (half "
+                  "the nominal open loop's flight).", "",
+                  f"Open loop: the hop kept in {100 * s['open_loop_hops']:.1f} % of the samples; failed samples: "
+                  f"{s['failed']}.", "",
+                  "| route | hop kept, model based | median σ_q hip / knee / ankle [°] | median energy vs open loop "
+                  "(90th percentile) |", "|---|---|---|---|"]
+        for ref, f in s["routes"].items():
+            q = f["median_sigma_q_deg"]
+            lines.append(f"| `{ref}` | {100 * f['model_based_hops']:.1f} % | {q['hip']:.3f} / {q['knee']:.3f} / "
+                         f"{q['ankle']:.3f} | {f['median_energy_ratio']:.4f} ({f['energy_ratio_p90']:.4f}) |")
+        lines += [f"| the paper's Table 2 | | {paper['hip']:.3f} / {paper['knee']:.3f} / {paper['ankle']:.3f} | |", ""]
         fig, axes = plt.subplots(2, 3, figsize=(14, 7))
         k = np.array([r["sample"] for r in ok])
         for j, joint in enumerate(JOINTS):
@@ -211,3 +253,4 @@ def write_report(rows, spec: Spec, summary: dict, out: pathlib.Path, elapsed: fl
         if r["status"] != "ok":
             lines.append(f"- {r['key']} failed: {r['reason']}")
     (out / "report.md").write_text("\n".join(lines) + "\n")
+    write_html(out / "report.md")

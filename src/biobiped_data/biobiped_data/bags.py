@@ -19,17 +19,7 @@ from collections.abc import Callable, Iterable, Sequence
 
 import numpy as np
 
-from biobiped_ros.bag_writer import (  # noqa: F401 -- the writing side, re-exported for the bringup's modules
-    CHUNK_BYTES,
-    CHUNK_SECONDS,
-    TOPICS,
-    TRANSIENT_LOCAL,
-    BagError,
-    BagWriter,
-    leading_stamp,
-    rosbags_qos,
-    typestore,
-)
+from biobiped_data.bag_writer import BagError, BagWriter
 
 
 def message_class(type_name: str):
@@ -204,8 +194,8 @@ def play(path: str | pathlib.Path, publish: Callable[[str, str, bytes], None], r
 #
 # Such a bag has no ``metadata.yaml`` and its ``.mcap`` ends without the summary and footer, often in
 # the middle of a record. Everything before that is intact, because the writer closes a chunk at
-# least every :data:`biobiped_bringup.bags.CHUNK_SECONDS` (50 ms) of wall time or
-# :data:`biobiped_bringup.bags.CHUNK_BYTES` and hands it to the operating system at once: a killed
+# least every :data:`biobiped_data.bags.CHUNK_SECONDS` (50 ms) of wall time or
+# :data:`biobiped_data.bags.CHUNK_BYTES` and hands it to the operating system at once: a killed
 # process loses only the open chunk and what its subscriptions had not delivered.
 #
 # :func:`repair` reads the file record by record (MCAP's stream reader; the records inside each
@@ -244,7 +234,7 @@ def repair(path: str | pathlib.Path) -> RepairReport:
     """Rebuilds a killed recorder's bag in place (see the module doc).
 
     Raises:
-        biobiped_bringup.bags.BagError: nothing to repair, or not an MCAP file at all.
+        biobiped_data.bags.BagError: nothing to repair, or not an MCAP file at all.
     """
     from mcap.records import Channel, Message, Schema  # noqa: PLC0415
     from mcap.stream_reader import StreamReader  # noqa: PLC0415

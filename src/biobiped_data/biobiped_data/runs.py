@@ -1,15 +1,48 @@
-"""A run's samples (:class:`biobiped_bringup.metrics.Run`) read from its bag."""
+"""A run's samples (:class:`Run`) and how they are read from its bag (:func:`load_run`)."""
 
 from __future__ import annotations
 
+import dataclasses
 import pathlib
 
 import numpy as np
 
-from biobiped_bringup.bags import BagError, read_messages, read_raw
-from biobiped_bringup.columns import columns
-from biobiped_bringup.metrics import Run
+from biobiped_data.bags import BagError, read_messages, read_raw
+from biobiped_data.columns import columns
 from biobiped_model.config import joint_names, motor_names
+
+
+@dataclasses.dataclass(frozen=True)
+class Run:
+    """One run's samples, aligned on the stamps every stream has."""
+
+    stamps: np.ndarray          # (N,) [ns]
+    q: np.ndarray               # (N, 6) [rad]
+    q_dot: np.ndarray           # (N, 6) [rad/s]
+    effort: np.ndarray          # (N, 6) tau_e,J: what the elastic structures apply to the joints [N m]
+    theta: np.ndarray           # (N, 6) [rad]
+    theta_dot: np.ndarray       # (N, 6) [rad/s]
+    voltage: np.ndarray         # (N, 6) [V]
+    current: np.ndarray         # (N, 6) [A]
+    energy: np.ndarray          # (N, 6) electrical energy counters [J]
+    in_contact: np.ndarray      # (N, 2) bool: left, right foot
+    grf: np.ndarray             # (N, 2) vertical force per foot [N]
+    height: np.ndarray          # (N,) hip height [m]
+    tendon_names: tuple[str, ...]
+    tendon_force: np.ndarray    # (N, S) [N] (b-SEA: N m)
+    slack: np.ndarray           # (N, S) bool
+    feedforward: np.ndarray     # (N, 6) commanded u_ff [V] (0 where no impedance command)
+    measured_q: np.ndarray      # (N, 6) what the joint encoders delivered (/joint_states) [rad]
+    measured_effort: np.ndarray  # (N, 6) the driver's tau_e,J estimate from measured angles (/joint_states) [N m]
+    source: str = "ground_truth"  # where q, theta, voltage, current, energy came from: "ground_truth" or "measured"
+
+    @property
+    def time(self) -> np.ndarray:
+        return (self.stamps - self.stamps[0]) * 1e-9
+
+    @property
+    def period(self) -> float:
+        return float(np.median(np.diff(self.time)))
 
 
 def _stamp(msg) -> int:
@@ -23,7 +56,7 @@ STREAMS = ("/joint_states", "/biobiped/motor_states", "/biobiped/contacts", "/bi
 
 def load_run(bag: str | pathlib.Path, duration: float | None = None) -> Run:
     """The aligned samples of a bag, as :func:`load_run_messages`: read as columns
-    (:mod:`biobiped_bringup.columns`) where every stream has one layout, else message by message."""
+    (:mod:`biobiped_data.columns`) where every stream has one layout, else message by message."""
     types: dict = {}
     raw: dict[str, list[bytes]] = {t: [] for t in STREAMS}
     kinds: dict[str, str] = {}

@@ -7,7 +7,7 @@ leg a line strip hip - knee - ankle - toe, red while the foot is in contact, wit
 reaction force as a green arrow (0.25 m per body weight, as in the rendered videos); each cable a
 line along its MuJoCo path, orange taut, grey and thin slack. Positions come from a MuJoCo
 ``MjData`` of the plant's compiled model: the sim's own (its bag draws the simulated robot) or
-:class:`biobiped_bringup.render.PosedModel`'s, posed from recorded states (the live view).
+:class:`biobiped_viz.render.PosedModel`'s, posed from recorded states (the live view).
 """
 
 from __future__ import annotations
@@ -17,12 +17,13 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from biobiped_ros.bag_writer import SCENE_TOPIC, typestore
-from biobiped_ros.foxglove_msgs import SCENE_TYPE
+from biobiped_data.bag_writer import typestore
+from biobiped_data.topics import SCENE_TOPIC
+from biobiped_sim.hooks import SCENE_RATE, scene_periods
+from biobiped_viz.foxglove_msgs import SCENE_TYPE
 
 __all__ = ["SCENE_RATE", "SCENE_TOPIC", "SCENE_TYPE", "RobotScene", "scene_periods"]
 
-SCENE_RATE = 30.0                  # Hz of sim time: the scenes a bag carries (a video's frame rate)
 TAUT = (0.95, 0.6, 0.1, 1.0)
 SLACK = (0.55, 0.55, 0.55, 0.6)
 CONTACT = (1.0, 0.15, 0.15, 1.0)
@@ -32,11 +33,6 @@ GRF = (0.1, 0.75, 0.2, 1.0)
 TRUNK_SIZE = (0.12, 0.25, 0.2)     # m, drawn (the trunk's inertia is the model's, not this box's)
 METRES_PER_WEIGHT = 0.25           # GRF arrow length per body weight
 SIDES = ("left", "right")
-
-
-def scene_periods(rate: float, control_period: float) -> int:
-    """Control periods between two scenes at ``rate`` [Hz of sim time] (at least 1)."""
-    return max(1, int(round(1.0 / (rate * control_period))))
 
 
 class RobotScene:

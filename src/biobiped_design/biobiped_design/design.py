@@ -25,6 +25,8 @@ import json
 
 import numpy as np
 
+from biobiped_bringup import pipeline
+from biobiped_bringup.pipeline import JOINTS
 from biobiped_model import params
 from biobiped_model.config import PlantConfig
 from biobiped_model.motor import MotorModel
@@ -32,7 +34,6 @@ from biobiped_model.params import ConfigError
 from biobiped_model.trajectory import MotorTrajectory
 
 RIGID_KEYS = ("robot.", "contact.")   # keys that change the rigid robot's dynamics: Step 1 per design
-JOINTS = ("hip", "knee", "ankle")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -188,69 +189,8 @@ def evaluate(task: dict) -> dict:
     row.update(structure_contributions(plan, design))
     row["planned_from"] = "steps 1-2" if needs_step1(task["reference"], overrides) else "step 2"
     if task.get("step3"):
-        row.update(closed_loop_figures(design, design, task["planning"], task["frequency"], task["cycles"]))
+        row.update(pipeline.closed_loop_figures(design, design, task["planning"], task["frequency"], task["cycles"]))
     return row
-
-
-def closed_loop_run(robot: PlantConfig, model: PlantConfig, trajectory, mode: str, frequency: float, cycles: int):
-    """``cycles`` at ``frequency`` of ``trajectory`` on ``robot`` (from standing in q_flex), the
-    controller (``mode``) and the driver's estimate on ``model``, the robot's sensors: a
-    :class:`biobiped_bringup.metrics.Run`, no bags."""
-    from biobiped_bringup.closed_loop import run_closed_loop  # noqa: PLC0415
-    from biobiped_bringup.study import controller_config  # noqa: PLC0415
-    from biobiped_control.controller import Controller  # noqa: PLC0415
-    from biobiped_sim.plant import Plant  # noqa: PLC0415
-    from biobiped_sim.sensors import Sensors  # noqa: PLC0415
-
-    periods = int(round(cycles / frequency / model.simulation.control_period))
-    plant = Plant(robot)
-    plant.reset("q_flex")
-    return run_closed_loop(plant, Controller(controller_config(None, mode, []), model, trajectory), periods,
-                           sensors=Sensors(robot, model, plant.readout_layout()))
-
-
-def closed_loop_figures(robot: PlantConfig, model: PlantConfig, planning, frequency: float, cycles: int) -> dict:
-    """The study in process without bags on ``robot`` with the planner's and controller's
-    ``model``: open-loop excitation, Step 2 on its measured recording, model-based run; duty
-    factor, hop height, energy of both runs, sigma_q, and whether each run hops."""
-    from biobiped_bringup import metrics as m  # noqa: PLC0415
-    from biobiped_planning.excitation import excitation  # noqa: PLC0415
-    from biobiped_planning.reference import JointReference  # noqa: PLC0415
-    from biobiped_planning.steps import step2  # noqa: PLC0415
-    from biobiped_sim.plant import Plant  # noqa: PLC0415
-
-    open_loop = closed_loop_run(robot, model, excitation(Plant(model), frequency, cycles, planning.excitation.phase),
-                                "pd", frequency, cycles)
-    recorded = JointReference(open_loop.time, open_loop.measured_q, open_loop.measured_effort, "open loop")
-    plan = step2(recorded, model, planning)
-    model_based = closed_loop_run(robot, model, plan, "feedforward_pd", frequency, cycles)
-    row = {}
-    for name, r in (("open_loop", open_loop), ("model_based", model_based)):
-        figures = m.run_metrics(r, frequency, cycles)
-        row[f"{name}_duty_factor"] = figures["duty_factor"]
-        row[f"{name}_hop_height_m"] = figures["hop_height_m"]
-        row[f"{name}_energy_J"] = figures["electrical_energy_J"]
-        row[f"{name}_hops"] = hops(r, frequency)
-    table = m.table2(open_loop, model_based, frequency)
-    for joint in JOINTS:
-        row[f"sigma_q_{joint}_deg"] = table["sigma_q_deg"][joint]
-    row["energy_ratio"] = row["model_based_energy_J"] / row["open_loop_energy_J"]
-    return row
-
-
-FLIGHT_S = 0.02   # a hop has a flight phase: both feet off the ground this long in every cycle
-
-
-def hops(run, frequency: float) -> bool:
-    """Whether the run hops: in every evaluated cycle the feet are off the ground for at least
-    :data:`FLIGHT_S` (20 ms: 4 % of a 2 Hz cycle, against ~0.37 s of flight in the study's hop)."""
-    from biobiped_bringup.metrics import cycle_slices  # noqa: PLC0415
-
-    for s in cycle_slices(run, frequency):
-        airborne = ~run.in_contact[s].any(axis=1)
-        if airborne.sum() * run.period < FLIGHT_S:
-            return False
-    return True
 
 
 def nominal_of(axes: list[Axis], base: PlantConfig) -> dict:

@@ -40,13 +40,7 @@ import numba
 import numpy as np
 
 from biobiped_model.laws import contact_point
-from biobiped_sim.kernel import _POINTER, _mj_apply_ft, _mj_step1
-
-# mj_mulM(m, d, res[nv], vec[nv])
-_mj_mul_m = numba.types.ExternalFunction("mj_mulM", numba.types.void(_POINTER, _POINTER, _POINTER, _POINTER))
-# mj_jacSite(m, d, jacp[3 nv], jacr[3 nv] or NULL, site)
-_mj_jac_site = numba.types.ExternalFunction(
-    "mj_jacSite", numba.types.void(_POINTER, _POINTER, _POINTER, _POINTER, numba.types.int32))
+from biobiped_sim.mujoco_c import mj_apply_ft, mj_jac_site, mj_mul_m, mj_step1
 
 
 @numba.njit(cache=True)
@@ -85,7 +79,7 @@ def run(m, d, mj, law, state, qfrc_bias, joint_qpos, joint_dof, base_qpos, base_
         qpos[base_qpos], qvel[base_dof] = z, z_dot
         for k in range(motor_dof.size):
             qvel[motor_dof[k]] = 0.0
-        _mj_step1(m, d)
+        mj_step1(m, d)
         f_qfrc[:] = 0.0
         last = i + 1 == q.shape[0]
         for p in range(n_point):
@@ -94,7 +88,7 @@ def run(m, d, mj, law, state, qfrc_bias, joint_qpos, joint_dof, base_qpos, base_
             speed = abs(x_dot)
             # the point's speed one step ahead: the joints' next velocities through its x-Jacobian,
             # extrapolated linearly to the next posture (the slide does not move a point in x)
-            _mj_jac_site(m, d, jacp.ctypes.data, 0, s)
+            mj_jac_site(m, d, jacp.ctypes.data, 0, s)
             ahead = 0.0
             for v in range(nv):
                 jac_before[p, v], jac_now[p, v] = jac_now[p, v], jacp[0, v]
@@ -112,13 +106,13 @@ def run(m, d, mj, law, state, qfrc_bias, joint_qpos, joint_dof, base_qpos, base_
                 anchor[p], sticking[p], in_contact[p], slip[p])
             force[p, 0], force[p, 1], force[p, 2] = ft, 0.0, fn
             if fn != 0.0:
-                _mj_apply_ft(m, d, force.ctypes.data + p * row, law.zero3.ctypes.data,
+                mj_apply_ft(m, d, force.ctypes.data + p * row, law.zero3.ctypes.data,
                              site_xpos.ctypes.data + s * site_xpos.shape[1] * 8, law.body[p], f_qfrc.ctypes.data)
         acc[:] = 0.0
         for j in range(joint_dof.size):
             acc[joint_dof[j]] = q_ddot[i, j]
-        _mj_mul_m(m, d, full.ctypes.data, acc.ctypes.data)
-        _mj_mul_m(m, d, column.ctypes.data, unit.ctypes.data)          # column u of M: M_uu at [base_dof]
+        mj_mul_m(m, d, full.ctypes.data, acc.ctypes.data)
+        mj_mul_m(m, d, column.ctypes.data, unit.ctypes.data)          # column u of M: M_uu at [base_dof]
         z_ddot = (f_qfrc[base_dof] - qfrc_bias[base_dof] - full[base_dof]) / column[base_dof]
         if i % substeps == 0:
             k = i // substeps

@@ -21,28 +21,30 @@ import time
 import numpy as np
 import yaml
 
-from biobiped_bringup import design
-from biobiped_bringup.parallel import run_tasks
+from biobiped_bringup import pipeline
+from biobiped_data.report_html import write_html
+from biobiped_design import design
+from biobiped_design.errors import DesignError
+from biobiped_design.parallel import run_tasks
 from biobiped_model.config import PlantConfig
 
 PLOTTED = ("knee_torque_peak_Nm", "ankle_torque_peak_Nm", "knee_current_rms_A", "ankle_current_rms_A",
            "knee_voltage_peak_V", "ankle_voltage_peak_V", "electrical_energy_J", "copper_loss_J")
 
 
-class SweepError(ValueError):
+class SweepError(DesignError, ValueError):
     """A sweep that cannot start as asked."""
 
 
 def nominal_reference(base: PlantConfig, planning, frequency: float, cycles: int):
     """The nominal robot's open-loop excitation (the study's run 1, in process, exact sensors):
     its joint angles and tau_e,J."""
-    from biobiped_planning.excitation import excitation  # noqa: PLC0415
     from biobiped_planning.reference import JointReference  # noqa: PLC0415
-    from biobiped_sim.plant import Plant  # noqa: PLC0415
 
-    pattern = excitation(Plant(base), frequency, cycles, planning.excitation.phase)
-    run = design.closed_loop_run(base, base, pattern, "pd", frequency, cycles)
-    return JointReference(run.time, run.measured_q, run.measured_effort, "the nominal open-loop excitation")
+    runner = pipeline.InProcess(base, base, planning, frequency, cycles)
+    runner.run("open_loop", None)
+    recorded = runner.recording("open_loop")
+    return JointReference(recorded.time, recorded.position, recorded.torque, "the nominal open-loop excitation")
 
 
 def load_reference(reference: str | None, plan: str | None, base, planning, frequency, cycles):
@@ -63,7 +65,7 @@ def run_sweep(vary: list[str], out: pathlib.Path, config: str | None = None, ove
               plan: str | None = None, step3: bool = False, workers: int | None = None, dask: str | None = None,
               frequency: float = 2.0, cycles: int = 10) -> list[dict]:
     """The sweep (see the module doc); returns the rows in the designs' order."""
-    from biobiped_bringup.study import planning_config, split_overrides  # noqa: PLC0415
+    from biobiped_bringup.configs import planning_config, split_overrides  # noqa: PLC0415
     from biobiped_model.config import load_plant_config  # noqa: PLC0415
 
     if not vary:
@@ -174,6 +176,7 @@ def write_report(rows, axes, base, reference, planning, out: pathlib.Path, elaps
               "![q_d and each structure's share of the joint torque](nominal_shares.png)", "",
               feasibility.report(plan, nominal_design).text(limit=10).replace("\n", "  \n"), ""]
     (out / "report.md").write_text("\n".join(lines) + "\n")
+    write_html(out / "report.md")
 
 
 def _fmt(value) -> str:

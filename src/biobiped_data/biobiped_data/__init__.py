@@ -1,0 +1,1 @@
+"""The stack's data layer: topics, bags, runs."""

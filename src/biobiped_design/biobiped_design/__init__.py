@@ -1,0 +1,1 @@
+"""Design studies, dimensioning and the Monte Carlo on the study's pipeline."""

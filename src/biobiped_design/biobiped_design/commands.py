@@ -1,0 +1,116 @@
+"""The ``biobiped`` subcommands of the design studies: ``sweep``, ``dimension``, ``robustness``
+(added to the command through the ``biobiped.commands`` entry points)."""
+
+from __future__ import annotations
+
+import pathlib
+import sys
+
+from biobiped_bringup.cli import loopback, repo_root, utc_stamp
+
+
+def cmd_sweep(args) -> int:
+    from biobiped_design.sweep import SweepError, run_sweep  # noqa: PLC0415
+
+    out = pathlib.Path(args.out) if args.out else repo_root() / "runs" / f"sweep-{utc_stamp()}"
+    try:
+        rows = run_sweep(args.vary, out, args.config, args.set, args.reference, args.plan, args.step3,
+                         args.workers, args.dask, args.frequency, args.cycles)
+    except SweepError as err:
+        print(f"biobiped sweep: {err}", file=sys.stderr)
+        return 2
+    failed = sum(r["status"] != "ok" for r in rows)
+    feasible = sum(bool(r.get("feasible")) for r in rows if r["status"] == "ok")
+    print(f"{len(rows)} designs: {feasible} feasible, {len(rows) - failed - feasible} infeasible, {failed} failed")
+    print(f"table: {out / 'results.csv'}\nreport: {out / 'report.md'} (one page: {out / 'report.html'})")
+    return 0
+
+
+def cmd_dimension(args) -> int:
+    import json  # noqa: PLC0415
+
+    from biobiped_design import dimensioning  # noqa: PLC0415
+    from biobiped_design.sweep import write_table  # noqa: PLC0415
+    from biobiped_model.config import load_plant_config  # noqa: PLC0415
+    from biobiped_model.trajectory import MotorTrajectory, TrajectoryError  # noqa: PLC0415
+
+    catalogue = args.catalogue or str(repo_root() / "config" / "motors.yaml")
+    try:
+        motors, gears = dimensioning.load_catalogue(catalogue)
+        plant_config = load_plant_config(args.config, args.set)
+        plan = MotorTrajectory.load(args.plan)
+        rows = dimensioning.dimension(plan, plant_config, motors, gears, args.margin)
+    except (ValueError, OSError, TrajectoryError) as err:
+        print(f"biobiped dimension: {err}", file=sys.stderr)
+        return 2
+    print(f"plan {args.plan} ({plan.duration:.2f} s); catalogue {catalogue}")
+    print(dimensioning.text(rows, args.margin))
+    if args.out:
+        out = pathlib.Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        write_table([{"key": r["motor"], "status": "ok", **r} for r in rows], out / "dimensioning.csv")
+        (out / "dimensioning.json").write_text(json.dumps(rows, indent=2) + "\n")
+        print(f"table: {out / 'dimensioning.csv'}")
+    return 0
+
+
+def cmd_robustness(args) -> int:
+    from biobiped_design.robustness import RobustnessError, run_robustness  # noqa: PLC0415
+
+    loopback()
+    spec = args.spec or str(repo_root() / "config" / "robustness.yaml")
+    out = pathlib.Path(args.out) if args.out else repo_root() / "runs" / f"robustness-{utc_stamp()}"
+    try:
+        rows = run_robustness(spec, out, args.config, args.samples, args.seed, args.workers, args.dask,
+                              args.frequency, args.cycles)
+    except RobustnessError as err:
+        print(f"biobiped robustness: {err}", file=sys.stderr)
+        return 2
+    print((out / "report.md").read_text().split("![")[0].strip())
+    print(f"\ntable: {out / 'results.csv'}\nreport: {out / 'report.md'} ({len(rows)} samples; one page: {out / 'report.html'})")
+    return 0
+
+
+def add_sweep(sub) -> None:
+    """``biobiped sweep``."""
+    sweep = sub.add_parser("sweep", help="design study: vary config keys, recompute the motor requirements")
+    sweep.add_argument("--vary", action="append", default=[], metavar="KEY=VALUES",
+                       help="a,b,c or start:stop:n or start:stop:n:log; several --vary make a grid")
+    sweep.add_argument("--reference", help="a recording (bag) whose joint angles and tau_e,J are the motion")
+    sweep.add_argument("--plan", help="a plan (.npz) whose q_hat and tau_hat are the motion")
+    sweep.add_argument("--step3", action="store_true", help="also run each design in closed loop (duty, hop, energy, sigma_q)")
+    sweep.add_argument("--workers", type=int, help="processes (default: the machine's cores; 1: in this process)")
+    sweep.add_argument("--dask", metavar="ADDRESS", help="run on an existing Dask scheduler, e.g. tcp://127.0.0.1:8786")
+    sweep.add_argument("--frequency", type=float, default=2.0)
+    sweep.add_argument("--cycles", type=int, default=10)
+    sweep.add_argument("--config", help="ROS params file (default: config/biobiped1.yaml)")
+    sweep.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="the base design's overrides")
+    sweep.add_argument("--out", help="output folder (default: runs/sweep-<UTC>/); an existing one resumes")
+    sweep.set_defaults(handler=cmd_sweep)
+
+
+def add_dimension(sub) -> None:
+    """``biobiped dimension``."""
+    dim = sub.add_parser("dimension", help="which catalogue motor-gearbox combinations can run a plan")
+    dim.add_argument("plan", help="a plan (.npz), e.g. runs/hop-<UTC>/model_based_plan.npz")
+    dim.add_argument("--catalogue", help="motors and gearboxes (default: config/motors.yaml)")
+    dim.add_argument("--margin", type=float, default=0.2, help="reserve on every limit (default 0.2 = 20 %%)")
+    dim.add_argument("--config", help="ROS params file (default: config/biobiped1.yaml): the structures and drive")
+    dim.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    dim.add_argument("--out", help="also write dimensioning.csv and .json here")
+    dim.set_defaults(handler=cmd_dimension)
+
+
+def add_robustness(sub) -> None:
+    """``biobiped robustness``."""
+    rob = sub.add_parser("robustness", help="Monte Carlo: the method on robots that differ from the model")
+    rob.add_argument("--spec", help="distributions (default: config/robustness.yaml)")
+    rob.add_argument("--samples", type=int, help="override the spec's sample count")
+    rob.add_argument("--seed", type=int, help="override the spec's seed")
+    rob.add_argument("--workers", type=int, help="processes (default: the machine's cores; 1: in this process)")
+    rob.add_argument("--dask", metavar="ADDRESS", help="run on an existing Dask scheduler")
+    rob.add_argument("--frequency", type=float, default=2.0)
+    rob.add_argument("--cycles", type=int, default=10)
+    rob.add_argument("--config", help="ROS params file (default: config/biobiped1.yaml)")
+    rob.add_argument("--out", help="output folder (default: runs/robustness-<UTC>/); an existing one resumes")
+    rob.set_defaults(handler=cmd_robustness)

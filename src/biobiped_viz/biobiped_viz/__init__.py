@@ -1,0 +1,1 @@
+"""Seeing the robot: pictures, videos, the Foxglove scene and the live view."""
