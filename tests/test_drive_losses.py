@@ -188,3 +188,30 @@ def test_the_gearhead_play_is_a_dead_band_of_its_width(config, plant_factory):
     assert len(coasting) > 5
     for before, after in coasting:            # only the output's own bearing drag is left: none here
         assert after == pytest.approx(before, rel=1e-6, abs=1e-9)
+
+
+@pytest.mark.parametrize("trip", [0.355, 0.615, 0.848])
+def test_a_drive_commanded_zero_volts_delivers_no_energy_to_its_motor(config, plant_factory, trip):
+    """Mid-hop (the excitation tracked by PD) every drive is commanded 0 V, as the sim's watchdog does:
+    from the second period on no drive's energy counter rises — it applies 0 V, or where its current
+    loop limits the braking current, a voltage against a current of the other sign (energy back to the
+    supply). The property tests/test_faults.py asserts of a tripped sim, checked here on the law."""
+    from biobiped_planning.excitation import excitation
+
+    plant = plant_factory(config)
+    plant.reset("q_flex")
+    names = plant.index.motor_names
+    kp, kd = plant.gains()
+    motion = excitation(config, 2.0, 2)
+    for k in range(int(round(trip / plant.control_period))):
+        plant.set_command(MotorCommand.impedance(names, motion.position[k], motion.velocity[k], kp, kd, 0.0))
+        plant.advance(1)
+    plant.set_command(MotorCommand.voltages(names, np.zeros(len(names))))
+    energy, braked = [], 0
+    for _ in range(200):
+        plant.advance(1)
+        energy.append(plant.readout()[plant.readout_layout()["motor_energy"]].copy())
+        braked += int(np.any(plant.motor_voltages() != 0.0))
+    rises = np.diff(np.array(energy), axis=0)[1:]
+    assert rises.max() <= 1e-9, f"a drive delivered {rises.max():.3g} J in a period after the trip"
+    assert braked > 0, "no current loop braked: the case the check is for did not happen"
