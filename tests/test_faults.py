@@ -165,7 +165,8 @@ def energy_report(states, stamps: list[int]) -> str:
     lines = []
     for stamp in stamps[:6]:
         before, m = by_stamp[ordered[ordered.index(stamp) - 1]], by_stamp[stamp]
-        lines += [f"{stamp / 1e9:.3f} s (after {stamp_ns(before.header.stamp) / 1e9:.3f} s) {m.name[j]}: +{b - a:.3g} J at u {m.voltage[j]:.3g} V, i {m.current[j]:.3f} A, "
+        lines += [f"{stamp / 1e9:.3f} s (after {stamp_ns(before.header.stamp) / 1e9:.3f} s) {m.name[j]}: "
+                  f"+{b - a:.3g} J at u {m.voltage[j]:.3g} V, i {m.current[j]:.3f} A, "
                   f"theta_dot {before.velocity[j]:.3f} -> {m.velocity[j]:.3f} rad/s"
                   for j, (a, b) in enumerate(zip(before.energy, m.energy, strict=True)) if b - a > 1e-9]
     return "\n".join(lines)
