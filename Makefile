@@ -31,6 +31,7 @@ bench: bootstrap
 	@bash scripts/run.sh python bench/plant.py
 	@bash scripts/run.sh python bench/lockstep.py
 	@bash scripts/run.sh python bench/planning.py
+	@bash scripts/run.sh python bench/learning.py
 	@bash scripts/run.sh python bench/design.py
 	@bash scripts/run.sh python bench/realtime.py
 	@bash scripts/run.sh python bench/render.py

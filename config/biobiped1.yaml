@@ -210,6 +210,13 @@ planning_node:
         phase_deg: 141.6           # deg phi of y = A sin(w t + phi) + B; -90 would start at rest in q_flex's
                                    #     motor angles, where the robot only bobs; 145.9 opens with a step towards
                                    #     q_ex that launches the first hop (calibrated with the plant)
+      learning:                    # learning from trials (biobiped learn; biobiped_planning/learning.py)
+        trials: 5                  #     model-based runs in all, the first on the plan as planned
+        gain: 1.0                  #     share of the PD's effort taken up per trial: 1 takes all of it (the
+                                   #     feedforward the PD made up for, for a repeatable motion)
+        cutoff: 20.0               # Hz  zero-phase low-pass Q of the update: the hop's first ten harmonics at
+                                   #     2 Hz; above them the touch-downs' transients, which differ from trial
+                                   #     to trial, and encoder quantization (not repeatable: not learnable)
 
 # The controller (ros2 run biobiped_control controller_node --ros-args --params-file config/biobiped1.yaml).
 # It also reads the /** section: the motor model and the PD gains (gains.*) come from there.

@@ -214,6 +214,20 @@ def cmd_hop(args) -> int:
     return 0
 
 
+def cmd_learn(args) -> int:
+    from biobiped_bringup.learning import LearningError, run_learning  # noqa: PLC0415
+
+    try:
+        run_learning(cycles=args.cycles, frequency=args.frequency, config=args.config, overrides=args.set,
+                     plant_overrides=args.plant_set, model_overrides=args.model_set, ideal=args.ideal,
+                     sensors=args.sensors, reference=args.reference, trials=args.trials,
+                     out=pathlib.Path(args.out) if args.out else None, root=repo_root())
+    except LearningError as err:
+        print(f"biobiped learn: {err}", file=sys.stderr)
+        return 2
+    return 0
+
+
 PLAN_SOURCES = {".csv": "csv", ".yaml": "keyframes", ".yml": "keyframes", ".npz": "file"}
 
 
@@ -319,6 +333,19 @@ def main(argv: list[str] | None = None) -> int:
                           "side (all, the default: paper the study's own)")
     hop.add_argument("--out", help="output folder (default: runs/hop-<UTC>/, bags in bags/hop-<UTC>/)")
     hop.add_argument("--in-process", action="store_true", help="run without DDS (same plant and controller code)")
+    learn = sub.add_parser("learn", help="learning from trials: open loop, a plan, model-based trials that each "
+                                         "update it from the one before (in process, a bag per trial)")
+    learn.add_argument("--cycles", type=int, default=10)
+    learn.add_argument("--frequency", type=float, default=2.0, help="f0 [Hz]")
+    learn.add_argument("--trials", type=int, help="model-based trials in all (default: planning.learning.trials)")
+    learn.add_argument("--reference", choices=REFERENCES, default="paper", help="the route of the first plan")
+    learn.add_argument("--config", help="ROS params file (default: config/biobiped1.yaml)")
+    learn.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="on robot and model")
+    learn.add_argument("--plant-set", action="append", default=[], metavar="KEY=VALUE", help="on the robot only")
+    learn.add_argument("--model-set", action="append", default=[], metavar="KEY=VALUE", help="on the model only")
+    learn.add_argument("--sensors", choices=("ideal", "robot"), default="ideal")
+    learn.add_argument("--ideal", action="store_true", help="the robot is the model")
+    learn.add_argument("--out", help="output folder (default: runs/learn-<UTC>/, its bags in OUT/bags/)")
     plan = sub.add_parser("plan", help="plan a reference (Steps 1-2), report what the actuation cannot give, plot it")
     plan.add_argument("reference", help="a .csv, a keyframes .yaml, a bag (its joint angles), or 'sinusoid'")
     plan.add_argument("--source", help="how to read REFERENCE: csv, keyframes, sinusoid, bag (angles and torques: "
@@ -388,7 +415,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"unrecognized arguments: {' '.join(rest)}")
     if getattr(args, "handler", None) is not None:
         return args.handler(args)
-    return {"hop": cmd_hop, "plan": cmd_plan, "record": cmd_record, "play": cmd_play, "bag-info": cmd_bag_info,
+    return {"hop": cmd_hop, "learn": cmd_learn, "plan": cmd_plan, "record": cmd_record, "play": cmd_play, "bag-info": cmd_bag_info,
             "bag-repair": cmd_bag_repair, "render": cmd_render}[args.command](args)
 
 

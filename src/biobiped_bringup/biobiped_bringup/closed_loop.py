@@ -42,7 +42,8 @@ def run_closed_loop(plant: Plant, controller: Controller, periods: int, *, senso
 
     Returns:
         The samples of every period, as a bag of the run would give them: the exact state, and in
-        ``measured_q`` / ``measured_effort`` what the sensors delivered.
+        ``measured_q`` / ``measured_effort`` / ``measured_theta`` / ``measured_theta_dot``
+        what the sensors delivered.
     """
     layout = plant.readout_layout()
     period_ns = int(round(plant.control_period * 1e9))
@@ -91,4 +92,5 @@ def run_from_readouts(plant: Plant, rows: np.ndarray, feedforward: np.ndarray, p
                height=rows[:, L["base_height"].start].copy(), tendon_names=tuple(plant.index.structure_names),
                tendon_force=take("tendon_force"), slack=take("tendon_slack") != 0.0, feedforward=feedforward,
                measured_q=take("joint_position", measured), measured_effort=take("joint_effort", measured),
+               measured_theta=take("motor_position", measured), measured_theta_dot=take("motor_velocity", measured),
                source="ground_truth")

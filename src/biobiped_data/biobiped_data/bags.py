@@ -91,7 +91,8 @@ def bag_info(path: str | pathlib.Path) -> BagInfo:
     return BagInfo(path, topics, start or 0, end or 0)
 
 
-def _iterate(path: pathlib.Path, topics: Iterable[str] | None, deserialize: bool, types: dict | None = None):
+def _iterate(path: pathlib.Path, topics: Iterable[str] | None, deserialize: bool, types: dict | None = None,
+             optional: Iterable[str] = ()):
     reader = _reader(path)
     try:
         with reader:
@@ -100,7 +101,7 @@ def _iterate(path: pathlib.Path, topics: Iterable[str] | None, deserialize: bool
             wanted = set(topics) if topics is not None else None
             connections = [c for c in reader.connections if wanted is None or c.topic in wanted]
             if wanted is not None:
-                missing = wanted - {c.topic for c in connections}
+                missing = wanted - {c.topic for c in connections} - set(optional)
                 if missing:
                     raise BagError(f"{path}: no topic {sorted(missing)[0]!r}; it has "
                                    f"{', '.join(sorted({c.topic for c in reader.connections}))}")
@@ -113,16 +114,19 @@ def _iterate(path: pathlib.Path, topics: Iterable[str] | None, deserialize: bool
         raise BagError(f"{path}: the bag is corrupt or truncated: {err}") from None
 
 
-def read_messages(path: str | pathlib.Path, topics: Iterable[str] | None = None):
-    """Yields (topic, log time [ns], deserialized message) in log-time order (rosbags' types)."""
-    for topic, _, timestamp, message in _iterate(pathlib.Path(path), topics, True):
+def read_messages(path: str | pathlib.Path, topics: Iterable[str] | None = None, optional: Iterable[str] = ()):
+    """Yields (topic, log time [ns], deserialized message) in log-time order (rosbags' types).
+    Raises BagError when one of ``topics`` is not in the bag, unless it is one of ``optional``."""
+    for topic, _, timestamp, message in _iterate(pathlib.Path(path), topics, True, optional=optional):
         yield topic, timestamp, message
 
 
-def read_raw(path: str | pathlib.Path, topics: Iterable[str] | None = None, types: dict | None = None):
+def read_raw(path: str | pathlib.Path, topics: Iterable[str] | None = None, types: dict | None = None,
+             optional: Iterable[str] = ()):
     """Yields (topic, type, log time [ns], CDR bytes) in log-time order; ``types``, if given, is
-    filled with the bag's message definitions (a rosbags typestore's ``fielddefs``)."""
-    yield from _iterate(pathlib.Path(path), topics, False, types)
+    filled with the bag's message definitions (a rosbags typestore's ``fielddefs``); ``optional``
+    as :func:`read_messages`."""
+    yield from _iterate(pathlib.Path(path), topics, False, types, optional)
 
 
 class GapCounter:

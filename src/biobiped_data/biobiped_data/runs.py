@@ -34,6 +34,8 @@ class Run:
     feedforward: np.ndarray     # (N, 6) commanded u_ff [V] (0 where no impedance command)
     measured_q: np.ndarray      # (N, 6) what the joint encoders delivered (/joint_states) [rad]
     measured_effort: np.ndarray  # (N, 6) the driver's tau_e,J estimate from measured angles (/joint_states) [N m]
+    measured_theta: np.ndarray  # (N, 6) what the motor encoders delivered (/biobiped/motor_states) [rad]
+    measured_theta_dot: np.ndarray  # (N, 6) its speed (/biobiped/motor_states) [rad/s]
     source: str = "ground_truth"  # where q, theta, voltage, current, energy came from: "ground_truth" or "measured"
 
     @property
@@ -50,6 +52,7 @@ def _stamp(msg) -> int:
 
 
 TRUTH_TOPICS = ("/biobiped/ground_truth/joint_states", "/biobiped/ground_truth/motor_states")
+OPTIONAL = (*TRUTH_TOPICS, "/biobiped/motor_commands")   # a robot's bag has no ground truth; a bag may have no commands
 STREAMS = ("/joint_states", "/biobiped/motor_states", "/biobiped/contacts", "/biobiped/base_odometry",
            "/biobiped/tendon_states", "/biobiped/motor_commands", *TRUTH_TOPICS)
 
@@ -60,7 +63,7 @@ def load_run(bag: str | pathlib.Path, duration: float | None = None) -> Run:
     types: dict = {}
     raw: dict[str, list[bytes]] = {t: [] for t in STREAMS}
     kinds: dict[str, str] = {}
-    for topic, kind, _, data in read_raw(bag, list(STREAMS), types):
+    for topic, kind, _, data in read_raw(bag, list(STREAMS), types, optional=OPTIONAL):
         raw[topic].append(data)
         kinds[topic] = kind
     tables = {t: columns(raw[t], kinds[t], types) if raw[t] else None for t in STREAMS}
@@ -132,6 +135,8 @@ def _from_columns(bag, tables: dict, ground_truth: bool, duration: float | None)
         feedforward=ff,
         measured_q=ordered("/joint_states", "position", joints),
         measured_effort=ordered("/joint_states", "effort", joints),
+        measured_theta=ordered("/biobiped/motor_states", "position", motors),
+        measured_theta_dot=ordered("/biobiped/motor_states", "velocity", motors),
         source="ground_truth" if ground_truth else "measured",
     )
 
@@ -141,9 +146,10 @@ def load_run_messages(bag: str | pathlib.Path, duration: float | None = None) ->
     length: a controller stopped a period late must not change the metrics). The robot's state
     comes from the ground-truth topics where the bag has them (a simulated run), else from what the
     sensors published (a robot's bag); ``Run.source`` says which. ``measured_q`` and
-    ``measured_effort`` are always /joint_states. Raises BagError when streams are missing."""
+    ``measured_effort`` are always /joint_states, ``measured_theta`` and ``measured_theta_dot``
+    /biobiped/motor_states. Raises BagError when streams are missing."""
     streams: dict[str, dict] = {t: {} for t in STREAMS}
-    for topic, _, msg in read_messages(bag, list(STREAMS)):
+    for topic, _, msg in read_messages(bag, list(STREAMS), optional=OPTIONAL):
         streams[topic].setdefault(_stamp(msg), msg)
     ground_truth = all(streams[t] for t in TRUTH_TOPICS)
     joint_topic, motor_topic = TRUTH_TOPICS if ground_truth else ("/joint_states", "/biobiped/motor_states")
@@ -164,6 +170,7 @@ def load_run_messages(bag: str | pathlib.Path, duration: float | None = None) ->
         return values[[index[n] for n in names]]
 
     measured = [streams["/joint_states"][s] for s in stamps]
+    measured_motors = [streams["/biobiped/motor_states"][s] for s in stamps]
     js = [streams[joint_topic][s] for s in stamps]
     ms = [streams[motor_topic][s] for s in stamps]
     cs = [streams["/biobiped/contacts"][s] for s in stamps]
@@ -196,5 +203,7 @@ def load_run_messages(bag: str | pathlib.Path, duration: float | None = None) ->
         feedforward=ff,
         measured_q=np.array([ordered(m, joints, "position") for m in measured]),
         measured_effort=np.array([ordered(m, joints, "effort") for m in measured]),
+        measured_theta=np.array([ordered(m, motors, "position") for m in measured_motors]),
+        measured_theta_dot=np.array([ordered(m, motors, "velocity") for m in measured_motors]),
         source="ground_truth" if ground_truth else "measured",
     )

@@ -55,10 +55,22 @@ class Excitation:
 
 
 @dataclasses.dataclass(frozen=True)
+class Learning:
+    """Learning from trials (:mod:`biobiped_planning.learning`): after each model-based run the
+    plan's tau_m,d takes up the PD's measured effort, low-passed."""
+
+    trials: int = param(5, low=1, high=100, doc="model-based runs in all, the first on the plan as planned")
+    gain: float = param(1.0, low=0.0, high=2.0, doc="share of the PD's effort taken up per trial")
+    cutoff: float = param(20.0, unit="Hz", low=0.1, high=1e4,
+                          doc="zero-phase low-pass of the update (the filter Q of the learning law)")
+
+
+@dataclasses.dataclass(frozen=True)
 class PlanningConfig:
     step1: Step1 = param(Step1())
     filtering: Filtering = param(Filtering())
     excitation: Excitation = param(Excitation())
+    learning: Learning = param(Learning())
     slack_tension: float = param(10.0, unit="N", low=0.0, high=1e3,
                                  doc="a u-SEA asked for less tension is slack: its motor angle is bridged smoothly")
     on_violation: str = param("clamp", choices=("clamp", "fail"),

@@ -1,0 +1,200 @@
+"""Learning from trials on the robot: open loop, a plan, then model-based trials that each update it.
+
+:func:`learn` runs it over a :class:`biobiped_bringup.pipeline.Runner` (in process, each trial
+recorded as a bag): run 1 the open-loop excitation; the plan from it by a route
+(:func:`biobiped_bringup.pipeline.make_plan`); trial 1 that plan as planned; every later trial the
+plan updated from the trial before it (:func:`biobiped_planning.learning.update`: the plan and the
+trial's motor encoders only). Each trial is judged by the joint encoders against the open loop's
+(sigma_q, :func:`biobiped_planning.learning.joint_deviation`) and by its energy; the trial with the
+smallest sigma_q is the result. A trial whose sigma_q grew after trial 2 is said, never silently
+kept. ``biobiped learn`` is the command.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import pathlib
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from biobiped_bringup.errors import BringupError
+
+JOINTS = ("hip", "knee", "ankle")
+
+
+class LearningError(BringupError, RuntimeError):
+    """A learning run failed; the message says which trial and why."""
+
+
+@dataclasses.dataclass
+class Trial:
+    """One model-based trial: its run's name, plan and samples, and how it did."""
+
+    name: str
+    plan: object                # MotorTrajectory
+    run: object                 # biobiped_data.runs.Run
+    sigma_q_deg: dict           # by the joint encoders against the open loop's, left leg
+    sigma_theta_deg: dict       # the motors against the plan's theta_d (what the learning law reduces)
+    energy_ratio: float         # electrical energy against the open loop's
+
+
+@dataclasses.dataclass
+class Learned:
+    open_loop: object
+    trials: list[Trial]
+    best: int                   # index into trials: the smallest sigma_q (sum over the joints)
+    warnings: list[str]
+
+
+def trial_name(k: int) -> str:
+    """Trial k's run (1-based): model_based_trial<k>."""
+    return f"model_based_trial{k}"
+
+
+def judge(name: str, plan, run, open_loop, frequency: float) -> Trial:
+    from biobiped_bringup.metrics import cycle_slices  # noqa: PLC0415
+    from biobiped_planning.learning import joint_deviation  # noqa: PLC0415
+
+    start = cycle_slices(open_loop, frequency)[0].start
+    sigma_q = np.degrees(joint_deviation(open_loop.measured_q, run.measured_q, start))
+    n = min(plan.time.size, run.measured_theta.shape[0])
+    sigma_theta = np.degrees(np.std(run.measured_theta[start:n] - plan.position[start:n], axis=0))
+    energy = float(run.energy[-1].sum() / open_loop.energy[-1].sum())
+    return Trial(name, plan, run, dict(zip(JOINTS, map(float, sigma_q[:3]), strict=True)),
+                 dict(zip(JOINTS, map(float, sigma_theta[:3]), strict=True)), energy)
+
+
+def learn(runner, model, planning, frequency: float, reference: str = "paper", trials: int | None = None,
+          say: Callable[[str], None] = lambda text: None) -> Learned:
+    """Run 1, the plan by ``reference``, then ``trials`` model-based trials (default
+    ``planning.learning.trials``), each after the first on the plan updated from the one before."""
+    from biobiped_bringup.pipeline import REFERENCES, make_plan  # noqa: PLC0415
+    from biobiped_data.bags import BagError  # noqa: PLC0415
+    from biobiped_planning.learning import update  # noqa: PLC0415
+
+    if reference not in REFERENCES:
+        raise LearningError(f"reference {reference!r}: valid are {', '.join(REFERENCES)}")
+    trials = planning.learning.trials if trials is None else trials
+    if trials < 1:
+        raise LearningError(f"trials must be at least 1, got {trials}")
+    say("run 1: open-loop excitation")
+    runner.run("open_loop", None)
+    open_loop = runner.samples("open_loop")
+    try:
+        source = runner.truth("open_loop") if reference == "paper" else runner.recording("open_loop")
+        plan = make_plan(source, model, planning, reference)
+    except (ValueError, BagError) as err:
+        raise LearningError(f"planning on {runner.where('open_loop')}: {err}") from None
+    done: list[Trial] = []
+    warnings: list[str] = []
+    for k in range(1, trials + 1):
+        name = trial_name(k)
+        if k > 1:
+            previous = done[-1].run
+            try:
+                plan = update(done[-1].plan, previous.measured_theta, previous.measured_theta_dot, model,
+                              planning.learning)
+            except ValueError as err:
+                raise LearningError(f"trial {k}: updating from {runner.where(done[-1].name)}: {err}") from None
+        say(f"trial {k}/{trials}: model-based feedforward + PD ({reference} route"
+            + (", as planned)" if k == 1 else ", the plan learned from the trial before)"))
+        started = time.monotonic()
+        runner.run(name, plan)
+        trial = judge(name, plan, runner.samples(name), open_loop, frequency)
+        done.append(trial)
+        q, th = trial.sigma_q_deg, trial.sigma_theta_deg
+        say(f"  trial {k}: sigma_q {q['hip']:.3f} / {q['knee']:.3f} / {q['ankle']:.3f} deg, motors off theta_d "
+            f"{th['hip']:.3f} / {th['knee']:.3f} / {th['ankle']:.3f} deg, energy {trial.energy_ratio:.3f}x "
+            f"({time.monotonic() - started:.1f} s)")
+        if k > 2 and sum(q.values()) > sum(done[-2].sigma_q_deg.values()):
+            text = (f"trial {k}: sigma_q grew ({sum(done[-2].sigma_q_deg.values()):.3f} -> {sum(q.values()):.3f} deg "
+                    "summed over the joints): the learning does not converge on this robot and motion")
+            warnings.append(text)
+            say(f"  WARNING {text}")
+    best = int(np.argmin([sum(t.sigma_q_deg.values()) for t in done]))
+    say(f"best: trial {best + 1} (sigma_q summed {sum(done[best].sigma_q_deg.values()):.3f} deg; "
+        f"trial 1 {sum(done[0].sigma_q_deg.values()):.3f})")
+    return Learned(open_loop, done, best, warnings)
+
+
+def summary(result: Learned, frequency: float, cycles: int) -> dict:
+    """What ``learning.json`` holds: per trial its figures (and Table 2's sigma_q from the run's own
+    samples: the simulator's truth where the bag has it), the best trial, the warnings."""
+    from biobiped_bringup import metrics as m  # noqa: PLC0415
+
+    def row(trial: Trial) -> dict:
+        figures = m.run_metrics(trial.run, frequency, cycles)
+        table = m.table2(result.open_loop, trial.run, frequency)
+        return {"name": trial.name, "sigma_q_deg": trial.sigma_q_deg, "sigma_theta_deg": trial.sigma_theta_deg,
+                "energy_ratio": trial.energy_ratio, "table2_sigma_q_deg": table["sigma_q_deg"],
+                "duty_factor": figures["duty_factor"], "hop_height_m": figures["hop_height_m"]}
+
+    open_figures = m.run_metrics(result.open_loop, frequency, cycles)
+    return {"open_loop": {"duty_factor": open_figures["duty_factor"], "hop_height_m": open_figures["hop_height_m"],
+                          "electrical_energy_J": open_figures["electrical_energy_J"]},
+            "trials": [row(t) for t in result.trials], "best_trial": result.best + 1, "warnings": result.warnings,
+            "paper_sigma_q_deg": m.PAPER_TABLE2["sigma_q_deg"]}
+
+
+def plot(summary_: dict, path: pathlib.Path) -> None:
+    """sigma_q per joint and energy per trial, the paper's sigma_q as dashed lines."""
+    import matplotlib  # noqa: PLC0415
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt  # noqa: PLC0415
+
+    rows = summary_["trials"]
+    k = np.arange(1, len(rows) + 1)
+    fig, (left, right) = plt.subplots(1, 2, figsize=(10, 4), constrained_layout=True)
+    for joint, colour in zip(JOINTS, ("C0", "C1", "C2"), strict=True):
+        left.plot(k, [r["sigma_q_deg"][joint] for r in rows], "o-", color=colour, label=joint)
+        left.axhline(summary_["paper_sigma_q_deg"][joint], color=colour, ls="--", lw=1)
+    left.set(xlabel="trial", ylabel="sigma_q vs open loop [deg]", title="joint deviation (dashed: the paper's)")
+    left.set_xticks(k)
+    left.legend()
+    right.plot(k, [r["energy_ratio"] for r in rows], "s-", color="C3")
+    right.axhline(1.0, color="grey", ls="--", lw=1)
+    right.set(xlabel="trial", ylabel="electrical energy / open loop's", title="energy")
+    right.set_xticks(k)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def run_learning(cycles: int = 10, frequency: float = 2.0, config: str | None = None, overrides=(),
+                 plant_overrides=(), model_overrides=(), ideal: bool = False, sensors: str = "ideal",
+                 reference: str = "paper", trials: int | None = None, out: pathlib.Path | None = None,
+                 root: pathlib.Path | None = None) -> dict:
+    """``biobiped learn``: in process, every run a bag under ``out``/bags; ``learning.json`` and
+    ``learning.png`` in ``out`` (default runs/learn-<UTC>/)."""
+    from biobiped_bringup.configs import controller_config, planning_config, robot_and_model, split_overrides  # noqa: PLC0415
+    from biobiped_bringup.pipeline import InProcess, say  # noqa: PLC0415
+
+    if cycles < 2:
+        raise LearningError("--cycles must be at least 2 (the first cycle is a transient and is not evaluated)")
+    both, node_overrides = split_overrides(overrides)
+    try:
+        configs = robot_and_model(config, both, plant_overrides, model_overrides, ideal, sensors)
+        planning = planning_config(config, node_overrides, frequency, cycles)
+        controllers = {"open_loop": controller_config(config, "pd", node_overrides),
+                       "model_based": controller_config(config, "feedforward_pd", node_overrides)}
+    except ValueError as err:
+        raise LearningError(str(err)) from None
+    root = pathlib.Path(root or pathlib.Path.cwd())
+    out = pathlib.Path(out) if out else root / "runs" / f"learn-{time.strftime('%Y%m%dT%H%M%SZ', time.gmtime())}"
+    bags = out / "bags"
+    if bags.exists() and any(bags.iterdir()):
+        raise LearningError(f"{bags} holds bags already; choose another --out")
+    bags.mkdir(parents=True, exist_ok=True)
+    runner = InProcess(configs.robot, configs.model, planning, frequency, cycles, bags=bags, controllers=controllers,
+                       label=lambda name: name.replace("_", " "))
+    result = learn(runner, configs.model, planning, frequency, reference, trials, say=say)
+    figures = summary(result, frequency, cycles)
+    figures.update(reference=reference, cycles=cycles, frequency_Hz=frequency, bags=str(bags),
+                   learning=dataclasses.asdict(planning.learning))
+    (out / "learning.json").write_text(json.dumps(figures, indent=2) + "\n")
+    plot(figures, out / "learning.png")
+    say(f"learning.json, learning.png in {out}")
+    return figures
