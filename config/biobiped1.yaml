@@ -151,6 +151,12 @@
                                    #           66:1: 70 % max.): a Coulomb friction of 0.3 |tau_m| on top of the no-load friction
       hip_friction: 0.1            # N m       estimate: Coulomb of the hip transmission's bearings and coupling, on top of its gearbox
       hip_damping: 0.05            # N m s/rad estimate: viscous part of the same
+    identified:                    # the losses the planner's model knows (Step 2's inverse); all 0: the paper's
+                                   # inverse, which neglects them. biobiped identify measures them on the robot
+                                   # and writes the values to give with --model-set (the robot ignores this section)
+      cable_wrap_friction: 0.0     # rad       mu phi of a u-SEA cable's guide
+      cable_slide_velocity: 0.02   # m/s       numerical, as the robot's unmodelled.cable_slide_velocity
+      gearbox_backlash_deg: 0.0    # deg       the gearheads' play
     drive:                         # the motor drive's current loop, at the physics rate (the supply clamps u)
       limit_current: true
       current_limit: 15.0          # A         estimate: peak current of a 24 V servo amplifier for a motor of this class

@@ -138,3 +138,15 @@ def test_biobiped_learn_refuses_zero_trials(tmp_path, capsys):
 
     assert main(["learn", "--trials", "0", "--out", str(tmp_path / "x")]) == 2
     assert "trials must be at least 1" in capsys.readouterr().err
+
+
+def test_biobiped_learn_identifies_first_and_plans_with_it(tmp_path, capsys):
+    from biobiped_bringup.cli import main
+
+    out = tmp_path / "learn"
+    assert main(["learn", "--identify", "--cycles", "2", "--trials", "1", "--out", str(out)]) == 0
+    figures = json.loads((out / "learning.json").read_text())
+    found, truth = figures["identification"]["identified"], figures["identification"]["robot_truth"]
+    assert found["cable_wrap_friction"] == pytest.approx(truth["cable_wrap_friction"], rel=0.10)
+    assert (out / "bags" / "identification" / "metadata.yaml").exists()
+    assert "identified: guide friction" in capsys.readouterr().out

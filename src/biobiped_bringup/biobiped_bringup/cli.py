@@ -221,9 +221,22 @@ def cmd_learn(args) -> int:
         run_learning(cycles=args.cycles, frequency=args.frequency, config=args.config, overrides=args.set,
                      plant_overrides=args.plant_set, model_overrides=args.model_set, ideal=args.ideal,
                      sensors=args.sensors, reference=args.reference, trials=args.trials,
-                     out=pathlib.Path(args.out) if args.out else None, root=repo_root())
+                     out=pathlib.Path(args.out) if args.out else None, root=repo_root(), identify=args.identify)
     except LearningError as err:
         print(f"biobiped learn: {err}", file=sys.stderr)
+        return 2
+    return 0
+
+
+def cmd_identify(args) -> int:
+    from biobiped_bringup.learning import LearningError, run_identify_command  # noqa: PLC0415
+
+    try:
+        run_identify_command(cycles=args.cycles, frequency=args.frequency, config=args.config, overrides=args.set,
+                             plant_overrides=args.plant_set, model_overrides=args.model_set, sensors=args.sensors,
+                             out=pathlib.Path(args.out) if args.out else None, root=repo_root())
+    except LearningError as err:
+        print(f"biobiped identify: {err}", file=sys.stderr)
         return 2
     return 0
 
@@ -346,6 +359,18 @@ def main(argv: list[str] | None = None) -> int:
     learn.add_argument("--sensors", choices=("ideal", "robot"), default="ideal")
     learn.add_argument("--ideal", action="store_true", help="the robot is the model")
     learn.add_argument("--out", help="output folder (default: runs/learn-<UTC>/, its bags in OUT/bags/)")
+    learn.add_argument("--identify", action="store_true",
+                       help="first identify the robot's guide friction and gearhead play (biobiped identify) and plan with them")
+    ident = sub.add_parser("identify", help="identify the losses the inverse neglects (guide friction, gearhead play, "
+                                            "damping) from the hung robot's encoders")
+    ident.add_argument("--cycles", type=int, default=6, help="of the excitation, the robot hung")
+    ident.add_argument("--frequency", type=float, default=2.0, help="f0 [Hz]")
+    ident.add_argument("--config", help="ROS params file (default: config/biobiped1.yaml)")
+    ident.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="on robot and model")
+    ident.add_argument("--plant-set", action="append", default=[], metavar="KEY=VALUE", help="on the robot only")
+    ident.add_argument("--model-set", action="append", default=[], metavar="KEY=VALUE", help="on the model only")
+    ident.add_argument("--sensors", choices=("ideal", "robot"), default="ideal")
+    ident.add_argument("--out", help="output folder (default: runs/identify-<UTC>/)")
     plan = sub.add_parser("plan", help="plan a reference (Steps 1-2), report what the actuation cannot give, plot it")
     plan.add_argument("reference", help="a .csv, a keyframes .yaml, a bag (its joint angles), or 'sinusoid'")
     plan.add_argument("--source", help="how to read REFERENCE: csv, keyframes, sinusoid, bag (angles and torques: "
@@ -415,7 +440,8 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"unrecognized arguments: {' '.join(rest)}")
     if getattr(args, "handler", None) is not None:
         return args.handler(args)
-    return {"hop": cmd_hop, "learn": cmd_learn, "plan": cmd_plan, "record": cmd_record, "play": cmd_play, "bag-info": cmd_bag_info,
+    return {"hop": cmd_hop, "learn": cmd_learn, "identify": cmd_identify, "plan": cmd_plan, "record": cmd_record,
+            "play": cmd_play, "bag-info": cmd_bag_info,
             "bag-repair": cmd_bag_repair, "render": cmd_render}[args.command](args)
 
 

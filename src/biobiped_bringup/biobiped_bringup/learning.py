@@ -23,6 +23,7 @@ import numpy as np
 from biobiped_bringup.errors import BringupError
 
 JOINTS = ("hip", "knee", "ankle")
+IDENTIFICATION_CYCLES = 6      # of the hung excitation (biobiped identify's default): 3 s at 2 Hz, ~2000 usable samples of each kind
 
 
 class LearningError(BringupError, RuntimeError):
@@ -166,11 +167,14 @@ def plot(summary_: dict, path: pathlib.Path) -> None:
 def run_learning(cycles: int = 10, frequency: float = 2.0, config: str | None = None, overrides=(),
                  plant_overrides=(), model_overrides=(), ideal: bool = False, sensors: str = "ideal",
                  reference: str = "paper", trials: int | None = None, out: pathlib.Path | None = None,
-                 root: pathlib.Path | None = None) -> dict:
+                 root: pathlib.Path | None = None, identify: bool = False) -> dict:
     """``biobiped learn``: in process, every run a bag under ``out``/bags; ``learning.json`` and
-    ``learning.png`` in ``out`` (default runs/learn-<UTC>/)."""
+    ``learning.png`` in ``out`` (default runs/learn-<UTC>/). ``identify``: first the identification
+    experiment (:func:`run_identification`), its values then the planner's model's (section
+    ``identified``: Step 2's inverse includes the guide friction and the play)."""
     from biobiped_bringup.configs import controller_config, planning_config, robot_and_model, split_overrides  # noqa: PLC0415
     from biobiped_bringup.pipeline import InProcess, say  # noqa: PLC0415
+    from biobiped_model import params  # noqa: PLC0415
 
     if cycles < 2:
         raise LearningError("--cycles must be at least 2 (the first cycle is a transient and is not evaluated)")
@@ -188,13 +192,98 @@ def run_learning(cycles: int = 10, frequency: float = 2.0, config: str | None = 
     if bags.exists() and any(bags.iterdir()):
         raise LearningError(f"{bags} holds bags already; choose another --out")
     bags.mkdir(parents=True, exist_ok=True)
-    runner = InProcess(configs.robot, configs.model, planning, frequency, cycles, bags=bags, controllers=controllers,
+    model, identified = configs.model, None
+    if identify:
+        found, _ = run_identification(configs.robot, configs.model, planning, controllers["open_loop"],
+                                      IDENTIFICATION_CYCLES, frequency, bags, say)
+        model = params.override(configs.model, found.model_overrides(), "identified:")
+        identified = {"identified": dataclasses.asdict(found), "robot_truth": robot_truth(configs.robot)}
+    runner = InProcess(configs.robot, model, planning, frequency, cycles, bags=bags, controllers=controllers,
                        label=lambda name: name.replace("_", " "))
-    result = learn(runner, configs.model, planning, frequency, reference, trials, say=say)
+    result = learn(runner, model, planning, frequency, reference, trials, say=say)
     figures = summary(result, frequency, cycles)
+    figures["identification"] = identified
     figures.update(reference=reference, cycles=cycles, frequency_Hz=frequency, bags=str(bags),
                    learning=dataclasses.asdict(planning.learning))
     (out / "learning.json").write_text(json.dumps(figures, indent=2) + "\n")
     plot(figures, out / "learning.png")
     say(f"learning.json, learning.png in {out}")
     return figures
+
+
+def run_identification(robot, model, planning, pd, cycles: int, frequency: float, bags: pathlib.Path | None,
+                       say: Callable[[str], None] = lambda text: None):
+    """The identification experiment (biobiped_planning.identification): ``robot`` hung by its trunk,
+    the paper's excitation by PD (``pd``: the open loop's controller config) for ``cycles`` at
+    ``frequency``, recorded (as ``bags``/identification when given), and the fit on what its
+    encoders measured. Returns (IdentifiedLosses, the run)."""
+    from biobiped_bringup.pipeline import InProcess  # noqa: PLC0415
+    from biobiped_planning.identification import identify  # noqa: PLC0415
+
+    hung = {"simulation.base": "fixed"}
+    runner = InProcess(robot.replace(**hung), model.replace(**hung), planning, frequency, cycles, bags=bags,
+                       controllers={"identification": pd, "model_based": pd}, label=lambda name: "identification (hung)")
+    say(f"identification: the robot hung by its trunk, the excitation by PD ({cycles} cycles at {frequency:g} Hz)")
+    runner.run("identification", None)
+    run = runner.samples("identification")
+    try:
+        found = identify(run.time, run.measured_q, run.measured_theta, model)
+    except ValueError as err:
+        raise LearningError(f"identification on {runner.where('identification')}: {err}") from None
+    say(f"  identified: guide friction mu phi {found.cable_wrap_friction:.4f} rad, gearhead play "
+        f"{found.gearbox_backlash_deg:.3f} deg, joint damping {found.joint_damping:.4f} N m s/rad, b-SEA damping "
+        f"{found.bsea_damping:.4f} N m s/rad ({found.samples['usea']} u-SEA and {found.samples['hip']} hip samples, "
+        f"residual {found.residual_rms:.3f} N m RMS)")
+    return found, run
+
+
+def robot_truth(robot) -> dict:
+    """The simulated robot's own values of what the identification fits (for comparison only: nothing
+    the planner or controller reads)."""
+    u = robot.unmodelled
+    return {"cable_wrap_friction": float(u.cable_guide_friction * np.radians(u.cable_wrap_deg)),
+            "gearbox_backlash_deg": float(u.gearbox_backlash_deg), "joint_damping": float(u.joint_damping),
+            "bsea_damping": float(u.bsea_damping)}
+
+
+def run_identify_command(cycles: int = IDENTIFICATION_CYCLES, frequency: float = 2.0, config: str | None = None, overrides=(),
+                         plant_overrides=(), model_overrides=(), sensors: str = "ideal",
+                         out: pathlib.Path | None = None, root: pathlib.Path | None = None) -> dict:
+    """``biobiped identify``: the identification experiment alone; ``identification.json`` (the
+    values, the samples and residual, and the simulated robot's own values beside them),
+    ``identified.yaml`` (the model's section ``identified``) and the experiment's bag in ``out``."""
+    import yaml  # noqa: PLC0415
+
+    from biobiped_bringup.configs import controller_config, planning_config, robot_and_model, split_overrides  # noqa: PLC0415
+    from biobiped_bringup.pipeline import say  # noqa: PLC0415
+
+    if cycles < 2:
+        raise LearningError("--cycles must be at least 2")
+    both, node_overrides = split_overrides(overrides)
+    try:
+        configs = robot_and_model(config, both, plant_overrides, model_overrides, False, sensors)
+        planning = planning_config(config, node_overrides, frequency, cycles)
+        pd = controller_config(config, "pd", node_overrides)
+    except ValueError as err:
+        raise LearningError(str(err)) from None
+    root = pathlib.Path(root or pathlib.Path.cwd())
+    out = pathlib.Path(out) if out else root / "runs" / f"identify-{time.strftime('%Y%m%dT%H%M%SZ', time.gmtime())}"
+    if (out / "identification").exists():
+        raise LearningError(f"{out / 'identification'} exists already; choose another --out")
+    out.mkdir(parents=True, exist_ok=True)
+    found, _ = run_identification(configs.robot, configs.model, planning, pd, cycles, frequency, out, say)
+    truth = robot_truth(configs.robot)
+    result = {"identified": dataclasses.asdict(found), "robot_truth": truth,
+              "model_overrides": found.model_overrides(), "bag": str(out / "identification")}
+    (out / "identification.json").write_text(json.dumps(result, indent=2) + "\n")
+    section = {"identified": {k.split("=")[0].split(".")[1]: float(k.split("=")[1]) for k in found.model_overrides()}}
+    (out / "identified.yaml").write_text("# biobiped identify: the planner's model's section identified (config/biobiped1.yaml);\n"
+                                         "# give it to a study as --model-set " + " --model-set ".join(found.model_overrides())
+                                         + "\n" + yaml.safe_dump(section, sort_keys=False))
+    width = max(map(len, truth))
+    lines = ["", f"{'':{width}s}  {'identified':>12s}  {'robot (truth)':>14s}"]
+    lines += [f"{k:{width}s}  {getattr(found, k):12.4f}  {v:14.4f}" for k, v in truth.items()]
+    lines += ["", "for a study: " + " ".join(f"--model-set {o}" for o in found.model_overrides()),
+              f"written: {out / 'identification.json'}, {out / 'identified.yaml'}"]
+    print("\n".join(lines), flush=True)
+    return result

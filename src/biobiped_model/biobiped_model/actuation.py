@@ -69,16 +69,43 @@ class LegActuation:
     paths: dict[str, CablePath]
     hip_stiffness: float
     spool_radius: float
+    wrap_friction: float = 0.0      # identified mu phi of the u-SEAs' guides (0: neglected, the paper's)
+    slide_velocity: float = 0.02    # its v_s [m/s]
+    play: float = 0.0               # identified gearhead play [rad] (0: neglected)
 
     @classmethod
     def from_config(cls, config: PlantConfig) -> LegActuation:
+        known = config.identified
         return cls(LegGeometry.from_config(config), cable_paths(config),
-                   config.structures.gl_ilio.stiffness, config.motor.spool_radius)
+                   config.structures.gl_ilio.stiffness, config.motor.spool_radius,
+                   known.cable_wrap_friction, known.cable_slide_velocity, np.radians(known.gearbox_backlash_deg))
 
     # ----------------------------------------------------------------- cable structures
     def length(self, name: str, q_leg: np.ndarray) -> np.ndarray:
         """||l(q)|| of a cable structure [m], shape (...)."""
         return np.linalg.norm(path_vector(self.geometry, self.paths[name], q_leg), axis=-1)
+
+    def sliding(self, name: str, q_leg: np.ndarray, q_dot_leg: np.ndarray) -> np.ndarray:
+        """d||l(q)||/dt = grad ||l|| . q_dot [m/s]: how fast the joint's side pulls the cable out over
+        its guide (the sliding speed of :func:`biobiped_model.laws.guide_tension`, which the
+        simulated robot takes from MuJoCo's tendon velocity); central differences of 1e-6 rad."""
+        q_leg = np.asarray(q_leg, float)
+        out = np.zeros(q_leg.shape[:-1])
+        for joint in self.paths[name].joints:
+            step = np.zeros(3)
+            step[joint] = 1e-6
+            out = out + (self.length(name, q_leg + step) - self.length(name, q_leg - step)) / 2e-6 * q_dot_leg[..., joint]
+        return out
+
+    def play_offset(self, load: np.ndarray, per_radian: float) -> np.ndarray:
+        """How far the rotor leads the output by the gearhead's play [rad]: half the play in the
+        direction of the load, (b/2) tanh(load / (per_radian b/2)). ``per_radian``: the load the
+        spring makes per radian of its motor (the b-SEA: k_e [N m/rad] for a torque; a u-SEA: k_e r_M
+        [N/rad] for a tension): across a reversal the output floats over the gap while the load is
+        within what the spring makes over half the play."""
+        if self.play == 0.0:
+            return np.zeros_like(np.asarray(load, float))
+        return 0.5 * self.play * np.tanh(np.asarray(load, float) / (per_radian * 0.5 * self.play))
 
     def unit_torques(self, name: str, q_leg: np.ndarray) -> np.ndarray:
         """Joint torques per newton of cable tension, (p - o_j) x l/||l|| (eq. 10), shape (..., 3) [m].
@@ -145,7 +172,7 @@ class LegActuation:
         return total
 
     # ----------------------------------------------------------------- inverse (paper Step 2)
-    def inverse(self, q_leg: np.ndarray, tau_leg: np.ndarray) -> InverseResult:
+    def inverse(self, q_leg: np.ndarray, tau_leg: np.ndarray, q_dot_leg: np.ndarray | None = None) -> InverseResult:
         """Motor angles that produce joint torques ``tau_leg`` at ``q_leg`` (eqs. 5-8, 11).
 
         The passive structures' torques are known from q; what is left is asked of the actuated
@@ -156,9 +183,18 @@ class LegActuation:
         (zero tension); it is reported in ``push`` when it is below -:data:`PUSH_TOLERANCE` (a
         just-taut cable in unfiltered simulator data asks for +-1e-13 N of rounding).
 
+        With identified losses (``identified``, :class:`biobiped_model.config.Identified`): a u-SEA's
+        spring carries the joint side's tension through its guide by the capstan equation
+        (:func:`biobiped_model.laws.spring_tension`, the inverse of the robot's law, at the sliding
+        speed of ``q_dot_leg``; None: at rest, where the guide passes the tension on unchanged), and
+        the rotor leads the loaded output by half the gearhead's play (:meth:`play_offset`): theta
+        is the rotor's angle, what the motor encoder reads and the drive holds; ``motor_load`` is
+        the output's.
+
         Args:
             q_leg: Joint angles [rad], (..., 3).
             tau_leg: Required total elastic joint torques tau_e,J [N m], (..., 3).
+            q_dot_leg: Joint speeds [rad/s], (..., 3), for the guide friction (None: at rest).
         """
         q_leg = np.asarray(q_leg, float)
         tau_leg = np.asarray(tau_leg, float)
@@ -168,6 +204,8 @@ class LegActuation:
         push = np.zeros(theta.shape, dtype=bool)
         theta[..., 0] = q_leg[..., 0] + active[..., 0] / self.hip_stiffness
         tension[..., 0] = np.nan  # a b-SEA has no cable
+        lead = np.zeros_like(theta)
+        lead[..., 0] = self.play_offset(active[..., 0], self.hip_stiffness)
         for joint, name in ((1, "vas"), (2, "sol")):
             if name not in self.paths:
                 raise ValueError(f"structure {name!r} is disabled: joint {JOINT_TYPES[joint]} has no actuator")
@@ -176,9 +214,13 @@ class LegActuation:
             required = active[..., joint] / arm
             push[..., joint] = required < -PUSH_TOLERANCE
             force = np.maximum(required, 0.0)
+            if self.wrap_friction != 0.0:
+                moving = np.zeros(q_leg.shape[:-1]) if q_dot_leg is None else self.sliding(name, q_leg, q_dot_leg)
+                force = laws.spring_tension(force, moving, self.wrap_friction, self.slide_velocity)
             theta[..., joint] = (force / path.stiffness - self.length(name, q_leg) + path.rest_length) / self.spool_radius
             tension[..., joint] = required
-        return InverseResult(theta, self.motor_load_torques(q_leg, theta), tension, push)
+            lead[..., joint] = self.play_offset(force, path.stiffness * self.spool_radius)
+        return InverseResult(theta + lead, self.motor_load_torques(q_leg, theta), tension, push)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -246,11 +288,12 @@ class Actuation:
         tl, tr = self.split(theta)
         return self.leg.energy(ql, tl) + self.leg.energy(qr, tr)
 
-    def inverse(self, q: np.ndarray, tau: np.ndarray) -> InverseResult:
-        """Eqs. 5-8 for both legs."""
+    def inverse(self, q: np.ndarray, tau: np.ndarray, q_dot: np.ndarray | None = None) -> InverseResult:
+        """Eqs. 5-8 for both legs (:meth:`LegActuation.inverse`; ``q_dot`` for the guide friction)."""
         ql, qr = self.split(q)
         tl, tr = self.split(tau)
-        a, b = self.leg.inverse(ql, tl), self.leg.inverse(qr, tr)
+        dl, dr = self.split(q_dot) if q_dot is not None else (None, None)
+        a, b = self.leg.inverse(ql, tl, dl), self.leg.inverse(qr, tr, dr)
         return InverseResult(*(np.concatenate([getattr(a, f.name), getattr(b, f.name)], -1)
                                for f in dataclasses.fields(InverseResult)))
 

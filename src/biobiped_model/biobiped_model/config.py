@@ -241,6 +241,23 @@ class Unmodelled:
 
 
 @dataclasses.dataclass(frozen=True)
+class Identified:
+    """The losses the planner's model knows, identified from the robot's measured signals
+    (``biobiped identify``; biobiped_planning.identification): Step 2's inverse includes them (the
+    guide friction by the capstan equation, the gearheads' play as the offset the rotor keeps from
+    the output), with the laws the simulated robot applies (:mod:`biobiped_model.laws`). All
+    zero, the default, is the paper's inverse, which neglects them. The simulated robot ignores this
+    section: its own physics is ``unmodelled``."""
+
+    cable_wrap_friction: float = param(0.0, unit="rad", low=0.0, high=5.0,
+                                       doc="mu phi of a u-SEA cable's guide (friction coefficient times wrap angle)")
+    cable_slide_velocity: float = param(0.02, unit="m/s", low=1e-4, high=1.0,
+                                        doc="v_s over which the guide friction changes direction (numerical, as the robot's)")
+    gearbox_backlash_deg: float = param(0.0, unit="deg", low=0.0, high=10.0,
+                                        doc="the gearheads' play: the rotor leads the loaded output by half of it")
+
+
+@dataclasses.dataclass(frozen=True)
 class Drive:
     """The motor drive's own current loop (it clamps |i| at the physics rate; the supply clamps u)
     and the winding's inductance, which the planner's quasi-static electrics neglect."""
@@ -366,6 +383,7 @@ class PlantConfig:
     simulation: Simulation = param(Simulation())
     postures: Postures = param(Postures())
     unmodelled: Unmodelled = param(Unmodelled())
+    identified: Identified = param(Identified())
     drive: Drive = param(Drive())
     sensors: Sensors = param(Sensors())
 
@@ -388,6 +406,12 @@ class PlantConfig:
         """This robot without what the model does not know: no unmodelled physics, no drive current
         limit, exact sensors (``biobiped hop --ideal``)."""
         return self.replace(**IDEAL_ROBOT)
+
+    def unidentified(self) -> PlantConfig:
+        """This config with no identified losses (section ``identified`` at its defaults): the
+        paper's inverse. The simulated robot's own equilibria and the paper's excitation use it."""
+        return self.replace(**{f"identified.{f.name}": getattr(Identified(), f.name)
+                               for f in dataclasses.fields(Identified)})
 
     def structure(self, name: str) -> TorsionalSEA | MonoStructure | BiStructure:
         """The config of a structure by its leg-less name (``vas``, ``gl_ilio``, ...)."""

@@ -69,6 +69,16 @@ def guide_tension(tension, sliding, wrap_friction, slide_velocity):
     return tension * math.exp(wrap_friction * math.tanh(sliding / slide_velocity))
 
 
+@numba.vectorize(["float64(float64, float64, float64, float64)"], cache=True)
+def spring_tension(joint_tension, sliding, wrap_friction, slide_velocity):
+    """The inverse of :func:`guide_tension`: the tension on the spring's side of a cable guide [N]
+    when the joint's side must carry ``joint_tension`` while the cable slides at ``sliding`` (same
+    sign convention): T_J exp(-mu phi tanh(v / v_s)). A ufunc (Step 2's inverse, on arrays)."""
+    if wrap_friction == 0.0 or joint_tension == 0.0:
+        return joint_tension
+    return joint_tension * math.exp(-wrap_friction * math.tanh(sliding / slide_velocity))
+
+
 @numba.njit(cache=True)
 def current_window(theta_dot, back_emf_constant, resistance, current_limit, supply, current=0.0, decay=0.0):
     """The voltages [lo, hi] a drive applies over one step when its current loop keeps |i| <=

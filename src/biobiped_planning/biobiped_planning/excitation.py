@@ -26,8 +26,9 @@ def excitation(model: PlantConfig, frequency: float, cycles: int, phase: float =
     """The excitation motor trajectory for ``cycles`` periods at ``frequency`` [Hz] with phase
     ``phase`` [rad], sampled at the control period, from the standing poses of the planner's
     ``model`` — without any of the robot's own physics (``model.ideal()``: its gearhead play, for
-    one, would shift the standing motor angles)."""
-    plant = Plant(model.ideal())
+    one, would shift the standing motor angles) and without what the model identified of it (the
+    paper's excitation, the same whatever the planner knows)."""
+    plant = Plant(model.ideal().unidentified())
     flex, ex = plant.standing["q_flex"], plant.standing["q_ex"]
     period = plant.control_period
     t = np.arange(int(round(cycles / frequency / period)) + 1) * period

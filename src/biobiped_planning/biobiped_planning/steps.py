@@ -327,7 +327,7 @@ def step2(reference: JointReference, plant_config: PlantConfig, planning: Planni
     except ValueError as err:
         raise InvalidReferenceError(str(err)) from None
     actuation = Actuation(plant_config)
-    inverse = actuation.inverse(q, tau)
+    inverse = actuation.inverse(q, tau, derivative(q, period))
     theta = bridge_slack(inverse.theta, np.nan_to_num(inverse.tension, nan=np.inf) < planning.slack_tension, period)
     try:
         theta = lowpass(theta, f.output_cutoff, period, f.order, f"{reference.source}: motor angles")

@@ -109,7 +109,7 @@ def standing_pose(model: mujoco.MjModel, index, config: PlantConfig,
         return out[index.joint_dof]
 
     # qfrc_bias at rest is gravity; the elastic torques of the legs must supply the rest.
-    actuation = Actuation(config)
+    actuation = Actuation(config.unidentified())      # the robot's own equilibria: what the model identified is not the robot's
     tau0 = data.qfrc_bias[index.joint_dof] - generalized(0.0, normal)
     dtau = -generalized(1.0, np.zeros_like(normal))   # per newton of F_x on each foot
     # The u-SEA tensions are affine in F_x: tension = (tau - passive) / arm.
