@@ -58,7 +58,7 @@ def test_bad_values_name_file_key_and_valid_range(override, pattern):
 def test_unknown_top_level_key_in_a_file(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("/**:\n  ros__parameters:\n    motr: {gear_ratio: 10}\n")
-    with pytest.raises(ConfigError, match=r"bad\.yaml: unknown key 'motr'; valid keys here: contact, drive, gains, motor"):
+    with pytest.raises(ConfigError, match=r"bad\.yaml: unknown key 'motr'; valid keys here: contact, drive, gains, identified, motor"):
         load_plant_config(bad)
 
 

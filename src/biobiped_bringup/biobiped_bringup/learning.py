@@ -134,7 +134,13 @@ def summary(result: Learned, frequency: float, cycles: int) -> dict:
                 "duty_factor": figures["duty_factor"], "hop_height_m": figures["hop_height_m"]}
 
     open_figures = m.run_metrics(result.open_loop, frequency, cycles)
-    return {"open_loop": {"duty_factor": open_figures["duty_factor"], "hop_height_m": open_figures["hop_height_m"],
+    # a diagnostic of the first plan, never an input: how far its theta_d is from the motor angles
+    # the open loop's encoders measured over the evaluated cycles
+    first, ol = result.trials[0].plan, result.open_loop
+    start, n = m.cycle_slices(ol, frequency)[0].start, min(first.time.size, ol.measured_theta.shape[0])
+    apart = np.degrees(np.std(first.position[start:n] - ol.measured_theta[start:n], axis=0))[:3]
+    return {"plan_theta_vs_open_loop_deg": dict(zip(JOINTS, map(float, apart), strict=True)),
+            "open_loop": {"duty_factor": open_figures["duty_factor"], "hop_height_m": open_figures["hop_height_m"],
                           "electrical_energy_J": open_figures["electrical_energy_J"]},
             "trials": [row(t) for t in result.trials], "best_trial": result.best + 1, "warnings": result.warnings,
             "paper_sigma_q_deg": m.PAPER_TABLE2["sigma_q_deg"]}
@@ -205,6 +211,9 @@ def run_learning(cycles: int = 10, frequency: float = 2.0, config: str | None = 
     figures["identification"] = identified
     figures.update(reference=reference, cycles=cycles, frequency_Hz=frequency, bags=str(bags),
                    learning=dataclasses.asdict(planning.learning))
+    apart = figures["plan_theta_vs_open_loop_deg"]
+    say(f"the first plan's theta_d vs the open loop's measured motor angles (a diagnostic, not an input): "
+        f"{apart['hip']:.3f} / {apart['knee']:.3f} / {apart['ankle']:.3f} deg RMS")
     (out / "learning.json").write_text(json.dumps(figures, indent=2) + "\n")
     plot(figures, out / "learning.png")
     say(f"learning.json, learning.png in {out}")
