@@ -129,7 +129,10 @@ def summary(result: Learned, frequency: float, cycles: int) -> dict:
     def row(trial: Trial) -> dict:
         figures = m.run_metrics(trial.run, frequency, cycles)
         table = m.table2(result.open_loop, trial.run, frequency)
+        per_cycle = [np.degrees(np.std(trial.run.measured_q[c, :3] - result.open_loop.measured_q[c, :3], axis=0))
+                     for c in m.cycle_slices(result.open_loop, frequency)]
         return {"name": trial.name, "sigma_q_deg": trial.sigma_q_deg, "sigma_theta_deg": trial.sigma_theta_deg,
+                "sigma_q_per_cycle_deg": [[round(float(v), 4) for v in c] for c in per_cycle],
                 "energy_ratio": trial.energy_ratio, "table2_sigma_q_deg": table["sigma_q_deg"],
                 "duty_factor": figures["duty_factor"], "hop_height_m": figures["hop_height_m"]}
 
