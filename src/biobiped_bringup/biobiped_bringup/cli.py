@@ -317,6 +317,18 @@ def _per_motor(values) -> str:
     return ", ".join(f"{v:.2f}" for v in values[:3]) + " (left hip, knee, ankle)"
 
 
+def _robot_options(parser, cycles: int, cycles_help: str) -> None:
+    """The options of an in-process experiment on the robot: its length, the params file, what
+    differs between robot and model, the robot's sensors."""
+    parser.add_argument("--cycles", type=int, default=cycles, help=cycles_help)
+    parser.add_argument("--frequency", type=float, default=2.0, help="f0 [Hz]")
+    parser.add_argument("--config", help="ROS params file (default: config/biobiped1.yaml)")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="on robot and model")
+    parser.add_argument("--plant-set", action="append", default=[], metavar="KEY=VALUE", help="on the robot only")
+    parser.add_argument("--model-set", action="append", default=[], metavar="KEY=VALUE", help="on the model only")
+    parser.add_argument("--sensors", choices=("ideal", "robot"), default="ideal")
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     parser = argparse.ArgumentParser(prog="biobiped", description="BioBiped stack command line")
@@ -348,28 +360,16 @@ def main(argv: list[str] | None = None) -> int:
     hop.add_argument("--in-process", action="store_true", help="run without DDS (same plant and controller code)")
     learn = sub.add_parser("learn", help="learning from trials: open loop, a plan, model-based trials that each "
                                          "update it from the one before (in process, a bag per trial)")
-    learn.add_argument("--cycles", type=int, default=10)
-    learn.add_argument("--frequency", type=float, default=2.0, help="f0 [Hz]")
+    _robot_options(learn, cycles=10, cycles_help="of the excitation and of each trial")
     learn.add_argument("--trials", type=int, help="model-based trials in all (default: planning.learning.trials)")
     learn.add_argument("--reference", choices=REFERENCES, default="paper", help="the route of the first plan")
-    learn.add_argument("--config", help="ROS params file (default: config/biobiped1.yaml)")
-    learn.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="on robot and model")
-    learn.add_argument("--plant-set", action="append", default=[], metavar="KEY=VALUE", help="on the robot only")
-    learn.add_argument("--model-set", action="append", default=[], metavar="KEY=VALUE", help="on the model only")
-    learn.add_argument("--sensors", choices=("ideal", "robot"), default="ideal")
     learn.add_argument("--ideal", action="store_true", help="the robot is the model")
     learn.add_argument("--out", help="output folder (default: runs/learn-<UTC>/, its bags in OUT/bags/)")
     learn.add_argument("--identify", action="store_true",
                        help="first identify the robot's guide friction and gearhead play (biobiped identify) and plan with them")
     ident = sub.add_parser("identify", help="identify the losses the inverse neglects (guide friction, gearhead play, "
                                             "damping) from the hung robot's encoders")
-    ident.add_argument("--cycles", type=int, default=6, help="of the excitation, the robot hung")
-    ident.add_argument("--frequency", type=float, default=2.0, help="f0 [Hz]")
-    ident.add_argument("--config", help="ROS params file (default: config/biobiped1.yaml)")
-    ident.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="on robot and model")
-    ident.add_argument("--plant-set", action="append", default=[], metavar="KEY=VALUE", help="on the robot only")
-    ident.add_argument("--model-set", action="append", default=[], metavar="KEY=VALUE", help="on the model only")
-    ident.add_argument("--sensors", choices=("ideal", "robot"), default="ideal")
+    _robot_options(ident, cycles=6, cycles_help="of the excitation, the robot hung")
     ident.add_argument("--out", help="output folder (default: runs/identify-<UTC>/)")
     plan = sub.add_parser("plan", help="plan a reference (Steps 1-2), report what the actuation cannot give, plot it")
     plan.add_argument("reference", help="a .csv, a keyframes .yaml, a bag (its joint angles), or 'sinusoid'")

@@ -173,17 +173,11 @@ def plot(summary_: dict, path: pathlib.Path) -> None:
     plt.close(fig)
 
 
-def run_learning(cycles: int = 10, frequency: float = 2.0, config: str | None = None, overrides=(),
-                 plant_overrides=(), model_overrides=(), ideal: bool = False, sensors: str = "ideal",
-                 reference: str = "paper", trials: int | None = None, out: pathlib.Path | None = None,
-                 root: pathlib.Path | None = None, identify: bool = False) -> dict:
-    """``biobiped learn``: in process, every run a bag under ``out``/bags; ``learning.json`` and
-    ``learning.png`` in ``out`` (default runs/learn-<UTC>/). ``identify``: first the identification
-    experiment (:func:`run_identification`), its values then the planner's model's (section
-    ``identified``: Step 2's inverse includes the guide friction and the play)."""
+def _setup(config, overrides, plant_overrides, model_overrides, ideal: bool, sensors: str, frequency: float,
+           cycles: int, out, root, kind: str):
+    """The configs of a learning or identification run ((robot, model), planning, the open loop's and
+    the model-based runs' controllers) and its output folder (default runs/<kind>-<UTC>/)."""
     from biobiped_bringup.configs import controller_config, planning_config, robot_and_model, split_overrides  # noqa: PLC0415
-    from biobiped_bringup.pipeline import InProcess, say  # noqa: PLC0415
-    from biobiped_model import params  # noqa: PLC0415
 
     if cycles < 2:
         raise LearningError("--cycles must be at least 2 (the first cycle is a transient and is not evaluated)")
@@ -196,7 +190,23 @@ def run_learning(cycles: int = 10, frequency: float = 2.0, config: str | None = 
     except ValueError as err:
         raise LearningError(str(err)) from None
     root = pathlib.Path(root or pathlib.Path.cwd())
-    out = pathlib.Path(out) if out else root / "runs" / f"learn-{time.strftime('%Y%m%dT%H%M%SZ', time.gmtime())}"
+    out = pathlib.Path(out) if out else root / "runs" / f"{kind}-{time.strftime('%Y%m%dT%H%M%SZ', time.gmtime())}"
+    return configs, planning, controllers, out
+
+
+def run_learning(cycles: int = 10, frequency: float = 2.0, config: str | None = None, overrides=(),
+                 plant_overrides=(), model_overrides=(), ideal: bool = False, sensors: str = "ideal",
+                 reference: str = "paper", trials: int | None = None, out: pathlib.Path | None = None,
+                 root: pathlib.Path | None = None, identify: bool = False) -> dict:
+    """``biobiped learn``: in process, every run a bag under ``out``/bags; ``learning.json`` and
+    ``learning.png`` in ``out`` (default runs/learn-<UTC>/). ``identify``: first the identification
+    experiment (:func:`run_identification`), its values then the planner's model's (section
+    ``identified``: Step 2's inverse includes the guide friction and the play)."""
+    from biobiped_bringup.pipeline import InProcess, say  # noqa: PLC0415
+    from biobiped_model import params  # noqa: PLC0415
+
+    configs, planning, controllers, out = _setup(config, overrides, plant_overrides, model_overrides, ideal, sensors,
+                                                 frequency, cycles, out, root, "learn")
     bags = out / "bags"
     if bags.exists() and any(bags.iterdir()):
         raise LearningError(f"{bags} holds bags already; choose another --out")
@@ -266,20 +276,11 @@ def run_identify_command(cycles: int = IDENTIFICATION_CYCLES, frequency: float =
     ``identified.yaml`` (the model's section ``identified``) and the experiment's bag in ``out``."""
     import yaml  # noqa: PLC0415
 
-    from biobiped_bringup.configs import controller_config, planning_config, robot_and_model, split_overrides  # noqa: PLC0415
     from biobiped_bringup.pipeline import say  # noqa: PLC0415
 
-    if cycles < 2:
-        raise LearningError("--cycles must be at least 2")
-    both, node_overrides = split_overrides(overrides)
-    try:
-        configs = robot_and_model(config, both, plant_overrides, model_overrides, False, sensors)
-        planning = planning_config(config, node_overrides, frequency, cycles)
-        pd = controller_config(config, "pd", node_overrides)
-    except ValueError as err:
-        raise LearningError(str(err)) from None
-    root = pathlib.Path(root or pathlib.Path.cwd())
-    out = pathlib.Path(out) if out else root / "runs" / f"identify-{time.strftime('%Y%m%dT%H%M%SZ', time.gmtime())}"
+    configs, planning, controllers, out = _setup(config, overrides, plant_overrides, model_overrides, False, sensors,
+                                                 frequency, cycles, out, root, "identify")
+    pd = controllers["open_loop"]
     if (out / "identification").exists():
         raise LearningError(f"{out / 'identification'} exists already; choose another --out")
     out.mkdir(parents=True, exist_ok=True)
