@@ -22,6 +22,7 @@ import time
 import numpy as np
 import pytest
 
+from biobiped_model.motor import IMPEDANCE
 from biobiped_ros import qos
 
 pytestmark = pytest.mark.process
@@ -42,16 +43,18 @@ class Stack:
         from biobiped_bringup.configs import params_file
         from biobiped_ros.processes import Supervisor
 
+        self.plan = tmp_path / "plan.npz"      # the planning node saves its plan (a restarted controller loads it)
         self.file = params_file(tmp_path / "params.yaml", config, {
             "sim_node": {"sim": {"mode": "realtime", "watchdog_timeout": watchdog, "initial_keyframe": "q_flex",
                                  "start_paused": True}, "use_sim_time": False},
-            "planning_node": {"reference": {"source": "excitation"}, "planning": {"excitation": {"cycles": 40}}},
+            "planning_node": {"reference": {"source": "excitation", "output": str(self.plan)},
+                              "planning": {"excitation": {"cycles": 40}}},
             "controller_node": {"use_sim_time": False, "controller": {"stale_periods": STALE}},
         })
         self.procs = Supervisor(tmp_path / "logs")
 
-    def start(self, name: str, package: str, remap: str = "") -> None:
-        extra = ["-r", remap] if remap else []
+    def start(self, name: str, package: str, remap: str = "", params: tuple[str, ...] = ()) -> None:
+        extra = (["-r", remap] if remap else []) + [a for p in params for a in ("-p", p)]
         self.procs.start_node(package, name, "--ros-args", "--params-file", str(self.file), *extra)
 
     def running(self, name: str) -> bool:
@@ -89,8 +92,13 @@ class Watcher:
         self.streams = []
 
     def driving(self, since: float) -> bool:
-        """Drives running (a non-zero applied voltage) in a state received after ``since``."""
+        """Drives running (a non-zero applied voltage) in a state received after ``since`` (a drive
+        at 0 V that brakes a fast motor applies a voltage too: :meth:`commanding` tells a controller's)."""
         return any(t > since and any(abs(v) > 1e-6 for v in m.voltage) for t, m in self.states)
+
+    def commanding(self, since: float) -> bool:
+        """A controller following its plan: an impedance command (not the safe command) received after ``since``."""
+        return any(t > since and all(mode == IMPEDANCE for mode in m.mode) for t, m in self.commands)
 
     def status(self, prefix: str, level: int, since: float) -> bool:
         return any(t > since and s.name.startswith(prefix) and s.level[0] == level for t, s in self.diagnostics)
@@ -283,16 +291,20 @@ def test_a_killed_controller_trips_the_sim_watchdog_and_a_restarted_one_takes_ov
         "no drive runs without a controller"
     hogs.stop()
     restarted = time.monotonic()
-    stack.start("controller_node", "biobiped_control")
+    # The restarted controller loads the plan the planning node saved, as an operator restarting it
+    # on the robot would: once in a fresh clone's suite a restarted controller never received the
+    # planning node's transient-local 20-s plan (8.6 MB) over DDS in 22 s (docs/faults.md, open);
+    # what this test is about is the sim's watchdog and the hand-over, not that delivery.
+    stack.start("controller_node", "biobiped_control", params=(f"controller.trajectory_file:={stack.plan}",))
 
     def folded() -> bool:
         return any(t > restarted and s.name.startswith("biobiped_control") and "is outside" in s.message
                    for t, s in watcher.diagnostics)
 
-    ros.spin_until(lambda: folded() or watcher.driving(restarted), timeout=60,
-                   what="the restarted controller to drive, or to refuse the folded robot")
+    ros.spin_until(lambda: folded() or watcher.commanding(restarted), timeout=60,
+                   what="the restarted controller to follow its plan, or to refuse the folded robot")
     if folded():
-        assert not watcher.driving(restarted), "a folded robot is not driven"
+        assert not watcher.commanding(restarted), "a folded robot is not driven"
         from biobiped_msgs.srv import ResetToKeyframe
 
         reset = watcher.node.create_client(ResetToKeyframe, "/sim_node/reset")
@@ -301,7 +313,7 @@ def test_a_killed_controller_trips_the_sim_watchdog_and_a_restarted_one_takes_ov
         ros.spin_until(future.done, timeout=10, what="the reset")
         assert future.result().success, future.result().message
     back = time.monotonic()
-    ros.spin_until(lambda: watcher.driving(back), timeout=30, what="the restarted controller to drive again")
+    ros.spin_until(lambda: watcher.commanding(back), timeout=30, what="the restarted controller to follow its plan")
     try:
         ros.spin_until(lambda: watcher.status("biobiped_sim: drives", DiagnosticStatus.OK[0], back), timeout=10,
                        what="the sim's drives OK again")
@@ -341,7 +353,6 @@ def test_a_killed_sim_gets_the_controllers_safe_command_within_stale_periods(ros
 
 
 def test_a_killed_planner_leaves_the_controller_with_its_plan(ros, stack):
-    from biobiped_model.motor import IMPEDANCE
 
     watcher = Watcher(ros)
     start_hopping(ros, stack, watcher)

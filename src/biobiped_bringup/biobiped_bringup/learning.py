@@ -26,6 +26,11 @@ JOINTS = ("hip", "knee", "ankle")
 IDENTIFICATION_CYCLES = 6      # of the hung excitation (biobiped identify's default): 3 s at 2 Hz, ~2000 usable samples of each kind
 
 
+def say(text: str) -> None:
+    """A progress line of a learning or identification run."""
+    print(f"[learn] {text}", flush=True)
+
+
 class LearningError(BringupError, RuntimeError):
     """A learning run failed; the message says which trial and why."""
 
@@ -202,7 +207,7 @@ def run_learning(cycles: int = 10, frequency: float = 2.0, config: str | None = 
     ``learning.png`` in ``out`` (default runs/learn-<UTC>/). ``identify``: first the identification
     experiment (:func:`run_identification`), its values then the planner's model's (section
     ``identified``: Step 2's inverse includes the guide friction and the play)."""
-    from biobiped_bringup.pipeline import InProcess, say  # noqa: PLC0415
+    from biobiped_bringup.pipeline import InProcess  # noqa: PLC0415
     from biobiped_model import params  # noqa: PLC0415
 
     configs, planning, controllers, out = _setup(config, overrides, plant_overrides, model_overrides, ideal, sensors,
@@ -275,8 +280,6 @@ def run_identify_command(cycles: int = IDENTIFICATION_CYCLES, frequency: float =
     values, the samples and residual, and the simulated robot's own values beside them),
     ``identified.yaml`` (the model's section ``identified``) and the experiment's bag in ``out``."""
     import yaml  # noqa: PLC0415
-
-    from biobiped_bringup.pipeline import say  # noqa: PLC0415
 
     configs, planning, controllers, out = _setup(config, overrides, plant_overrides, model_overrides, False, sensors,
                                                  frequency, cycles, out, root, "identify")
