@@ -84,6 +84,19 @@ def test_the_identification_finds_the_robots_losses_within_ten_percent(config, s
         assert getattr(found, key) == pytest.approx(truth[key], rel=0.10), key
 
 
+def test_the_identification_holds_on_another_motion(config):
+    """Nothing tuned to the 2 Hz excitation: the same experiment at 1.3 Hz (4 cycles) finds the same
+    values within 10 %."""
+    from biobiped_bringup.configs import controller_config, planning_config
+    from biobiped_bringup.learning import robot_truth, run_identification
+
+    found, _ = run_identification(config, config, planning_config(None, [], 1.3, 4), controller_config(None, "pd", []),
+                                  4, 1.3, None)
+    truth = robot_truth(config)
+    for key in ("cable_wrap_friction", "gearbox_backlash_deg", "bsea_damping"):
+        assert getattr(found, key) == pytest.approx(truth[key], rel=0.10), key
+
+
 def test_the_identification_with_the_robots_encoders(config):
     from biobiped_bringup.configs import controller_config, planning_config
     from biobiped_bringup.learning import robot_truth, run_identification

@@ -102,19 +102,22 @@ def test_the_update_refuses_a_trial_with_non_finite_angles(config, planning, tri
         update(plan, theta, plan.velocity, config, planning.learning)
 
 
-def test_learning_makes_the_motors_follow_a_hung_robots_plan(config, planning):
+@pytest.mark.parametrize("frequency", [2.0, 1.3], ids=["the hop's 2 Hz", "another motion, 1.3 Hz"])
+def test_learning_makes_the_motors_follow_a_hung_robots_plan(config, frequency):
     """The robot hung by its trunk (no contact: nothing chaotic), a plan of its own recorded motion
     (a replay, labelled so: it tests the law, not a route), the robot's losses unknown to the
-    model: two learned trials bring the motors at least twice as close to theta_d."""
-    from biobiped_bringup.configs import controller_config
+    model: two learned trials bring the motors at least twice as close to theta_d — at the hop's
+    frequency and at another (nothing tuned to 2 Hz)."""
+    from biobiped_bringup.configs import controller_config, planning_config
     from biobiped_bringup.learning import learn
     from biobiped_bringup.pipeline import InProcess
 
+    planning = planning_config(None, [], frequency, CYCLES)
     hung = config.replace(**{"simulation.base": "fixed"})
     controllers = {"open_loop": controller_config(None, "pd", []),
                    "model_based": controller_config(None, "feedforward_pd", [])}
-    runner = InProcess(hung, hung.ideal(), planning, 2.0, CYCLES, controllers=controllers)
-    result = learn(runner, hung.ideal(), planning, 2.0, "replay", trials=3)
+    runner = InProcess(hung, hung.ideal(), planning, frequency, CYCLES, controllers=controllers)
+    result = learn(runner, hung.ideal(), planning, frequency, "replay", trials=3)
     first, last = result.trials[0].sigma_theta_deg, result.trials[-1].sigma_theta_deg
     assert all(last[j] < 0.5 * first[j] for j in ("hip", "knee", "ankle")), (first, last)
 
@@ -150,3 +153,26 @@ def test_biobiped_learn_identifies_first_and_plans_with_it(tmp_path, capsys):
     assert found["cable_wrap_friction"] == pytest.approx(truth["cable_wrap_friction"], rel=0.10)
     assert (out / "bags" / "identification" / "metadata.yaml").exists()
     assert "identified: guide friction" in capsys.readouterr().out
+
+
+@pytest.mark.process
+@pytest.mark.slow
+def test_learning_over_ros_gives_the_in_process_trials(tmp_path):
+    """``biobiped learn --ros``: every run as sim, planner and controller processes (lockstep, a
+    recorder's bag), the same learning on what they recorded — the same trials, figure for figure,
+    as in process."""
+    import subprocess
+    import sys
+
+    figures = {}
+    for mode in ("ros", "in_process"):
+        argv = [sys.executable, "-m", "biobiped_bringup.cli", "learn", "--cycles", "2", "--trials", "2",
+                "--out", str(tmp_path / mode)] + (["--ros"] if mode == "ros" else [])
+        done = subprocess.run(argv, capture_output=True, text=True, timeout=600)
+        assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+        figures[mode] = json.loads((tmp_path / mode / "learning.json").read_text())
+        for name in ("open_loop", "model_based_trial1", "model_based_trial2"):
+            assert (tmp_path / mode / "bags" / name / "metadata.yaml").exists(), (mode, name)
+    for ros, local in zip(figures["ros"]["trials"], figures["in_process"]["trials"], strict=True):
+        for key in ("sigma_q_deg", "sigma_theta_deg", "energy_ratio", "duty_factor", "hop_height_m"):
+            assert ros[key] == local[key], (ros["name"], key)

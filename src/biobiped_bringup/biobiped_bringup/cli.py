@@ -216,13 +216,20 @@ def cmd_hop(args) -> int:
 
 def cmd_learn(args) -> int:
     from biobiped_bringup.learning import LearningError, run_learning  # noqa: PLC0415
+    from biobiped_bringup.study import StudyError  # noqa: PLC0415
+    from biobiped_data.bags import BagError  # noqa: PLC0415
+    from biobiped_ros.executables import ExecutableNotFound  # noqa: PLC0415
+    from biobiped_ros.processes import ProcessError  # noqa: PLC0415
 
+    if args.ros:
+        loopback()
     try:
         run_learning(cycles=args.cycles, frequency=args.frequency, config=args.config, overrides=args.set,
                      plant_overrides=args.plant_set, model_overrides=args.model_set, ideal=args.ideal,
                      sensors=args.sensors, reference=args.reference, trials=args.trials,
-                     out=pathlib.Path(args.out) if args.out else None, root=repo_root(), identify=args.identify)
-    except LearningError as err:
+                     out=pathlib.Path(args.out) if args.out else None, root=repo_root(), identify=args.identify,
+                     ros=args.ros)
+    except (LearningError, StudyError, BagError, ProcessError, ExecutableNotFound) as err:
         print(f"biobiped learn: {err}", file=sys.stderr)
         return 2
     return 0
@@ -365,6 +372,8 @@ def main(argv: list[str] | None = None) -> int:
     learn.add_argument("--reference", choices=REFERENCES, default="paper", help="the route of the first plan")
     learn.add_argument("--ideal", action="store_true", help="the robot is the model")
     learn.add_argument("--out", help="output folder (default: runs/learn-<UTC>/, its bags in OUT/bags/)")
+    learn.add_argument("--ros", action="store_true",
+                       help="every run over ROS 2 (sim, planner and controller processes, lockstep, a recorder's bag)")
     learn.add_argument("--identify", action="store_true",
                        help="first identify the robot's guide friction and gearhead play (biobiped identify) and plan with them")
     ident = sub.add_parser("identify", help="identify the losses the inverse neglects (guide friction, gearhead play, "

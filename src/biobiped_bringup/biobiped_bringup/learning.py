@@ -202,11 +202,13 @@ def _setup(config, overrides, plant_overrides, model_overrides, ideal: bool, sen
 def run_learning(cycles: int = 10, frequency: float = 2.0, config: str | None = None, overrides=(),
                  plant_overrides=(), model_overrides=(), ideal: bool = False, sensors: str = "ideal",
                  reference: str = "paper", trials: int | None = None, out: pathlib.Path | None = None,
-                 root: pathlib.Path | None = None, identify: bool = False) -> dict:
+                 root: pathlib.Path | None = None, identify: bool = False, ros: bool = False) -> dict:
     """``biobiped learn``: in process, every run a bag under ``out``/bags; ``learning.json`` and
     ``learning.png`` in ``out`` (default runs/learn-<UTC>/). ``identify``: first the identification
     experiment (:func:`run_identification`), its values then the planner's model's (section
-    ``identified``: Step 2's inverse includes the guide friction and the play)."""
+    ``identified``: Step 2's inverse includes the guide friction and the play). ``ros``: every run
+    over ROS 2 (sim, planning and controller nodes as processes, lockstep, a recorder's bag; the
+    study's :class:`biobiped_bringup.study.OverRos`), the identification still in process."""
     from biobiped_bringup.pipeline import InProcess  # noqa: PLC0415
     from biobiped_model import params  # noqa: PLC0415
 
@@ -222,9 +224,22 @@ def run_learning(cycles: int = 10, frequency: float = 2.0, config: str | None = 
                                       IDENTIFICATION_CYCLES, frequency, bags, say)
         model = params.override(configs.model, found.model_overrides(), "identified:")
         identified = {"identified": dataclasses.asdict(found), "robot_truth": robot_truth(configs.robot)}
-    runner = InProcess(configs.robot, model, planning, frequency, cycles, bags=bags, controllers=controllers,
-                       label=lambda name: name.replace("_", " "))
-    result = learn(runner, model, planning, frequency, reference, trials, say=say)
+    count = planning.learning.trials if trials is None else trials
+    if ros:
+        from biobiped_bringup.configs import Configs  # noqa: PLC0415
+        from biobiped_bringup.study import OverRos  # noqa: PLC0415
+        periods = int(round(cycles / frequency / model.simulation.control_period))
+        runner = OverRos(Configs(configs.robot, model, configs.physics, configs.sensors), planning, controllers,
+                         periods, bags, out, out / "model_based_plan.npz",
+                         tuple(trial_name(k) for k in range(1, max(count, 1) + 1)))
+    else:
+        runner = InProcess(configs.robot, model, planning, frequency, cycles, bags=bags, controllers=controllers,
+                           label=lambda name: name.replace("_", " "))
+    try:
+        result = learn(runner, model, planning, frequency, reference, trials, say=say)
+    finally:
+        if ros:
+            runner.stop()
     figures = summary(result, frequency, cycles)
     figures["identification"] = identified
     figures.update(reference=reference, cycles=cycles, frequency_Hz=frequency, bags=str(bags),

@@ -218,7 +218,7 @@ class OverRos(pipeline.RecordedRuns):
     def __init__(self, configs: Configs, planning_cfg, controllers: dict, periods: int, bags: pathlib.Path,
                  work: pathlib.Path, plan_path: pathlib.Path, model_based: tuple[str, ...] = ("model_based",)):
         self.bags, self.periods, self.period = bags, periods, configs.model.simulation.control_period
-        self.plan_path = plan_path
+        self.plan_path, self.first = plan_path, model_based[0]
         # a private domain, not the workspace's, where a user's nodes may run (biobiped_ros.domains)
         domain = private_domain()
         self.runs = {"open_loop": RosRun(configs, planning_cfg, controllers["open_loop"], periods, bags / "open_loop",
@@ -237,7 +237,7 @@ class OverRos(pipeline.RecordedRuns):
             importer = threading.Thread(target=lambda: [importlib.import_module(n) for n in AFTER_THE_RUNS],
                                         name="imports", daemon=True)
             self.runs["open_loop"].run(after_start=importer.start,
-                                       after_loop=lambda: self.runs["model_based"].start("sim_node", "controller_node"))
+                                       after_loop=lambda: self.runs[self.first].start("sim_node", "controller_node"))
             importer.join()
         else:
             trajectory.save(pipeline.plan_file(self.plan_path, name))   # what its planning node publishes
