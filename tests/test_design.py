@@ -4,6 +4,7 @@ that they resume and survive failures, and that every executor gives the same ro
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 
 import numpy as np
@@ -164,6 +165,30 @@ def test_robustness_draws_are_seeded_per_sample_and_bad_specs_are_refused(config
     with pytest.raises(robustness.RobustnessError, match=r"sample 0:.*structures\.vas\.stiffness"):
         robustness.run_robustness(str(path), tmp_path / "out", workers=1)
     assert not (tmp_path / "out").exists()
+
+
+def test_robustness_with_trials_learns_per_sample_and_names_every_sample_whose_learning_grew(config, tmp_path):
+    """``trials: 2``: each sample's row has the learning's best trial (its sigma_q by the encoders,
+    which trial, whether sigma_q grew after trial 2); the summary and the report name every sample
+    whose sigma_q grew; ``trials: 0`` is refused."""
+    spec = tmp_path / "spec.yaml"
+    spec.write_text("robustness: {samples: 2, seed: 3, sensors: ideal, routes: [paper], trials: 3, "
+                    "vary: {robot.trunk.mass: {relative: 0.05}}}")
+    rows = robustness.run_robustness(str(spec), tmp_path / "out", workers=1, cycles=2)
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["learned"]["samples"] == 2 and summary["learned"]["route"] == "paper"
+    for row in rows:
+        assert row["learned:best_trial"] in (1, 2, 3)
+        assert row["learned:best_sigma_q_sum_deg"] <= row["learned:trial1_sigma_q_sum_deg"]
+        assert row["learned:grew_after_trial2"] == bool(row["learned:warnings"])
+    grew = [r["sample"] for r in rows if r["learned:grew_after_trial2"]]
+    assert summary["learned"]["grew_after_trial2"] == grew
+    report = (tmp_path / "out" / "report.md").read_text()
+    assert f"σ_q grew after trial 2 in {len(grew)} samples" in report
+    assert all(f"sample {k}" in report for k in grew)
+    spec.write_text("robustness: {samples: 2, trials: 0}")
+    with pytest.raises(ConfigError, match="trials must be"):
+        robustness.load_spec(spec)
 
 
 # ---------------------------------------------------------------- dimensioning

@@ -62,7 +62,7 @@ def cmd_robustness(args) -> int:
     out = pathlib.Path(args.out) if args.out else repo_root() / "runs" / f"robustness-{utc_stamp()}"
     try:
         rows = run_robustness(spec, out, args.config, args.samples, args.seed, args.workers, args.dask,
-                              args.frequency, args.cycles)
+                              args.frequency, args.cycles, args.trials)
     except RobustnessError as err:
         print(f"biobiped robustness: {err}", file=sys.stderr)
         return 2
@@ -111,6 +111,8 @@ def add_robustness(sub) -> None:
     rob.add_argument("--dask", metavar="ADDRESS", help="run on an existing Dask scheduler")
     rob.add_argument("--frequency", type=float, default=2.0)
     rob.add_argument("--cycles", type=int, default=10)
+    rob.add_argument("--trials", type=int, help="> 1: each sample also learns from this many trials on the first "
+                                               "route (biobiped learn; default: the spec's trials, 1)")
     rob.add_argument("--config", help="ROS params file (default: config/biobiped1.yaml)")
     rob.add_argument("--out", help="output folder (default: runs/robustness-<UTC>/); an existing one resumes")
     rob.set_defaults(handler=cmd_robustness)

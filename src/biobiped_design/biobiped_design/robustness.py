@@ -8,7 +8,10 @@ then the model-based run; recorded are sigma_q (model based minus open loop), th
 runs, and whether each hops: every evaluated cycle flies at least half as long as the nominal
 robot's open loop does (:func:`biobiped_bringup.pipeline.hops`). Each plan route of ``routes`` is
 run on the same open loop (:func:`biobiped_bringup.pipeline.hop`). This is the paper's single pass;
-no refinement of the plan from measured runs is done yet.
+with ``trials`` above 1 (the spec's key or ``--trials``) each sample also learns from trials on the
+first route (:func:`biobiped_bringup.learning.learn`: its own open loop, then ``trials`` model-based
+runs, each plan updated from the run before): its best trial's sigma_q (by the encoders), and whether
+sigma_q grew after trial 2 — every such sample is named in the report.
 
 Spec::
 
@@ -17,6 +20,7 @@ Spec::
       seed: 1
       sensors: robot            # robot | ideal
       routes: [paper, positions, replay]   # the plan routes, each per sample (the first is the headline)
+      trials: 1                 # > 1: each sample also learns from this many trials on the first route
       vary:                     # per key: relative: r -> nominal x (1 + U(-r, r));
         robot.trunk.mass: {relative: 0.10}          # factor: [lo, hi] -> nominal x log-uniform(lo, hi)
         contact.stiffness: {factor: [0.5, 2.0]}
@@ -43,7 +47,7 @@ from biobiped_model import params
 from biobiped_model.config import PlantConfig
 from biobiped_model.params import ConfigError
 
-SPEC_KEYS = ("samples", "seed", "sensors", "routes", "vary")
+SPEC_KEYS = ("samples", "seed", "sensors", "routes", "vary", "trials")
 FLIGHT_SHARE = 0.5    # a sample hops when every cycle flies at least this share of the nominal open loop's flight
 
 
@@ -58,15 +62,18 @@ class Spec:
     sensors: str
     vary: dict          # key -> ("relative", r) | ("factor", lo, hi)
     routes: tuple[str, ...] = REFERENCES
+    trials: int = 1     # > 1: learning from this many trials on the first route, per sample
 
 
 def load_spec(path: str | pathlib.Path) -> Spec:
     path = pathlib.Path(path)
     spec = params.read_section(path, "robustness", SPEC_KEYS)
     try:
-        samples, seed = int(spec.get("samples", 200)), int(spec.get("seed", 1))
+        samples, seed, trials = int(spec.get("samples", 200)), int(spec.get("seed", 1)), int(spec.get("trials", 1))
     except (TypeError, ValueError):
-        raise ConfigError(f"{path}: samples and seed must be integers") from None
+        raise ConfigError(f"{path}: samples, seed and trials must be integers") from None
+    if trials < 1:
+        raise ConfigError(f"{path}: trials must be >= 1")
     sensors = spec.get("sensors", "robot")
     if sensors not in ("robot", "ideal"):
         raise ConfigError(f"{path}: sensors {sensors!r}; valid: robot, ideal")
@@ -93,7 +100,7 @@ def load_spec(path: str | pathlib.Path) -> Spec:
                     and 0 < value[0] <= value[1]):
                 raise ConfigError(f"{path}: vary {key}: factor {value!r} must be [lo, hi] with 0 < lo <= hi")
             vary[key] = ("factor", float(value[0]), float(value[1]))
-    return Spec(samples, seed, sensors, vary, tuple(routes))
+    return Spec(samples, seed, sensors, vary, tuple(routes), trials)
 
 
 def draw(spec: Spec, nominal: PlantConfig, k: int) -> dict:
@@ -123,7 +130,7 @@ def sample_tasks(spec: Spec, configs, planning, frequency: float, cycles: int,
         robot = params.override(configs.robot, [f"{key}={json.dumps(v)}" for key, v in overrides.items()], f"sample {k}:")
         tasks.append((f"sample-{k}", {"k": k, "overrides": overrides, "robot": robot, "model": configs.model,
                                       "planning": planning, "frequency": frequency, "cycles": cycles,
-                                      "routes": spec.routes, "min_flight": min_flight}))
+                                      "routes": spec.routes, "min_flight": min_flight, "trials": spec.trials}))
     return tasks
 
 
@@ -132,7 +139,25 @@ def sample_task(task: dict) -> dict:
     row = {"sample": task["k"], **{f"robot:{k}": v for k, v in task["overrides"].items()}}
     row.update(closed_loop_figures(task["robot"], task["model"], task["planning"], task["frequency"], task["cycles"],
                                    task["routes"], task["min_flight"]))
+    if task.get("trials", 1) > 1:
+        row.update(learned_figures(task))
     return row
+
+
+def learned_figures(task: dict) -> dict:
+    """One sample's learning from trials on its first route: the best trial's sigma_q by the encoders,
+    trial 1's and the best one's sums, and whether sigma_q grew after trial 2 (with the run's words)."""
+    from biobiped_bringup.learning import learn  # noqa: PLC0415
+    from biobiped_bringup.pipeline import InProcess  # noqa: PLC0415
+
+    runner = InProcess(task["robot"], task["model"], task["planning"], task["frequency"], task["cycles"])
+    result = learn(runner, task["model"], task["planning"], task["frequency"], task["routes"][0], task["trials"])
+    best = result.trials[result.best]
+    sums = [sum(t.sigma_q_deg.values()) for t in result.trials]
+    return {**{f"learned:sigma_q_{j}_deg": best.sigma_q_deg[j] for j in JOINTS},
+            "learned:energy_ratio": best.energy_ratio, "learned:best_trial": result.best + 1,
+            "learned:trial1_sigma_q_sum_deg": sums[0], "learned:best_sigma_q_sum_deg": sums[result.best],
+            "learned:grew_after_trial2": bool(result.warnings), "learned:warnings": " | ".join(result.warnings)}
 
 
 def nominal_flight(configs, planning, frequency: float, cycles: int) -> float:
@@ -146,12 +171,15 @@ def nominal_flight(configs, planning, frequency: float, cycles: int) -> float:
 
 def run_robustness(spec_path: str, out: pathlib.Path, config: str | None = None, samples: int | None = None,
                    seed: int | None = None, workers: int | None = None, dask: str | None = None,
-                   frequency: float = 2.0, cycles: int = 10) -> list[dict]:
+                   frequency: float = 2.0, cycles: int = 10, trials: int | None = None) -> list[dict]:
     from biobiped_bringup.configs import planning_config, robot_and_model  # noqa: PLC0415
 
     try:
         spec = load_spec(spec_path)
-        spec = dataclasses.replace(spec, samples=samples or spec.samples, seed=spec.seed if seed is None else seed)
+        spec = dataclasses.replace(spec, samples=samples or spec.samples, seed=spec.seed if seed is None else seed,
+                                   trials=spec.trials if trials is None else trials)
+        if spec.trials < 1:
+            raise ConfigError(f"--trials {spec.trials}: must be >= 1")
         configs = robot_and_model(config, sensors=spec.sensors)
         planning = planning_config(config, [], frequency, cycles)
         tasks = sample_tasks(spec, configs, planning, frequency, cycles)      # every robot valid before any run
@@ -198,6 +226,14 @@ def summarize(rows: list[dict], routes: tuple[str, ...] = ("paper",)) -> dict:
 
     out.update(of(""))
     out["routes"] = {ref: of(f"{ref}:" if len(routes) > 1 else "") for ref in routes}
+    learned = [r for r in ok if "learned:sigma_q_hip_deg" in r]
+    if learned:
+        out["learned"] = {"route": routes[0], "samples": len(learned),
+                          "median_sigma_q_deg": {j: float(np.median([r[f"learned:sigma_q_{j}_deg"] for r in learned]))
+                                                 for j in JOINTS},
+                          "median_energy_ratio": float(np.median([r["learned:energy_ratio"] for r in learned])),
+                          "improved": int(sum(r["learned:best_trial"] > 1 for r in learned)),
+                          "grew_after_trial2": [int(r["sample"]) for r in learned if r["learned:grew_after_trial2"]]}
     return out
 
 
@@ -230,6 +266,15 @@ def write_report(rows, spec: Spec, summary: dict, out: pathlib.Path, elapsed: fl
             lines.append(f"| `{ref}` | {100 * f['model_based_hops']:.1f} % | {q['hip']:.3f} / {q['knee']:.3f} / "
                          f"{q['ankle']:.3f} | {f['median_energy_ratio']:.4f} ({f['energy_ratio_p90']:.4f}) |")
         lines += [f"| the paper's Table 2 | | {paper['hip']:.3f} / {paper['knee']:.3f} / {paper['ankle']:.3f} | |", ""]
+        if "learned" in s:
+            learned = s["learned"]
+            q = learned["median_sigma_q_deg"]
+            grew = learned["grew_after_trial2"]
+            lines += [f"Learning from {spec.trials} trials on the `{learned['route']}` route, per sample: median σ_q of "
+                      f"the best trial (by the encoders) {q['hip']:.3f} / {q['knee']:.3f} / {q['ankle']:.3f}°, median "
+                      f"energy {learned['median_energy_ratio']:.4f}× the open loop's; a later trial better than the "
+                      f"first in {learned['improved']} of {learned['samples']} samples. σ_q grew after trial 2 in "
+                      f"{len(grew)} samples" + (": " + ", ".join(f"sample {k}" for k in grew) if grew else "") + ".", ""]
         fig, axes = plt.subplots(2, 3, figsize=(14, 7))
         k = np.array([r["sample"] for r in ok])
         for j, joint in enumerate(JOINTS):
