@@ -84,27 +84,17 @@ def test_the_identification_finds_the_robots_losses_within_ten_percent(config, s
         assert getattr(found, key) == pytest.approx(truth[key], rel=0.10), key
 
 
-def test_the_identification_holds_on_another_motion(config):
-    """Nothing tuned to the 2 Hz excitation: the same experiment at 1.3 Hz (4 cycles) finds the same
-    values within 10 %."""
-    from biobiped_bringup.configs import controller_config, planning_config
-    from biobiped_bringup.learning import robot_truth, run_identification
-
-    found, _ = run_identification(config, config, planning_config(None, [], 1.3, 4), controller_config(None, "pd", []),
-                                  4, 1.3, None)
-    truth = robot_truth(config)
-    for key in ("cable_wrap_friction", "gearbox_backlash_deg", "bsea_damping"):
-        assert getattr(found, key) == pytest.approx(truth[key], rel=0.10), key
-
-
-def test_the_identification_with_the_robots_encoders(config):
+@pytest.mark.parametrize("case", ["the robot's encoders", "another motion (1.3 Hz)"])
+def test_the_identification_holds_with_the_robots_encoders_and_on_another_motion(config, case):
+    """The same values within 10 % from the robot's encoders (grid, noise, latency), and from the
+    excitation at 1.3 Hz instead of 2 Hz (nothing tuned to the hop's frequency)."""
     from biobiped_bringup.configs import controller_config, planning_config
     from biobiped_bringup.learning import robot_truth, run_identification
     from biobiped_model.config import ROBOT_SENSORS
 
-    robot = config.replace(**ROBOT_SENSORS)
-    found, _ = run_identification(robot, config, planning_config(None, [], 2.0, 6), controller_config(None, "pd", []),
-                                  6, 2.0, None)
+    robot, frequency, cycles = (config.replace(**ROBOT_SENSORS), 2.0, 6) if "encoders" in case else (config, 1.3, 4)
+    found, _ = run_identification(robot, config, planning_config(None, [], frequency, cycles),
+                                  controller_config(None, "pd", []), cycles, frequency, None)
     truth = robot_truth(robot)
     for key in ("cable_wrap_friction", "gearbox_backlash_deg", "bsea_damping"):
         assert getattr(found, key) == pytest.approx(truth[key], rel=0.10), key

@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 
-from biobiped_planning.learning import gains, pd_effort, update
+from biobiped_planning.learning import pd_effort, update
 
 CYCLES = 2
 
@@ -53,7 +53,7 @@ def test_the_feedforward_takes_up_the_pds_effort(config, planning, trial):
     d_dot = np.radians(0.5) * 2 * np.pi * np.cos(2 * np.pi * 1.0 * t)[:, None] * np.ones(6)
     learning = dataclasses.replace(planning.learning, gain=0.5)
     learned = update(plan, plan.position - d, plan.velocity - d_dot, config, learning)
-    kp, kd = gains(config)
+    kp, kd = config.gains.per_motor()
     expected = 0.5 * (kp * d + kd * d_dot)
     supply = config.motor.supply_voltage
     inside = (np.abs(plan.feedforward_voltage) < supply - 5) & (np.abs(learned.feedforward_voltage) < supply - 1e-9)

@@ -21,8 +21,8 @@ from collections.abc import Callable
 import numpy as np
 
 from biobiped_bringup.errors import BringupError
+from biobiped_bringup.pipeline import JOINTS
 
-JOINTS = ("hip", "knee", "ankle")
 IDENTIFICATION_CYCLES = 6      # of the hung excitation (biobiped identify's default): 3 s at 2 Hz, ~2000 usable samples of each kind
 
 
@@ -74,10 +74,12 @@ def judge(name: str, plan, run, open_loop, frequency: float) -> Trial:
 
 
 def learn(runner, model, planning, frequency: float, reference: str = "paper", trials: int | None = None,
-          say: Callable[[str], None] = lambda text: None) -> Learned:
+          say: Callable[[str], None] = lambda text: None, after=None) -> Learned:
     """Run 1, the plan by ``reference``, then ``trials`` model-based trials (default
-    ``planning.learning.trials``), each after the first on the plan updated from the one before."""
-    from biobiped_bringup.pipeline import REFERENCES, make_plan  # noqa: PLC0415
+    ``planning.learning.trials``), each after the first on the plan updated from the one before.
+    ``after``: a :class:`biobiped_bringup.pipeline.Hop` the same runner has run with ``reference``
+    among its routes — its open loop is run 1 and its model-based run on that route trial 1."""
+    from biobiped_bringup.pipeline import REFERENCES, make_plan, plan_source, run_name  # noqa: PLC0415
     from biobiped_data.bags import BagError  # noqa: PLC0415
     from biobiped_planning.learning import update  # noqa: PLC0415
 
@@ -86,17 +88,21 @@ def learn(runner, model, planning, frequency: float, reference: str = "paper", t
     trials = planning.learning.trials if trials is None else trials
     if trials < 1:
         raise LearningError(f"trials must be at least 1, got {trials}")
-    say("run 1: open-loop excitation")
-    runner.run("open_loop", None)
-    open_loop = runner.samples("open_loop")
-    try:
-        source = runner.truth("open_loop") if reference == "paper" else runner.recording("open_loop")
-        plan = make_plan(source, model, planning, reference)
-    except (ValueError, BagError) as err:
-        raise LearningError(f"planning on {runner.where('open_loop')}: {err}") from None
     done: list[Trial] = []
     warnings: list[str] = []
-    for k in range(1, trials + 1):
+    if after is not None:
+        open_loop = after.open_loop
+        plan, run = after.routes[reference]
+        done.append(judge(run_name(reference, reference == next(iter(after.routes))), plan, run, open_loop, frequency))
+    else:
+        say("run 1: open-loop excitation")
+        runner.run("open_loop", None)
+        open_loop = runner.samples("open_loop")
+        try:
+            plan = make_plan(getattr(runner, plan_source(reference))("open_loop"), model, planning, reference)
+        except (ValueError, BagError) as err:
+            raise LearningError(f"planning on {runner.where('open_loop')}: {err}") from None
+    for k in range(len(done) + 1, trials + 1):
         name = trial_name(k)
         if k > 1:
             previous = done[-1].run
@@ -307,7 +313,7 @@ def run_identify_command(cycles: int = IDENTIFICATION_CYCLES, frequency: float =
     result = {"identified": dataclasses.asdict(found), "robot_truth": truth,
               "model_overrides": found.model_overrides(), "bag": str(out / "identification")}
     (out / "identification.json").write_text(json.dumps(result, indent=2) + "\n")
-    section = {"identified": {k.split("=")[0].split(".")[1]: float(k.split("=")[1]) for k in found.model_overrides()}}
+    section = {"identified": found.section()}
     (out / "identified.yaml").write_text("# biobiped identify: the planner's model's section identified (config/biobiped1.yaml);\n"
                                          "# give it to a study as --model-set " + " --model-set ".join(found.model_overrides())
                                          + "\n" + yaml.safe_dump(section, sort_keys=False))

@@ -80,6 +80,12 @@ class Hop:
     routes: dict = dataclasses.field(default_factory=dict)
 
 
+def plan_source(reference: str) -> str:
+    """What route ``reference`` plans from: the runner's ``truth`` of run 1 (``paper``: the
+    simulator's own q and tau_e,J) or its ``recording`` (what the robot's sensors showed)."""
+    return "truth" if reference == "paper" else "recording"
+
+
 def make_plan(recorded, model: PlantConfig, planning, reference: str = "paper"):
     """The model-based plan from run 1: Step 2 on its q and tau_e,J (``paper``: the simulator's own,
     the paper's experiment; ``replay``: its /joint_states, whose tau_e,J is the driver's estimate from
@@ -118,7 +124,7 @@ def hop(runner: Runner, model: PlantConfig, planning, references: str | tuple[st
         else:
             say(f"Steps 1 ({planning.step1.method}) and 2 on run 1's joint angles alone (/joint_states positions)")
         try:
-            kind = "truth" if reference == "paper" else "recording"
+            kind = plan_source(reference)
             if kind not in sources:
                 sources[kind] = getattr(runner, kind)("open_loop")
             plan = make_plan(sources[kind], model, planning, reference)

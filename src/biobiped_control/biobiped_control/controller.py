@@ -31,9 +31,7 @@ class Controller:
         self.names = motor_names()
         self.joints = joint_names()
         self.motor = MotorModel(self.plant.motor)
-        types = [n.split("_")[1] for n in self.names]
-        self.kp = np.array([self.plant.gains.of(t).kp for t in types])
-        self.kd = np.array([self.plant.gains.of(t).kd for t in types])
+        self.kp, self.kd = self.plant.gains.per_motor(self.names)
         limits = self.config.limits
         self.q_low = np.radians([getattr(limits, j.split("_")[1]).low_deg for j in self.joints])
         self.q_high = np.radians([getattr(limits, j.split("_")[1]).high_deg for j in self.joints])

@@ -39,7 +39,7 @@ import time
 
 import numpy as np
 
-from biobiped_bringup.pipeline import FLIGHT_S, JOINTS, REFERENCES, closed_loop_figures
+from biobiped_bringup.pipeline import FLIGHT_S, JOINTS, REFERENCES, InProcess, hop, hop_figures
 from biobiped_data.report_html import write_html
 from biobiped_design.errors import DesignError
 from biobiped_design.parallel import run_tasks
@@ -135,23 +135,26 @@ def sample_tasks(spec: Spec, configs, planning, frequency: float, cycles: int,
 
 
 def sample_task(task: dict) -> dict:
-    """One sample: the study's workflow on that robot (:func:`biobiped_bringup.pipeline.closed_loop_figures`)."""
+    """One sample: the study's workflow on that robot (:func:`biobiped_bringup.pipeline.hop` and
+    :func:`biobiped_bringup.pipeline.hop_figures`, as ``closed_loop_figures``), then, with trials,
+    the learning on its first route from that hop's open loop and first model-based run."""
     row = {"sample": task["k"], **{f"robot:{k}": v for k, v in task["overrides"].items()}}
-    row.update(closed_loop_figures(task["robot"], task["model"], task["planning"], task["frequency"], task["cycles"],
-                                   task["routes"], task["min_flight"]))
+    runner = InProcess(task["robot"], task["model"], task["planning"], task["frequency"], task["cycles"])
+    outcome = hop(runner, task["model"], task["planning"], task["routes"])
+    row.update(hop_figures(outcome, task["frequency"], task["cycles"], task["min_flight"]))
     if task.get("trials", 1) > 1:
-        row.update(learned_figures(task))
+        row.update(learned_figures(task, runner, outcome))
     return row
 
 
-def learned_figures(task: dict) -> dict:
-    """One sample's learning from trials on its first route: the best trial's sigma_q by the encoders,
-    trial 1's and the best one's sums, and whether sigma_q grew after trial 2 (with the run's words)."""
+def learned_figures(task: dict, runner, outcome) -> dict:
+    """One sample's learning from trials on its first route, on from the sample's hop (``outcome`` on
+    ``runner``): the best trial's sigma_q by the encoders, trial 1's and the best one's sums, and
+    whether sigma_q grew after trial 2 (with the run's words)."""
     from biobiped_bringup.learning import learn  # noqa: PLC0415
-    from biobiped_bringup.pipeline import InProcess  # noqa: PLC0415
 
-    runner = InProcess(task["robot"], task["model"], task["planning"], task["frequency"], task["cycles"])
-    result = learn(runner, task["model"], task["planning"], task["frequency"], task["routes"][0], task["trials"])
+    result = learn(runner, task["model"], task["planning"], task["frequency"], task["routes"][0], task["trials"],
+                   after=outcome)
     best = result.trials[result.best]
     sums = [sum(t.sigma_q_deg.values()) for t in result.trials]
     return {**{f"learned:sigma_q_{j}_deg": best.sigma_q_deg[j] for j in JOINTS},

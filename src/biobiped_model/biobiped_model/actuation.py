@@ -86,16 +86,11 @@ class LegActuation:
         return np.linalg.norm(path_vector(self.geometry, self.paths[name], q_leg), axis=-1)
 
     def sliding(self, name: str, q_leg: np.ndarray, q_dot_leg: np.ndarray) -> np.ndarray:
-        """d||l(q)||/dt = grad ||l|| . q_dot [m/s]: how fast the joint's side pulls the cable out over
-        its guide (the sliding speed of :func:`biobiped_model.laws.guide_tension`, which the
-        simulated robot takes from MuJoCo's tendon velocity); central differences of 1e-6 rad."""
-        q_leg = np.asarray(q_leg, float)
-        out = np.zeros(q_leg.shape[:-1])
-        for joint in self.paths[name].joints:
-            step = np.zeros(3)
-            step[joint] = 1e-6
-            out = out + (self.length(name, q_leg + step) - self.length(name, q_leg - step)) / 2e-6 * q_dot_leg[..., joint]
-        return out
+        """d||l(q)||/dt [m/s]: how fast the joint's side pulls the cable out over its guide (the
+        sliding speed of :func:`biobiped_model.laws.guide_tension`, which the simulated robot takes
+        from MuJoCo's tendon velocity). By virtual work the unit torques of eq. 10 are -d||l||/dq, so
+        it is -(unit torques) . q_dot."""
+        return -np.sum(self.unit_torques(name, q_leg) * np.asarray(q_dot_leg, float), axis=-1)
 
     def play_offset(self, load: np.ndarray, per_radian: float) -> np.ndarray:
         """How far the rotor leads the output by the gearhead's play [rad]: half the play in the

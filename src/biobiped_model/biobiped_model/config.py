@@ -10,7 +10,9 @@ from __future__ import annotations
 import dataclasses
 import math
 import pathlib
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
+
+import numpy as np
 
 from biobiped_model import params
 from biobiped_model.params import param
@@ -327,6 +329,11 @@ class Gains:
 
     def of(self, joint_type: str) -> JointGains:
         return getattr(self, joint_type)
+
+    def per_motor(self, names: Sequence[str] | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(kp [V/rad], kd [V s/rad]) per motor of ``names`` (default :func:`motor_names`), by its joint type."""
+        types = [name.split("_")[1] for name in (motor_names() if names is None else names)]
+        return np.array([self.of(t).kp for t in types]), np.array([self.of(t).kd for t in types])
 
 
 @dataclasses.dataclass(frozen=True)

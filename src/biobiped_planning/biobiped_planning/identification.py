@@ -48,10 +48,14 @@ class IdentifiedLosses:
     samples: dict                   # {"usea": n, "hip": n}
     residual_rms: float             # [N m]
 
+    def section(self) -> dict:
+        """The planner's model's section ``identified`` with these values (6 significant digits)."""
+        return {"cable_wrap_friction": float(f"{self.cable_wrap_friction:.6g}"),
+                "gearbox_backlash_deg": float(f"{self.gearbox_backlash_deg:.6g}")}
+
     def model_overrides(self) -> list[str]:
-        """The ``--model-set`` overrides that give the planner's model these values (section identified)."""
-        return [f"identified.cable_wrap_friction={self.cable_wrap_friction:.6g}",
-                f"identified.gearbox_backlash_deg={self.gearbox_backlash_deg:.6g}"]
+        """The ``--model-set`` overrides that give the planner's model these values (:meth:`section`)."""
+        return [f"identified.{key}={value!r}" for key, value in self.section().items()]
 
 
 def rigid_torques(model: PlantConfig, q: np.ndarray, q_dot: np.ndarray, q_ddot: np.ndarray) -> np.ndarray:

@@ -27,24 +27,18 @@ import dataclasses
 
 import numpy as np
 
-from biobiped_model.config import PlantConfig, motor_names
+from biobiped_model.config import PlantConfig
 from biobiped_model.motor import MotorModel
 from biobiped_model.trajectory import MotorTrajectory
 from biobiped_planning.config import Learning
 from biobiped_planning.filtering import lowpass
 
 
-def gains(model: PlantConfig) -> tuple[np.ndarray, np.ndarray]:
-    """The drives' PD gains (kp [V/rad], kd [V s/rad]) in motor order, as the controller sends them."""
-    types = [name.split("_")[1] for name in motor_names()]
-    return (np.array([model.gains.of(t).kp for t in types]), np.array([model.gains.of(t).kd for t in types]))
-
-
 def pd_effort(plan: MotorTrajectory, theta: np.ndarray, theta_dot: np.ndarray, model: PlantConfig) -> np.ndarray:
     """e_k: the PD's voltage at each of the trial's samples (the plan's samples, one per control
     period from its start), from the measured motor angles and speeds; (n, 6) for the n samples
     both have."""
-    kp, kd = gains(model)
+    kp, kd = model.gains.per_motor()
     n = min(plan.time.size, theta.shape[0])
     return kp * (plan.position[:n] - theta[:n]) + kd * (plan.velocity[:n] - theta_dot[:n])
 

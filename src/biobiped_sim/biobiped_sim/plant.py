@@ -253,9 +253,7 @@ class Plant:
 
     def gains(self) -> tuple[np.ndarray, np.ndarray]:
         """The configured PD gains (kp [V/rad], kd [V s/rad]) in motor order."""
-        types = [n.split("_")[1] for n in self.index.motor_names]
-        return (np.array([self.config.gains.of(t).kp for t in types]),
-                np.array([self.config.gains.of(t).kd for t in types]))
+        return self.config.gains.per_motor(self.index.motor_names)
 
     # ------------------------------------------------------------------ commands
     def set_command(self, command: MotorCommand) -> None:
