@@ -29,6 +29,7 @@ hop: bootstrap
 
 bench: bootstrap
 	@bash scripts/run.sh python bench/plant.py
+	@bash scripts/run.sh python bench/control_law.py
 	@bash scripts/run.sh python bench/lockstep.py
 	@bash scripts/run.sh python bench/planning.py
 	@bash scripts/run.sh python bench/learning.py

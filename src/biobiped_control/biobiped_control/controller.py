@@ -11,8 +11,9 @@ import math
 
 import numpy as np
 
+from biobiped_control import kernel
 from biobiped_control.config import ControllerConfig
-from biobiped_control.law import check_voltage_mode_stability, control, safe_command, sample
+from biobiped_control.law import as_command, check_voltage_mode_stability, law_params
 from biobiped_model.config import PlantConfig, joint_names, motor_names
 from biobiped_model.motor import MotorCommand, MotorModel
 from biobiped_model.trajectory import MotorTrajectory
@@ -41,24 +42,34 @@ class Controller:
         if self.config.output == "voltage" and self.config.mode != "feedforward":
             scale = self.config.pd_gain_scale if self.config.mode == "pd" else 1.0
             check_voltage_mode_stability(self.names, self.motor, self.kp * scale, self.kd * scale, self.config.rate)
+        # the compiled law's inputs (biobiped_control.kernel), built once
+        self.params = law_params(self.motor, self.kp, self.kd, self.config.mode, self.config.output,
+                                 self.config.pd_gain_scale, limits.voltage, limits.current, self.q_low, self.q_high)
+        tr = self.trajectory
+        self.plan = tuple(np.ascontiguousarray(a, float) for a in (self.time, tr.position, tr.velocity, tr.torque))
+        self._state = np.empty(4 * len(self.names))
+        self._out = np.empty((kernel.ROWS, len(self.names)))
 
     def command(self, ns: int, q: np.ndarray, q_dot: np.ndarray, theta: np.ndarray,
                 theta_dot: np.ndarray) -> tuple[MotorCommand, str]:
-        """The command for the state stamped ``ns`` [ns], and the fault that made it the safe one ("")."""
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(q_dot)) and np.all(np.isfinite(theta))
-                and np.all(np.isfinite(theta_dot))):
-            return safe_command(self.names), "non-finite value in the joint or motor state"
-        outside = (q < self.q_low) | (q > self.q_high)
-        if np.any(outside):
-            j = int(np.flatnonzero(outside)[0])
-            return safe_command(self.names), (
-                f"joint {self.joints[j]} at {math.degrees(q[j]):.1f} deg is outside "
-                f"[{math.degrees(self.q_low[j]):.1f}, {math.degrees(self.q_high[j]):.1f}] deg")
-        if self.t_start is None:
+        """The command for the state stamped ``ns`` [ns], and the fault that made it the safe one ("")
+        (:func:`biobiped_control.kernel.command_into`)."""
+        m = len(self.names)
+        state = self._state
+        state[:m], state[m:2 * m], state[2 * m:3 * m], state[3 * m:] = q, q_dot, theta, theta_dot
+        # the trajectory starts at the first state that passes the guards
+        t = 0.0 if self.t_start is None else (ns - self.t_start) * 1e-9
+        status = kernel.command_into(*self.plan, t, state, self.params, self._out)
+        if status == kernel.OK and self.t_start is None:
             self.t_start = ns
-        t = (ns - self.t_start) * 1e-9
-        tr = self.trajectory
-        setpoint = sample(self.time, tr.position, tr.velocity, tr.torque, t)
-        limits = self.config.limits
-        return control(self.names, setpoint, theta, theta_dot, self.motor, self.kp, self.kd, self.config.mode,
-                       self.config.output, self.config.pd_gain_scale, limits.voltage, limits.current), ""
+        return as_command(self.names, self._out), self.fault(status, q)
+
+    def fault(self, status: int, q: np.ndarray) -> str:
+        """What a status of the compiled law means ("" for OK)."""
+        if status == kernel.OK:
+            return ""
+        if status == kernel.NOT_FINITE:
+            return "non-finite value in the joint or motor state"
+        j = status - kernel.OUTSIDE
+        return (f"joint {self.joints[j]} at {math.degrees(q[j]):.1f} deg is outside "
+                f"[{math.degrees(self.q_low[j]):.1f}, {math.degrees(self.q_high[j]):.1f}] deg")

@@ -1,4 +1,5 @@
-"""The control law (paper §3 Step 3) as pure functions of arrays.
+"""The control law (paper §3 Step 3) as pure functions of arrays, over its compiled form
+(:mod:`biobiped_control.kernel`: written there once, for Python and for a loop in C).
 
 Per motor, at time t of the trajectory:
     theta_d, theta_dot_d  cubic Hermite interpolation of the samples (theta and its derivative),
@@ -22,7 +23,8 @@ from collections.abc import Sequence
 import numpy as np
 from scipy.linalg import expm
 
-from biobiped_model.motor import IMPEDANCE, VOLTAGE, MotorCommand, MotorModel
+from biobiped_control import kernel
+from biobiped_model.motor import MotorCommand, MotorModel
 
 
 @dataclasses.dataclass(frozen=True)
@@ -33,63 +35,49 @@ class Setpoint:
 
 
 def sample(time: np.ndarray, position: np.ndarray, velocity: np.ndarray, torque: np.ndarray, t: float) -> Setpoint:
-    """The trajectory at ``t`` [s]: cubic Hermite in position/velocity, linear in torque; held at the ends."""
-    if t <= time[0]:
-        return Setpoint(position[0].copy(), np.zeros_like(velocity[0]) if t < time[0] else velocity[0].copy(),
-                        torque[0].copy())
-    if t >= time[-1]:
-        return Setpoint(position[-1].copy(), np.zeros_like(velocity[-1]) if t > time[-1] else velocity[-1].copy(),
-                        torque[-1].copy())
-    k = int(np.searchsorted(time, t, side="right") - 1)
-    h = time[k + 1] - time[k]
-    s = (t - time[k]) / h
-    if s == 0.0:
-        return Setpoint(position[k].copy(), velocity[k].copy(), torque[k].copy())
-    p0, p1, v0, v1 = position[k], position[k + 1], velocity[k] * h, velocity[k + 1] * h
-    h00, h10, h01, h11 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s, -2 * s**3 + 3 * s**2, s**3 - s**2
-    d00, d10, d01, d11 = 6 * s**2 - 6 * s, 3 * s**2 - 4 * s + 1, -6 * s**2 + 6 * s, 3 * s**2 - 2 * s
-    pos = h00 * p0 + h10 * v0 + h01 * p1 + h11 * v1
-    vel = (d00 * p0 + d10 * v0 + d01 * p1 + d11 * v1) / h
-    tau = (1 - s) * torque[k] + s * torque[k + 1]
+    """The trajectory at ``t`` [s]: cubic Hermite in position/velocity, linear in torque; held at the ends
+    (:func:`biobiped_control.kernel.sample_into`)."""
+    m = position.shape[1]
+    pos, vel, tau = np.empty(m), np.empty(m), np.empty(m)
+    kernel.sample_into(np.ascontiguousarray(time, float), np.ascontiguousarray(position, float),
+                       np.ascontiguousarray(velocity, float), np.ascontiguousarray(torque, float), float(t), pos, vel, tau)
     return Setpoint(pos, vel, tau)
+
+
+def law_params(motor: MotorModel, kp: np.ndarray, kd: np.ndarray, mode: str, output: str, pd_gain_scale: float = 1.0,
+               voltage_limit: float = np.inf, current_limit: float = np.inf, q_low=None, q_high=None) -> np.ndarray:
+    """The compiled law's ``params`` (:func:`biobiped_control.kernel.pack_params`) for ``motor``, the gains
+    and the limits (joint limits open when not given)."""
+    m = np.asarray(kp).size
+    q_low = np.full(m, -np.inf) if q_low is None else q_low
+    q_high = np.full(m, np.inf) if q_high is None else q_high
+    return kernel.pack_params(motor.motor.armature_resistance, motor.back_emf_constant, motor.torque_per_amp,
+                              voltage_limit, current_limit, mode, output, pd_gain_scale, kp, kd, q_low, q_high)
+
+
+def as_command(names: Sequence[str], out: np.ndarray) -> MotorCommand:
+    """The MotorCommand of a compiled law's ``out`` rows."""
+    k = kernel
+    return MotorCommand(tuple(names), out[k.OUT_MODE].astype(np.uint8), out[k.OUT_VOLTAGE].copy(),
+                        out[k.OUT_POSITION].copy(), out[k.OUT_VELOCITY].copy(), out[k.OUT_KP].copy(),
+                        out[k.OUT_KD].copy(), out[k.OUT_FEEDFORWARD].copy())
 
 
 def control(names: Sequence[str], setpoint: Setpoint, theta: np.ndarray, theta_dot: np.ndarray,
             motor: MotorModel, kp: np.ndarray, kd: np.ndarray, mode: str, output: str,
             pd_gain_scale: float = 1.0, voltage_limit: float = np.inf, current_limit: float = np.inf) -> MotorCommand:
-    """One control step: the command for every motor.
+    """One control step: the command for every motor (:func:`biobiped_control.kernel.control_into`).
 
     The voltage that will be applied (``output: voltage``) or that the drive will apply at the
     measured state (``impedance``) is limited to |u| <= voltage_limit and to the current limit at
     the measured speed, |u - k_v n_g theta_dot| <= R_a i_max; in impedance mode by trimming u_ff.
     """
-    if mode == "feedforward_pd":
-        ff = motor.voltage_for_torque(setpoint.torque, setpoint.velocity)
-        gp, gd = kp, kd
-    elif mode == "pd":
-        ff = np.zeros_like(theta)
-        gp, gd = kp * pd_gain_scale, kd * pd_gain_scale
-    elif mode == "feedforward":
-        ff = motor.voltage_for_torque(setpoint.torque, setpoint.velocity)
-        gp, gd = np.zeros_like(kp), np.zeros_like(kd)
-    else:
-        raise ValueError(f"unknown control mode {mode!r}; valid: feedforward_pd, pd, feedforward")
-    feedback = gp * (setpoint.position - theta) + gd * (setpoint.velocity - theta_dot)
-    u = ff + feedback
-    emf = motor.back_emf_constant * np.asarray(theta_dot)
-    span = motor.motor.armature_resistance * current_limit
-    low = np.maximum(-voltage_limit, emf - span)
-    high = np.minimum(voltage_limit, emf + span)
-    u_limited = np.clip(u, low, np.maximum(low, high))
-    n = theta.shape[0]
-    if output == "voltage":
-        return MotorCommand(tuple(names), np.full(n, VOLTAGE, np.uint8), u_limited, np.zeros(n), np.zeros(n),
-                            np.zeros(n), np.zeros(n), np.zeros(n))
-    if output != "impedance":
-        raise ValueError(f"unknown output {output!r}; valid: impedance, voltage")
-    return MotorCommand(tuple(names), np.full(n, IMPEDANCE, np.uint8), np.zeros(n), setpoint.position.copy(),
-                        setpoint.velocity.copy(), np.asarray(gp, float).copy(), np.asarray(gd, float).copy(),
-                        ff + (u_limited - u))
+    params = law_params(motor, kp, kd, mode, output, pd_gain_scale, voltage_limit, current_limit)
+    out = np.empty((kernel.ROWS, len(names)))
+    f = np.ascontiguousarray
+    kernel.control_into(f(setpoint.position, float), f(setpoint.velocity, float), f(setpoint.torque, float),
+                        f(theta, float), f(theta_dot, float), params, out)
+    return as_command(names, out)
 
 
 def safe_command(names: Sequence[str]) -> MotorCommand:
