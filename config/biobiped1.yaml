@@ -234,6 +234,7 @@ controller_node:
       output: impedance            # impedance (the drive runs the PD) | voltage (raw volts; stability-checked)
       rate: 1000.0                 # Hz
       trigger: state               # state: one command per new state (lockstep) | timer: at the rate
+      loop: compiled               # the per-period path: python (rclpy) | compiled (biobiped_rt's C loop on rcl; trigger state)
       pd_gain_scale: 1.0           # pd mode: gains x this
       stale_periods: 5             # no fresh state for this many periods: safe command
       trajectory_file: ""          # a saved plan (.npz) instead of /biobiped/trajectory

@@ -3,7 +3,10 @@
 The wheels were built on a machine whose Python lived under /opt/python/cp3XX-cp3XX; their
 `share/*/cmake/*.cmake` files name its include directory and numpy's include directory. CMake then
 stops with "Imported target ... includes non-existent path" (ROS_ON_PIP.md). This rewrites those
-paths to the running venv's own ones. It is idempotent.
+paths to the running venv's own ones. Fast DDS's targets also link the build machine's
+/usr/lib64/libtinyxml2.so, which a C package linking rcl (src/biobiped_rt) then needs to exist:
+it is pointed at the copy the wheels bundle (auditwheel's ``*.libs/libtinyxml2-*.so*``). It is
+idempotent.
 
 Usage: python fix_cmake_paths.py VENV
 """
@@ -25,10 +28,13 @@ def main(venv: str) -> int:
     def replace(match: re.Match[str]) -> str:
         return include_dir if match.group(1).startswith("include") else site_packages
 
+    bundled = sorted(pathlib.Path(site_packages).glob("ros_fastrtps.libs/libtinyxml2*.so*"))
     changed = 0
     for path in sorted(prefix.glob("share/*/cmake/*.cmake")):
         text = path.read_text()
         new = pattern.sub(replace, text)
+        if bundled:
+            new = new.replace("/usr/lib64/libtinyxml2.so", str(bundled[0]))
         if new != text:
             path.write_text(new)
             changed += 1

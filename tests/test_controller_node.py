@@ -78,8 +78,15 @@ class Rig:
         return [stamp_ns(c.header.stamp) for c in self.commands]
 
 
-def make_controller(ros, **params):
-    overrides = [Parameter("use_sim_time", value=True)] + [Parameter(k, value=v) for k, v in params.items()]
+@pytest.fixture(params=["python", "compiled"])
+def loop(request):
+    """The controller's per-period path (controller.loop): the node's tests hold for both."""
+    return request.param
+
+
+def make_controller(ros, loop="python", **params):
+    overrides = ([Parameter("use_sim_time", value=True), Parameter("controller.loop", value=loop)]
+                 + [Parameter(k, value=v) for k, v in params.items()])
     return ros.add(ControllerNode(context=ros.context, parameter_overrides=overrides))
 
 
@@ -107,9 +114,9 @@ def run_ticks(ros, rig, ticks, **kwargs):
             ros.spin_for(0.02)
 
 
-def test_lifecycle_transitions(ros, config):
+def test_lifecycle_transitions(ros, config, loop):
     rig = Rig(ros, config)
-    node = make_controller(ros)
+    node = make_controller(ros, loop)
     assert node.trigger_configure() == TransitionCallbackReturn.SUCCESS
     assert node.trigger_activate() == TransitionCallbackReturn.FAILURE, "no trajectory yet"
     rig.trajectory.publish(to_msg(hold_trajectory(config)))
@@ -149,10 +156,11 @@ def test_lifecycle_transitions(ros, config):
         "/biobiped/motor_commands")), what="the command publisher again")
 
 
-def test_one_command_per_state_stamped_like_it_whatever_the_topic_order(ros, config):
+def test_one_command_per_state_stamped_like_it_whatever_the_topic_order(ros, config, loop):
     rig = Rig(ros, config)
-    node = make_controller(ros)
+    node = make_controller(ros, loop)
     activated(ros, rig, node, config)
+    assert (node.compiled is not None) == (loop == "compiled")
     run_ticks(ros, rig, [k * MS for k in range(50)])
     assert rig.stamps() == [k * MS for k in range(50)]
     pose = Plant(config).standing["q_flex"]
@@ -160,11 +168,11 @@ def test_one_command_per_state_stamped_like_it_whatever_the_topic_order(ros, con
     np.testing.assert_allclose(rig.commands[-1].feedforward_voltage, pose.voltage, rtol=1e-9)
 
 
-def test_a_republished_state_is_answered_once_more_with_the_same_command(ros, config):
+def test_a_republished_state_is_answered_once_more_with_the_same_command(ros, config, loop):
     """The lockstep sim republishes a state it waits on (its command was lost, or it is paused):
     the controller answers it again, once per republication, with the same command."""
     rig = Rig(ros, config)
-    node = make_controller(ros)
+    node = make_controller(ros, loop)
     activated(ros, rig, node, config)
     run_ticks(ros, rig, [0, MS])
     run_ticks(ros, rig, [MS, MS])        # the 1 ms state twice more
@@ -186,10 +194,10 @@ def test_timer_trigger_commands_at_the_configured_rate_in_sim_time(ros, config):
     assert 90 <= len(rig.commands) <= 101, f"{len(rig.commands)} commands in 200 ms of sim time at 500 Hz"
 
 
-def test_stale_state_nan_and_joint_limits_give_the_safe_command_within_a_period_and_recover(ros, config):
+def test_stale_state_nan_and_joint_limits_give_the_safe_command_within_a_period_and_recover(ros, config, loop):
     rig = Rig(ros, config)
     stale_periods = 5
-    node = make_controller(ros, **{"controller.stale_periods": stale_periods})
+    node = make_controller(ros, loop, **{"controller.stale_periods": stale_periods})
     activated(ros, rig, node, config)
 
     def is_safe(c):
@@ -221,6 +229,11 @@ def test_stale_state_nan_and_joint_limits_give_the_safe_command_within_a_period_
     assert is_safe(rig.commands[-1])
     run_ticks(ros, rig, [24 * MS])
     assert not is_safe(rig.commands[-1])
+
+
+def test_the_compiled_loop_with_the_timer_trigger_is_refused_at_configure(ros):
+    node = make_controller(ros, "compiled", **{"controller.trigger": "timer"})
+    assert node.trigger_configure() == TransitionCallbackReturn.FAILURE
 
 
 def test_voltage_output_with_the_paper_hip_gains_at_1khz_is_refused(ros, config):
@@ -259,11 +272,11 @@ def standing_to_q_ex_plan(config) -> MotorTrajectory:
     return plan(reference, config, params.override(PlanningConfig(), ["step1.method=pd"]))
 
 
-def closed_loop_over_ros(ros, trajectory, periods):
+def closed_loop_over_ros(ros, trajectory, periods, loop="python"):
     from biobiped_sim.sim_node import SimNode
 
     sim = ros.add(SimNode(context=ros.context, parameter_overrides=[Parameter("sim.lockstep_republish", value=0.05)]))
-    node = make_controller(ros)
+    node = make_controller(ros, loop)
     watcher = ros.node("watcher")
     commands, joints = [], []
     watcher.create_subscription(MotorCommands, "/biobiped/motor_commands", commands.append, qos.COMMAND_OUT)
@@ -296,11 +309,11 @@ def test_closed_loop_with_sim_node_tracks_a_planned_motion_deterministically(ros
     trajectory = standing_to_q_ex_plan(config)
     periods = 1500
     cmds_a, states_a = closed_loop_over_ros(ros, trajectory, periods)
-    ros.restart()          # the second run meets none of the first's nodes
-    cmds_b, _ = closed_loop_over_ros(ros, trajectory, periods)
+    ros.restart()          # the second run meets none of the first's nodes: with the compiled loop
+    cmds_b, _ = closed_loop_over_ros(ros, trajectory, periods, "compiled")
     a = np.array([command_array(c) for c in cmds_a])
     b = np.array([command_array(c) for c in cmds_b])
-    assert np.array_equal(a, b), "two closed-loop runs gave different commands"
+    assert np.array_equal(a, b), "the Python and the compiled loop gave different commands"
     # Tracking of the plan's joint motion q_hat (what Step 1 made of the reference): the elastic legs
     # ring at their ~3 Hz tendon mode, which the motor PD damps only through the SEAs (measured
     # RMS 1-2 deg, peaks below 6 deg at the knee), and settle at the plan's end posture.

@@ -10,6 +10,8 @@
   <exec_depend>biobiped_model</exec_depend>
   <exec_depend>biobiped_ros</exec_depend>
   <exec_depend>biobiped_msgs</exec_depend>
+  <exec_depend>biobiped_rt</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>lifecycle_msgs</exec_depend>

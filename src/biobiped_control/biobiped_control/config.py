@@ -34,6 +34,8 @@ class ControllerConfig:
     rate: float = param(1000.0, unit="Hz", low=1.0, high=100000.0)
     trigger: str = param("state", choices=("state", "timer"),
                          doc="state: one command per new state (lockstep-safe); timer: at the rate on the ROS clock")
+    loop: str = param("compiled", choices=("python", "compiled"),
+                      doc="the per-period path: python (rclpy) or compiled (biobiped_rt's C loop; trigger state)")
     pd_gain_scale: float = param(1.0, low=0.0, high=1000.0, doc="multiplies the gains in pd mode (high gain)")
     stale_periods: int = param(5, low=1, high=100000, doc="no fresh state for this many periods: safe command")
     trajectory_file: str = param("", doc="load this .npz at configure instead of waiting for /biobiped/trajectory")

@@ -35,6 +35,7 @@ from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackRet
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 
+from biobiped_control.compiled_loop import CompiledLoop, CompiledLoopError, library
 from biobiped_control.config import ControllerConfig
 from biobiped_control.controller import Controller
 from biobiped_control.core import ControllerStats, Staleness, StatePairing, StateSample
@@ -74,6 +75,7 @@ class ControllerNode(LifecycleNode):
         self._hot: tuple[list, list] = ([], [])    # what hot_entities() returns while active
         self.command_pub = None
         self.diagnostics_pub = None
+        self.compiled: CompiledLoop | None = None   # controller.loop compiled, while active
         # The state and command messages as raw CDR, decoded and encoded without message objects
         # (biobiped_ros.messages): rclpy's conversions cost more than the law (bench/realtime.py).
         self.decoders = {"/joint_states": StateDecoder("JointState"), "/biobiped/motor_states": StateDecoder("MotorStates")}
@@ -96,19 +98,25 @@ class ControllerNode(LifecycleNode):
                 self.trajectory = MotorTrajectory.load(self.cfg.trajectory_file)
             # Validates gains (VOLTAGE output: discrete stability at the rate) on a stand-in trajectory.
             Controller(self.cfg, self.plant_config, self.trajectory or _hold_still())
-        except ValueError as err:
+            if self.cfg.loop == "compiled":
+                if self.cfg.trigger != "state":
+                    raise ValueError("controller.loop compiled commands each new state (controller.trigger state); "
+                                     f"trigger {self.cfg.trigger!r} needs controller.loop python")
+                library()
+        except (ValueError, CompiledLoopError) as err:
             self.get_logger().error(f"configure failed: {err}")
             return TransitionCallbackReturn.FAILURE
         # Lifecycle publishers: they carry messages only while the node is active.
         self.command_pub = self.create_lifecycle_publisher(MotorCommands, "/biobiped/motor_commands", qos.COMMAND_OUT)
         self.diagnostics_pub = self.create_lifecycle_publisher(DiagnosticArray, "/diagnostics", qos.DIAGNOSTICS)
-        self._subs = [
+        # the state subscriptions: here (rclpy), or the compiled loop's own while active
+        self._subs = [] if self.cfg.loop == "compiled" else [
             self.create_subscription(JointState, "/joint_states", self.on_joints, qos.STATE_IN, raw=True),
-            self.create_subscription(MotorStates, "/biobiped/motor_states", self.on_motors, qos.STATE_IN, raw=True),
-            self.create_subscription(MotorTrajectoryMsg, "/biobiped/trajectory", self.on_trajectory, qos.TRAJECTORY),
-        ]
+            self.create_subscription(MotorStates, "/biobiped/motor_states", self.on_motors, qos.STATE_IN, raw=True)]
+        self._subs.append(
+            self.create_subscription(MotorTrajectoryMsg, "/biobiped/trajectory", self.on_trajectory, qos.TRAJECTORY))
         self.get_logger().info(f"configured: {self.cfg.mode}, {self.cfg.output} output, {self.cfg.rate:g} Hz, "
-                               f"trigger {self.cfg.trigger}")
+                               f"trigger {self.cfg.trigger}, {self.cfg.loop} loop")
         return super().on_configure(state)
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
@@ -123,9 +131,16 @@ class ControllerNode(LifecycleNode):
         self.staleness = Staleness(self.cfg.stale_periods / self.cfg.rate * 1e9, self.get_clock().now().nanoseconds)
         result = super().on_activate(state)          # enables the lifecycle publishers
         self.active = True
-        self._timers = [self.create_timer(1.0 / self.cfg.rate, self.on_timer),
-                        self.create_timer(0.1, self.publish_diagnostics)]
-        self._hot = (self._subs[:2] + [s for s in self.subscriptions if s.topic_name == "/clock"], self._timers[:1])
+        if self.cfg.loop == "compiled":
+            self.compiled = CompiledLoop(self, self.command_pub, self.controller, self.cfg.rate, self.cfg.stale_periods,
+                                         qos.STATE_IN.depth, qos.CLOCK.depth)
+            self.compiled.start()
+            self._timers = [self.create_timer(0.1, self.publish_diagnostics)]
+            self._hot = ([], [])                     # nothing of the 1 kHz path in Python
+        else:
+            self._timers = [self.create_timer(1.0 / self.cfg.rate, self.on_timer),
+                            self.create_timer(0.1, self.publish_diagnostics)]
+            self._hot = (self._subs[:2] + [s for s in self.subscriptions if s.topic_name == "/clock"], self._timers[:1])
         self.get_logger().info(f"active: following a {self.trajectory.kind} trajectory of {self.trajectory.duration:.3f} s")
         self.publish_diagnostics()     # now, not at the first tick: on sim time a paused sim gives none
         return result
@@ -172,9 +187,17 @@ class ControllerNode(LifecycleNode):
             self.destroy_timer(timer)
         self._timers = []
         self._hot = ([], [])
+        last = self.pairing.joints.ns if self.pairing.joints else 0
+        if self.compiled is not None:
+            try:
+                self.compiled.stop()
+            except CompiledLoopError as err:
+                self.get_logger().error(str(err))
+            self.sync_compiled()
+            last = max(int(self.compiled.loop.last_commanded), 0)
+            self.compiled = None
         if self.command_pub is not None and was_active:
-            joints = self.pairing.joints
-            self.command_pub.publish(self.encoder.encode(safe_command(self.names), joints.ns if joints else 0))
+            self.command_pub.publish(self.encoder.encode(safe_command(self.names), last))
             # Before a process exits, make sure the drives got it (reliable QoS: wait for the acks).
             acked = self.command_pub.wait_for_all_acked(Duration(seconds=1.0))
             self.get_logger().info(f"{why}: safe command sent (all drives at 0 V)"
@@ -281,14 +304,46 @@ class ControllerNode(LifecycleNode):
         self.command_pub.publish(self.encoder.encode(command, ns))
 
     # ----------------------------------------------------------------- diagnostics
+    def sync_compiled(self) -> None:
+        """The compiled loop's counters and fault into the node's statistics and log (what the
+        Python path records as it goes): at each diagnostics tick and at stop."""
+        lp = self.compiled.loop
+        stats = self.compiled.take_stats()
+        self.stats.commands, self.stats.safe_commands, self.stats.overruns = lp.commands, lp.safe_commands, lp.overruns
+        if stats["step_mean_ms"]:
+            self.stats.command_period_ms.add(stats["step_mean_ms"])
+        if stats["compute_mean_ms"]:
+            self.stats.compute_ms.add(stats["compute_mean_ms"])
+        if lp.last_commanded >= 0:
+            self.pairing.last_commanded = int(lp.last_commanded)
+        code = int(lp.fault)
+        if code == 0:
+            why = ""
+        elif code == 100:
+            why = f"stale state: no new joint and motor state for {self.cfg.stale_periods} periods"
+        else:
+            why = self.controller.fault(code, self.compiled.fault_state()[:len(self.joints)])
+        if why and why != self.fault:
+            self.get_logger().error(f"safe command: {why}")
+        elif not why and self.fault:
+            self.get_logger().info(f"recovered from: {self.fault}")
+        self.fault = why
+        failed = self.compiled.failed()
+        if failed:
+            self.get_logger().error(f"the compiled controller loop stopped: {failed}", throttle_duration_sec=1.0)
+
     def publish_diagnostics(self) -> None:
         if self.diagnostics_pub is None:
             return
+        if self.compiled is not None:
+            self.sync_compiled()
         status = DiagnosticStatus(name="biobiped_control: controller", hardware_id="biobiped1")
         status.level = DiagnosticStatus.ERROR if self.fault else DiagnosticStatus.OK
         status.message = f"safe command: {self.fault}" if self.fault else (
             f"{self.cfg.mode} active" if self.active else "inactive")
         t_start = self.controller.t_start if self.active else None
+        if self.compiled is not None and self.compiled.loop.t_start >= 0:
+            t_start = int(self.compiled.loop.t_start)
         last = self.pairing.last_commanded
         progress = 0.0 if t_start is None or last is None else (last - t_start) * 1e-9
         status.values = [KeyValue(key=k, value=v) for k, v in self.stats.values(progress)]
