@@ -1,7 +1,8 @@
 """The stack on the wall clock at 1 kHz: sim_node in realtime, controller_node
 on the wall clock (as on the hardware), planning_node publishing the excitation, and a recording.
 
-    scripts/run.sh python bench/realtime.py [--seconds S] [--setups a,b,...]
+    scripts/run.sh python bench/realtime.py [--seconds S] [--setups a,b,...] [--loops python,compiled]
+                                            [--cpus "sim_node=0 controller_node=1 ..."]
 
 Setups, measured in turns in one run (each from a fresh start of its processes):
 - ``bare``: sim + controller, nothing recorded (the baseline);
@@ -13,7 +14,13 @@ over wall time between two of the sim's diagnostics), the sim's wall-clock perio
 command latency (state published -> its first command applied, on the sim's own clock)
 p50/p99/max, periods the controller missed (states it never answered), answers that came after the
 next state was out, periods the sim gave up to resynchronise, the controller's overruns, and CPU
-per process (% of one core). The ratios print against ``bare``.
+per process (% of one core) and what it is per control period (ms of CPU). Each setup runs with
+each of ``--loops``: the controller's per-period path in Python (rclpy) or compiled
+(``controller.loop: compiled``, biobiped_rt's C loop). The ratios print against ``bare`` and, per
+setup, the compiled loop's controller CPU against the Python one's. ``--cpus`` pins processes to
+cores (``taskset -c``), as on a robot's computer: ``NAME=LIST`` per process, separated by spaces
+(sim_node, controller_node, planning_node, recorder; LIST as taskset takes it: 0, 0-1, 0,1), the
+others unpinned.
 """
 
 from __future__ import annotations
@@ -33,32 +40,53 @@ from std_srvs.srv import SetBool, Trigger
 from biobiped_bringup.configs import params_file
 from biobiped_model.config import load_plant_config
 from biobiped_ros.domains import private_domain
+from biobiped_ros.executables import resolve_executable
 from biobiped_ros.executor import spin_until
 from biobiped_ros.processes import Supervisor
 
 SETUPS = ("bare", "recorder", "tap")
 
 
-def run_setup(setup: str, seconds: float, warm_up: float, tmp: pathlib.Path) -> dict:
+def parse_cpus(spec: str) -> dict[str, str]:
+    """``--cpus``: {process name: taskset's CPU list}."""
+    names = ("sim_node", "controller_node", "planning_node", "recorder")
+    pins = {}
+    for item in filter(None, (part.strip() for part in spec.replace(";", " ").split())):
+        name, _, cpus = item.partition("=")
+        if name not in names or not cpus or not all(c.isdigit() or c in "-," for c in cpus):
+            raise SystemExit(f"--cpus {item!r}: give NAME=LIST with NAME one of {', '.join(names)} and LIST like 0 or 0-1")
+        pins[name] = cpus
+    return pins
+
+
+def run_setup(setup: str, seconds: float, warm_up: float, tmp: pathlib.Path, controller_loop: str = "python",
+              cpus: dict[str, str] | None = None) -> dict:
     sim = {"mode": "realtime", "start_paused": True}
     if setup == "tap":
-        sim["record"] = str(tmp / f"bag-{setup}")
-    file = params_file(tmp / f"params-{setup}.yaml", load_plant_config(), {
+        sim["record"] = str(tmp / f"bag-{setup}-{controller_loop}")
+    name = f"{setup}-{controller_loop}"
+    file = params_file(tmp / f"params-{name}.yaml", load_plant_config(), {
         "sim_node": {"sim": sim, "use_sim_time": False},
         "planning_node": {"reference": {"source": "excitation"},
                           "planning": {"excitation": {"cycles": int((seconds + warm_up) * 2 + 10)}}},
-        "controller_node": {"use_sim_time": False},
+        "controller_node": {"use_sim_time": False, "controller": {"loop": controller_loop}},
     })
     ros_args = ["--ros-args", "--params-file", str(file)]
-    (tmp / setup).mkdir()
-    children = Supervisor(tmp / setup)      # logs, checks, stop in reverse
+    (tmp / name).mkdir()
+    children = Supervisor(tmp / name)      # logs, checks, stop in reverse
+    cpus = cpus or {}
+
+    def start(package: str, executable: str, *args: str) -> None:
+        argv = [str(resolve_executable(package, executable)), *args]
+        children.start(executable, ["taskset", "-c", cpus[executable], *argv] if executable in cpus else argv)
+
     if setup == "recorder":
-        children.start_node("biobiped_bringup", "recorder", "--out", str(tmp / f"bag-{setup}"))
-    for name, package in (("planning_node", "biobiped_planning"), ("controller_node", "biobiped_control"),
-                          ("sim_node", "biobiped_sim")):
-        children.start_node(package, name, *ros_args)
+        start("biobiped_bringup", "recorder", "--out", str(tmp / f"bag-{name}"))
+    for executable, package in (("planning_node", "biobiped_planning"), ("controller_node", "biobiped_control"),
+                                ("sim_node", "biobiped_sim")):
+        start(package, executable, *ros_args)
     procs = {c.name: c.proc for c in children.children}
-    node = rclpy.create_node(f"bench_realtime_{setup}")
+    node = rclpy.create_node(f"bench_realtime_{setup}_{controller_loop}")
     seen: dict[str, dict] = {}
 
     def on_diagnostics(msg: DiagnosticArray) -> None:
@@ -111,7 +139,7 @@ def run_setup(setup: str, seconds: float, warm_up: float, tmp: pathlib.Path) -> 
     sim_dt = float(last[1]["sim_time"]) - float(first[1]["sim_time"])
     cpu = {n: 100 * ((cpu1[n].user + cpu1[n].system) - (cpu0[n].user + cpu0[n].system)) / wall for n in procs}
     loop = last[0]
-    return {"setup": setup, "rtf": sim_dt / (last[1]["t"] - first[1]["t"]),
+    return {"setup": setup, "loop": controller_loop, "rtf": sim_dt / (last[1]["t"] - first[1]["t"]),
             "period": [loop[f"period_{k}_ms"] for k in ("p50", "p99", "max")],
             "latency": [loop[f"command_latency_{k}_ms"] for k in ("p50", "p99", "max")],
             "missed": int(last[0]["missed_periods"]) - int(first[0]["missed_periods"]),
@@ -128,7 +156,13 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=15.0, help="measured per setup")
     parser.add_argument("--warm-up", type=float, default=3.0, help="s run before measuring")
     parser.add_argument("--setups", default=",".join(SETUPS))
+    parser.add_argument("--loops", default="python,compiled", help="the controller's per-period path(s)")
+    parser.add_argument("--cpus", default="", help="pin processes: NAME=LIST[ NAME=LIST...] (taskset -c LIST)")
     args = parser.parse_args()
+    pins = parse_cpus(args.cpus)
+    loops = [s for s in args.loops.split(",") if s]
+    if not loops or set(loops) - {"python", "compiled"}:
+        sys.exit(f"--loops {args.loops!r}: give python, compiled or both")
     assert os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE") == "LOCALHOST", "run through scripts/run.sh"
     setups = [s for s in args.setups.split(",") if s]
     unknown = sorted(set(setups) - set(SETUPS))
@@ -138,22 +172,30 @@ def main() -> None:
     results = []
     try:
         with tempfile.TemporaryDirectory() as tmp:
-            for setup in setups:
-                r = run_setup(setup, args.seconds, args.warm_up, pathlib.Path(tmp))
+            for setup, loop in ((s, lp) for s in setups for lp in loops):
+                r = run_setup(setup, args.seconds, args.warm_up, pathlib.Path(tmp), loop, pins)
                 results.append(r)
-                print(f"{setup:9s} real-time factor {r['rtf']:.4f}; period p50/p99/max {'/'.join(r['period'])} ms; "
+                per_period = {n: c / 100 / 1000 * 1e3 for n, c in r["cpu"].items()}   # ms of CPU per 1 ms period
+                print(f"{setup:9s} {loop:8s} real-time factor {r['rtf']:.4f}; period p50/p99/max {'/'.join(r['period'])} ms; "
                       f"command latency p50/p99/max {'/'.join(r['latency'])} ms; missed {r['missed']}, "
                       f"answered after the next state {r['late']}, "
                       f"given up {r['behind']}, controller overruns {r['overruns']}, watchdog trips {r['trips']}; "
-                      "CPU " + ", ".join(f"{n} {c:.0f} %" for n, c in r["cpu"].items()), flush=True)
+                      "CPU " + ", ".join(f"{n} {c:.0f} % ({per_period[n]:.3f} ms per period)"
+                                         for n, c in r["cpu"].items()), flush=True)
     finally:
         rclpy.shutdown()
-    base = next((r for r in results if r["setup"] == "bare"), None)
-    if base is not None:
+    for loop in loops:
+        base = next((r for r in results if r["setup"] == "bare" and r["loop"] == loop), None)
         for r in results:
-            if r is not base:
-                print(f"ratio {r['setup']}/bare: real-time factor {r['rtf'] / base['rtf']:.3f}, "
+            if base is not None and r is not base and r["loop"] == loop:
+                print(f"ratio {r['setup']}/bare ({loop}): real-time factor {r['rtf'] / base['rtf']:.3f}, "
                       f"sim CPU {r['cpu']['sim_node'] / base['cpu']['sim_node']:.2f}")
+    for setup in setups:
+        pair = {r["loop"]: r for r in results if r["setup"] == setup}
+        if len(pair) == 2:
+            print(f"ratio compiled/python ({setup}): controller CPU "
+                  f"{pair['compiled']['cpu']['controller_node'] / pair['python']['cpu']['controller_node']:.3f}, "
+                  f"missed {pair['compiled']['missed']} vs {pair['python']['missed']}")
 
 
 if __name__ == "__main__":
