@@ -30,11 +30,19 @@ class Recorder(Node):
         self.writer = BagWriter(self.path, {})
         self.gaps = GapCounter()
         self.received = {t: 0 for t in self.topics}
-        for topic, type_name in self.topics.items():
+        self._topic_subscriptions = [
             self.create_subscription(message_class(type_name), topic,
                                      lambda data, t=topic: self.on_message(t, data), qos_for(topic), raw=True)
+            for topic, type_name in self.topics.items()]
         self.create_service(Trigger, "~/heard", self.on_heard)
         self.peers = PeerWatch(self, sim_states(list(self.topics)))     # says so when no sim publishes
+
+    def hot_entities(self) -> tuple[list, list]:
+        """What :func:`biobiped_ros.executor.spin_until` waits on alone (``HotWait``): the recorded
+        topics' subscriptions, each wake taking a message from every one that has one; the service
+        and the peer watch run every ``HOT_POLL_PERIOD``. Through rclpy's executor each message cost a
+        rebuild of the node's whole wait set."""
+        return self._topic_subscriptions, []
 
     def on_heard(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         """Success once every topic but /diagnostics has delivered a message: whoever starts a run
