@@ -7,6 +7,8 @@ on the wall clock (as on the hardware), planning_node publishing the excitation,
 Setups, measured in turns in one run (each from a fresh start of its processes):
 - ``bare``: sim + controller, nothing recorded (the baseline);
 - ``recorder``: + the recorder as its own process (``biobiped record``: 8 topics at 1 kHz through DDS);
+- ``killed``: the ``recorder`` setup whose recorder is SIGKILLed at the end: how much sim time before
+  the kill its repaired bag lacks (the last /joint_states stamp against the last /clock the bench saw);
 - ``tap``: + the sim's in-process tap (``sim.record``: the sim writes its own serialized states and
   the commands it receives; a small subscriber in the same process takes the rest).
 Per setup, after ``--warm-up`` s (start-up and first hop, not counted): real-time factor (sim time
@@ -35,6 +37,7 @@ import time
 import psutil
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
+from rosgraph_msgs.msg import Clock
 from std_srvs.srv import SetBool, Trigger
 
 from biobiped_bringup.configs import params_file
@@ -44,7 +47,7 @@ from biobiped_ros.executables import resolve_executable
 from biobiped_ros.executor import spin_until
 from biobiped_ros.processes import Supervisor
 
-SETUPS = ("bare", "recorder", "tap")
+SETUPS = ("bare", "recorder", "killed", "tap")
 
 
 def parse_cpus(spec: str) -> dict[str, str]:
@@ -57,6 +60,17 @@ def parse_cpus(spec: str) -> dict[str, str]:
             raise SystemExit(f"--cpus {item!r}: give NAME=LIST with NAME one of {', '.join(names)} and LIST like 0 or 0-1")
         pins[name] = cpus
     return pins
+
+
+def last_stamp(bag: pathlib.Path) -> int:
+    """The last /joint_states stamp of a killed recorder's bag, repaired first (biobiped_data.bags)."""
+    from biobiped_data.bags import read_messages, repair  # noqa: PLC0415
+
+    repair(bag)
+    last = 0
+    for _, _, msg in read_messages(bag, ["/joint_states"]):
+        last = max(last, msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
+    return last
 
 
 def run_setup(setup: str, seconds: float, warm_up: float, tmp: pathlib.Path, controller_loop: str = "python",
@@ -80,7 +94,8 @@ def run_setup(setup: str, seconds: float, warm_up: float, tmp: pathlib.Path, con
         argv = [str(resolve_executable(package, executable)), *args]
         children.start(executable, ["taskset", "-c", cpus[executable], *argv] if executable in cpus else argv)
 
-    if setup == "recorder":
+    recording = setup in ("recorder", "killed")
+    if recording:
         start("biobiped_bringup", "recorder", "--out", str(tmp / f"bag-{name}"))
     for executable, package in (("planning_node", "biobiped_planning"), ("controller_node", "biobiped_control"),
                                 ("sim_node", "biobiped_sim")):
@@ -95,6 +110,8 @@ def run_setup(setup: str, seconds: float, warm_up: float, tmp: pathlib.Path, con
                             **{kv.key: kv.value for kv in s.values}}
 
     node.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, 50)
+    clock = {"ns": 0}
+    node.create_subscription(Clock, "/clock", lambda m: clock.update(ns=m.clock.sec * 1_000_000_000 + m.clock.nanosec), 10)
 
     def wait(condition, timeout: float, what: str) -> None:
         deadline = time.monotonic() + timeout
@@ -110,7 +127,7 @@ def run_setup(setup: str, seconds: float, warm_up: float, tmp: pathlib.Path, con
         wait(lambda: "biobiped_control: controller" in seen and node.count_publishers("/joint_states") >= 1
              and node.count_subscribers("/biobiped/motor_commands") >= 1, 90,
              "the controller to be active (its diagnostics) and the sim up")
-        if setup == "recorder":
+        if recording:
             wait(lambda: node.count_subscribers("/biobiped/contacts") >= 1, 60, "the recorder")
         time.sleep(1.0)
         resume = node.create_client(SetBool, "/sim_node/set_paused")
@@ -133,6 +150,12 @@ def run_setup(setup: str, seconds: float, warm_up: float, tmp: pathlib.Path, con
         cpu1 = {n: psutil.Process(p.pid).cpu_times() for n, p in procs.items()}
         wall = time.monotonic() - t1
         last = dict(seen["biobiped_sim: loop"]), dict(seen["biobiped_sim: drives"]), dict(seen["biobiped_control: controller"])
+        lost_ms = None
+        if setup == "killed":
+            wait(lambda: True, 1, "a spin")
+            killed_at = clock["ns"]
+            children.kill("recorder")
+            lost_ms = (killed_at - last_stamp(tmp / f"bag-{name}")) * 1e-6
     finally:
         node.destroy_node()
         children.stop_all()
@@ -147,7 +170,7 @@ def run_setup(setup: str, seconds: float, warm_up: float, tmp: pathlib.Path, con
             "behind": int(last[0]["periods_behind"]) - int(first[0]["periods_behind"]),
             "overruns": int(last[2]["overruns"]) - int(first[2]["overruns"]),
             "trips": int(last[1]["watchdog_trips"]) - int(first[1]["watchdog_trips"]),
-            "cpu": cpu}
+            "cpu": cpu, "lost_ms": lost_ms}
 
 
 def main() -> None:
@@ -181,7 +204,9 @@ def main() -> None:
                       f"answered after the next state {r['late']}, "
                       f"given up {r['behind']}, controller overruns {r['overruns']}, watchdog trips {r['trips']}; "
                       "CPU " + ", ".join(f"{n} {c:.0f} % ({per_period[n]:.3f} ms per period)"
-                                         for n, c in r["cpu"].items()), flush=True)
+                                         for n, c in r["cpu"].items())
+                      + ("" if r["lost_ms"] is None else f"; SIGKILLed recorder: {r['lost_ms']:.0f} ms of sim time "
+                         "before the kill not in its repaired bag"), flush=True)
     finally:
         rclpy.shutdown()
     for loop in loops:
