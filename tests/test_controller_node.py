@@ -231,6 +231,35 @@ def test_stale_state_nan_and_joint_limits_give_the_safe_command_within_a_period_
     assert not is_safe(rig.commands[-1])
 
 
+def test_a_state_lacking_a_joint_is_refused_one_with_short_arrays_gets_the_safe_command(ros, config, loop):
+    """As the state decoder reads them: a missing name, no command (logged); an array shorter than
+    the names, NaN, so the safe command for that state. The next good state is commanded."""
+    rig = Rig(ros, config)
+    node = make_controller(ros, loop)
+    activated(ros, rig, node, config)
+    run_ticks(ros, rig, [0, MS])
+    for k, spoil in enumerate(("name", "arrays")):
+        j = JointState(name=list(joint_names())[:5] if spoil == "name" else list(joint_names()))
+        j.header.stamp = stamp((2 + k) * MS)
+        j.position = f64(rig.q[:5] if spoil == "name" else rig.q[:4])
+        j.velocity = f64(np.zeros(5 if spoil == "name" else 6))
+        m = MotorStates(name=list(motor_names()))
+        m.header.stamp = stamp((2 + k) * MS)
+        m.position, m.velocity = f64(rig.theta), f64(np.zeros(6))
+        m.current = m.voltage = m.torque = f64(np.zeros(6))
+        rig.motors.publish(m)
+        rig.joints.publish(j)
+        ros.spin_for(0.1)
+    assert rig.stamps() == [0, MS, 3 * MS], "no command for the state lacking a joint"
+    last = rig.commands[-1]
+    assert np.all(np.asarray(last.mode) == VOLTAGE) and np.all(np.asarray(last.voltage) == 0.0), "short arrays: safe"
+    run_ticks(ros, rig, [4 * MS])
+    assert rig.stamps() == [0, MS, 3 * MS, 4 * MS]
+    assert np.all(np.asarray(rig.commands[-1].mode) == IMPEDANCE)
+    if loop == "compiled":
+        assert node.compiled.loop.malformed == 1
+
+
 def test_the_compiled_loop_with_the_timer_trigger_is_refused_at_configure(ros):
     node = make_controller(ros, "compiled", **{"controller.trigger": "timer"})
     assert node.trigger_configure() == TransitionCallbackReturn.FAILURE

@@ -63,13 +63,13 @@ static int fail(bb_controller_loop *loop, const char *what)
   return -1;
 }
 
-/* The message's values in our name order; 0 if usable, else -1 (a name missing, wrong lengths). */
+/* The message's values in our name order; 0, or -1 when a name we drive is missing. An array whose
+ * length differs from the names' reads as NaN, as biobiped_ros.messages.StateDecoder reads it (the
+ * law's guard then answers that state with the safe command). */
 static int reorder(const rosidl_runtime_c__String__Sequence *names, const rosidl_runtime_c__double__Sequence *position,
                    const rosidl_runtime_c__double__Sequence *velocity, char expected[M][BB_NAME], sample_t *out)
 {
-  if (position->size != names->size || velocity->size != names->size) {
-    return -1;
-  }
+  int position_ok = position->size == names->size, velocity_ok = velocity->size == names->size;
   for (int j = 0; j < M; ++j) {
     size_t k = (j < (int)names->size && strcmp(names->data[j].data, expected[j]) == 0) ? (size_t)j : names->size;
     if (k == names->size) {
@@ -82,8 +82,26 @@ static int reorder(const rosidl_runtime_c__String__Sequence *names, const rosidl
         return -1;
       }
     }
-    out->position[j] = position->data[k];
-    out->velocity[j] = velocity->data[k];
+    out->position[j] = position_ok ? position->data[k] : NAN;
+    out->velocity[j] = velocity_ok ? velocity->data[k] : NAN;
+  }
+  return 0;
+}
+
+/* A taken state message as a sample in our name order: 0, or -1 (counted, logged at most once a
+ * second) when it lacks a name this controller drives. */
+static int sample_of(bb_controller_loop *loop, const char *logger, const char *topic,
+                     const builtin_interfaces__msg__Time *stamp, const rosidl_runtime_c__String__Sequence *names,
+                     const rosidl_runtime_c__double__Sequence *position,
+                     const rosidl_runtime_c__double__Sequence *velocity, char expected[M][BB_NAME], sample_t *out)
+{
+  out->ns = (int64_t)stamp->sec * 1000000000LL + stamp->nanosec;
+  if (reorder(names, position, velocity, expected, out) != 0) {
+    loop->malformed += 1;
+    RCUTILS_LOG_ERROR_THROTTLE_NAMED(RCUTILS_STEADY_TIME, 1000, logger,
+                                     "%s: message lacks a name this controller drives",
+                                     topic);
+    return -1;
   }
   return 0;
 }
@@ -252,18 +270,13 @@ int32_t bb_controller_loop_run(bb_controller_loop *loop)
       int took = 0;
       for (int which = 0; which < 2; ++which) {
         sample_t got;
-        rcl_ret_t ret;
         if (which == 0) {
-          ret = rcl_take(&subs[0], &js, NULL, NULL);
-          if (ret != RCL_RET_OK) {
+          if (rcl_take(&subs[0], &js, NULL, NULL) != RCL_RET_OK) {
             continue;
           }
-          got.ns = (int64_t)js.header.stamp.sec * 1000000000LL + js.header.stamp.nanosec;
-          if (reorder(&js.name, &js.position, &js.velocity, loop->joint_names, &got) != 0) {
-            loop->malformed += 1;
-            RCUTILS_LOG_ERROR_THROTTLE_NAMED(RCUTILS_STEADY_TIME, 1000, logger,
-                                             "/joint_states: message lacks a joint or its arrays differ in length");
-            took = 1;
+          took = 1;
+          if (sample_of(loop, logger, "/joint_states", &js.header.stamp, &js.name, &js.position, &js.velocity,
+                        loop->joint_names, &got) != 0) {
             continue;
           }
           if (got.ns == loop->last_commanded) {
@@ -271,21 +284,16 @@ int32_t bb_controller_loop_run(bb_controller_loop *loop)
           }
           joints = got;
         } else {
-          ret = rcl_take(&subs[1], &ms, NULL, NULL);
-          if (ret != RCL_RET_OK) {
+          if (rcl_take(&subs[1], &ms, NULL, NULL) != RCL_RET_OK) {
             continue;
           }
-          got.ns = (int64_t)ms.header.stamp.sec * 1000000000LL + ms.header.stamp.nanosec;
-          if (reorder(&ms.name, &ms.position, &ms.velocity, loop->motor_names, &got) != 0) {
-            loop->malformed += 1;
-            RCUTILS_LOG_ERROR_THROTTLE_NAMED(RCUTILS_STEADY_TIME, 1000, logger,
-                                             "/biobiped/motor_states: message lacks a motor or its arrays differ in length");
-            took = 1;
+          took = 1;
+          if (sample_of(loop, logger, "/biobiped/motor_states", &ms.header.stamp, &ms.name, &ms.position,
+                        &ms.velocity, loop->motor_names, &got) != 0) {
             continue;
           }
           motors = got;
         }
-        took = 1;
         if (joints.ns >= 0 && joints.ns == motors.ns && (joints.ns != loop->last_commanded || again)) {
           again = 0;
           fresh = node_now(loop);

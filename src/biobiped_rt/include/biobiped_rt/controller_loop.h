@@ -55,7 +55,7 @@ typedef struct bb_controller_loop {
   volatile int64_t commands;
   volatile int64_t safe_commands;
   volatile int64_t overruns;  /* periods whose compute took longer than period_ns */
-  volatile int64_t malformed; /* state messages refused (a name missing, arrays of the wrong length) */
+  volatile int64_t malformed; /* state messages refused (a name missing) */
   volatile int64_t t_start;   /* stamp the trajectory started at [ns]; -1 before */
   volatile int64_t last_commanded;  /* stamp of the last state commanded [ns]; -1 before */
   double fault_state[4 * BB_MOTORS];  /* q, q_dot, theta, theta_dot of the state a fault was found in */
