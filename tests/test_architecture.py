@@ -214,10 +214,13 @@ sys.meta_path.insert(0, Block())
 
 
 @pytest.mark.parametrize("module", ["biobiped_control.controller_node", "biobiped_control.controller",
-                                    "biobiped_control.law", "biobiped_control.core"])
+                                    "biobiped_control.law", "biobiped_control.core", "biobiped_control.kernel",
+                                    "biobiped_control.compiled_loop"])
 def test_the_controller_imports_where_mujoco_and_the_simulator_cannot(module):
+    # the compiled loop's library is loaded too: biobiped_rt links rcl and the messages only
+    load = "biobiped_control.compiled_loop.library()\n" if module.endswith("compiled_loop") else ""
     code = BLOCKER.format(blocked={"mujoco", "biobiped_sim", "biobiped_planning"}) + (
-        f"import {module}\n"
+        f"import {module}\n" + load +
         "assert not any(m.split('.')[0] in ('mujoco', 'biobiped_sim', 'biobiped_planning') for m in sys.modules)\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
