@@ -109,6 +109,22 @@ def test_inverse_reports_a_usea_that_would_have_to_push(config):
     assert abs(inv.motor_load[1]) < 1e-9 and abs(inv.motor_load[5]) < 1e-9   # theta leaves the cable just taut (to rounding)
 
 
+def test_one_sample_into_a_buffer_equals_the_batch_form_bit_for_bit(config):
+    """The sensors' per-period form (elastic_torques_into, a view of the read-out as ``out``) is the
+    batch form's compiled law on the same values: the same bits."""
+    actuation = Actuation(config)
+    rng = np.random.default_rng(11)
+    q = rng.uniform(-0.6, 0.6, (50, 6))
+    theta = q + rng.normal(0.0, 0.2, (50, 6))
+    batch = actuation.elastic_torques(q, theta)
+    assert np.any(batch != 0.0)
+    readout = np.zeros((50, 10))
+    for k in range(50):
+        actuation.elastic_torques_into(q[k], theta[k], readout[k, 2:8])
+    assert np.array_equal(readout[:, 2:8], batch)
+    assert np.all(readout[:, :2] == 0.0) and np.all(readout[:, 8:] == 0.0), "only the view is written"
+
+
 def test_vectorized_equals_elementwise(config):
     rng = np.random.default_rng(3)
     actuation = Actuation(config)

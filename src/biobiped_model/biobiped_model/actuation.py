@@ -243,6 +243,7 @@ class Actuation:
         self._cables = np.array(rows, dtype=np.float64).reshape(-1, 12)
         self._constants = (float(leg.geometry.thigh_length), float(leg.geometry.shank_length),
                            float(leg.hip_stiffness), float(leg.spool_radius))
+        self._one = tuple(np.empty((1, 3)) for _ in range(3))     # elastic_torques_into's buffers
 
     @staticmethod
     def split(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -273,6 +274,16 @@ class Actuation:
                                      *self._constants, self._cables, part)
             out[:, side] = part
         return out.reshape(batch + (6,))
+
+    def elastic_torques_into(self, q: np.ndarray, theta: np.ndarray, out: np.ndarray) -> None:
+        """:meth:`elastic_torques` of one sample (six q, six theta) into ``out`` (six values; a view
+        is fine): the same compiled law on the same values, without the batch handling's array
+        work (a robot's driver, the simulated sensors, calls it every control period)."""
+        q1, t1, part = self._one
+        for side in (slice(0, 3), slice(3, 6)):
+            q1[0], t1[0] = q[side], theta[side]
+            laws.leg_elastic_torques(q1, t1, *self._constants, self._cables, part)
+            out[side] = part[0]
 
     def motor_load_torques(self, q: np.ndarray, theta: np.ndarray) -> np.ndarray:
         """tau_e,M of all six motors (eq. 11)."""

@@ -91,7 +91,7 @@ class Sensors:
                 theta_dot = (theta - self._previous[1]) / self.period
             self._previous = (q, theta)
             out[self._q], out[self._qd], out[self._th], out[self._thd] = q, q_dot, theta, theta_dot
-        out[self._tau] = self.actuation.elastic_torques(out[self._q], out[self._th])
+        self.actuation.elastic_torques_into(out[self._q], out[self._th], out[self._tau])
         if self.latency:
             self._queue.append(out[self._delayed].copy())
             out[self._delayed] = self._queue[0]
