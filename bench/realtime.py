@@ -198,7 +198,7 @@ def main() -> None:
             for setup, loop in ((s, lp) for s in setups for lp in loops):
                 r = run_setup(setup, args.seconds, args.warm_up, pathlib.Path(tmp), loop, pins)
                 results.append(r)
-                per_period = {n: c / 100 / 1000 * 1e3 for n, c in r["cpu"].items()}   # ms of CPU per 1 ms period
+                per_period = {n: c / 100 for n, c in r["cpu"].items()}   # a share of a core x the 1 ms period
                 print(f"{setup:9s} {loop:8s} real-time factor {r['rtf']:.4f}; period p50/p99/max {'/'.join(r['period'])} ms; "
                       f"command latency p50/p99/max {'/'.join(r['latency'])} ms; missed {r['missed']}, "
                       f"answered after the next state {r['late']}, "

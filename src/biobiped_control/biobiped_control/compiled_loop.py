@@ -7,7 +7,8 @@ GIL for the call); the node keeps the rest (lifecycle, parameters, the trajector
 fault's text). The loop takes the joint and motor states on subscriptions of its own (made in C on
 the node, so rclpy's executor never wakes for them) and, on sim time, /clock too: it sets the node
 clock's ROS time itself, and rclpy's own /clock subscription is taken down meanwhile
-(:meth:`CompiledLoop.start`), so that nothing of the 1 kHz path runs in Python.
+(:meth:`CompiledLoop.start`, :func:`biobiped_ros.rclpy_compat.clock_subscription`), so that nothing of
+the 1 kHz path runs in Python.
 """
 
 from __future__ import annotations
@@ -19,6 +20,8 @@ import threading
 import numpy as np
 
 from biobiped_control import kernel
+from biobiped_control.core import WindowSummary
+from biobiped_ros import rclpy_compat
 
 MOTORS, NAME, TEXT, STALE = 6, 64, 256, 100     # controller_loop.h: BB_MOTORS, BB_NAME, BB_TEXT, BB_STALE
 
@@ -89,14 +92,12 @@ class CompiledLoop:
         lib = library()
         self.node, self.controller = node, controller
         self._lib = lib
-        self._keep = controller.plan + (controller.params,)        # the buffers the loop reads, kept alive
-        loop = self.loop = Loop()
+        loop = self.loop = Loop()      # it points into controller.plan and .params, which self.controller keeps
         loop.node, loop.context = node.handle.pointer, node.context.handle.pointer
         loop.publisher, loop.clock = publisher.handle.pointer, node.get_clock().handle.pointer
         loop.law = kernel.command_c.address
-        time_, position, velocity, torque = controller.plan
         loop.time, loop.position, loop.velocity, loop.torque = (a.ctypes.data_as(_D) for a in controller.plan)
-        loop.samples = time_.size
+        loop.samples = controller.plan[0].size
         loop.params = controller.params.ctypes.data_as(_D)
         for j, (joint, motor) in enumerate(zip(controller.joints, controller.names, strict=True)):
             loop.joint_names[j].value, loop.motor_names[j].value = joint.encode(), motor.encode()
@@ -112,7 +113,7 @@ class CompiledLoop:
         """Starts the loop's thread; on sim time rclpy's /clock subscription is taken down first (the
         loop feeds the node's clock), and put back by :meth:`stop`."""
         if self.loop.use_sim_time:
-            self._clock_subscription(False)
+            rclpy_compat.clock_subscription(self.node, False)
         self._thread = threading.Thread(target=self._run, name="compiled-controller-loop", daemon=True)
         self._thread.start()
 
@@ -126,7 +127,7 @@ class CompiledLoop:
             self._thread.join()
             self._thread = None
         if self.loop.use_sim_time:
-            self._clock_subscription(True)
+            rclpy_compat.clock_subscription(self.node, True)
         if self.result not in (None, 0):
             raise CompiledLoopError(f"the compiled controller loop failed: {self.loop.error.decode(errors='replace')}")
 
@@ -136,27 +137,16 @@ class CompiledLoop:
             return self.loop.error.decode(errors="replace")
         return ""
 
-    def _clock_subscription(self, on: bool) -> None:
-        # rclpy's TimeSource (rclpy 7.1, pinned in requirements.lock): its /clock subscription, made
-        # and destroyed as rclpy does when use_sim_time changes, the ROS time override left enabled
-        source = self.node._time_source
-        if on and source._clock_sub is None:
-            source._subscribe_to_clock_topic()
-        elif not on and source._clock_sub is not None:
-            self.node.destroy_subscription(source._clock_sub)
-            source._clock_sub = None
-
-    def take_stats(self) -> dict:
-        """The loop's period statistics since the last call (mean and max compute and stamp step, in
-        ms), then zeroed."""
+    def take_stats(self) -> tuple[WindowSummary | None, WindowSummary | None]:
+        """The stamp steps between commanded states and the compute time per period [ms] since the
+        last call (None for one with no sample), then zeroed."""
         lp = self.loop
-        out = {"compute_mean_ms": lp.compute_ns_sum / lp.compute_count * 1e-6 if lp.compute_count else 0.0,
-               "compute_max_ms": lp.compute_ns_max * 1e-6,
-               "step_mean_ms": lp.step_ns_sum / lp.step_count * 1e-6 if lp.step_count else 0.0,
-               "step_max_ms": lp.step_ns_max * 1e-6}
+        step = WindowSummary(lp.step_ns_sum / lp.step_count * 1e-6, lp.step_ns_max * 1e-6) if lp.step_count else None
+        compute = (WindowSummary(lp.compute_ns_sum / lp.compute_count * 1e-6, lp.compute_ns_max * 1e-6)
+                   if lp.compute_count else None)
         lp.compute_ns_sum = lp.compute_ns_max = lp.step_ns_sum = lp.step_ns_max = 0.0
         lp.compute_count = lp.step_count = 0
-        return out
+        return step, compute
 
     def fault_state(self) -> np.ndarray:
         return np.array(self.loop.fault_state)

@@ -35,7 +35,7 @@ from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackRet
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 
-from biobiped_control.compiled_loop import CompiledLoop, CompiledLoopError, library
+from biobiped_control.compiled_loop import STALE, CompiledLoop, CompiledLoopError, library
 from biobiped_control.config import ControllerConfig
 from biobiped_control.controller import Controller
 from biobiped_control.core import ControllerStats, Staleness, StatePairing, StateSample
@@ -262,11 +262,14 @@ class ControllerNode(LifecycleNode):
         if not self.active:
             return
         if self.staleness.stale(self.get_clock().now().nanoseconds):
-            self.send_safe(f"stale state: no new joint and motor state for {self.cfg.stale_periods} periods")
+            self.send_safe(self.stale_reason())
             return
         ns = self.pairing.latest()
         if self.cfg.trigger == "timer" and ns is not None:
             self.step(ns)
+
+    def stale_reason(self) -> str:
+        return f"stale state: no new joint and motor state for {self.cfg.stale_periods} periods"
 
     # ----------------------------------------------------------------- the step
     def step(self, ns: int) -> None:
@@ -308,19 +311,17 @@ class ControllerNode(LifecycleNode):
         """The compiled loop's counters and fault into the node's statistics and log (what the
         Python path records as it goes): at each diagnostics tick and at stop."""
         lp = self.compiled.loop
-        stats = self.compiled.take_stats()
+        step, compute = self.compiled.take_stats()      # over the last diagnostics period
         self.stats.commands, self.stats.safe_commands, self.stats.overruns = lp.commands, lp.safe_commands, lp.overruns
-        if stats["step_mean_ms"]:
-            self.stats.command_period_ms.add(stats["step_mean_ms"])
-        if stats["compute_mean_ms"]:
-            self.stats.compute_ms.add(stats["compute_mean_ms"])
+        self.stats.command_period_ms = step or self.stats.command_period_ms
+        self.stats.compute_ms = compute or self.stats.compute_ms
         if lp.last_commanded >= 0:
             self.pairing.last_commanded = int(lp.last_commanded)
         code = int(lp.fault)
         if code == 0:
             why = ""
-        elif code == 100:
-            why = f"stale state: no new joint and motor state for {self.cfg.stale_periods} periods"
+        elif code == STALE:
+            why = self.stale_reason()
         else:
             why = self.controller.fault(code, self.compiled.fault_state()[:len(self.joints)])
         if why and why != self.fault:

@@ -115,6 +115,15 @@ class RunningStats:
         return max(self._recent) if self._recent else 0.0
 
 
+@dataclasses.dataclass(frozen=True)
+class WindowSummary:
+    """Mean and maximum of a stream over a window that is summed elsewhere: the compiled loop's
+    counters since the node last read them (a diagnostics period), read like :class:`RunningStats`."""
+
+    mean: float = 0.0
+    max: float = 0.0
+
+
 @dataclasses.dataclass
 class ControllerStats:
     """What the controller reports in its diagnostics."""
@@ -122,8 +131,8 @@ class ControllerStats:
     commands: int = 0
     safe_commands: int = 0
     overruns: int = 0
-    command_period_ms: RunningStats = dataclasses.field(default_factory=RunningStats)
-    compute_ms: RunningStats = dataclasses.field(default_factory=RunningStats)
+    command_period_ms: RunningStats | WindowSummary = dataclasses.field(default_factory=RunningStats)
+    compute_ms: RunningStats | WindowSummary = dataclasses.field(default_factory=RunningStats)
 
     def values(self, trajectory_time: float) -> list[tuple[str, str]]:
         """Key-value pairs for a diagnostics status."""

@@ -3,7 +3,8 @@
 :class:`biobiped_ros.executor.HotWait` waits on the 1 kHz hot path with rclpy's own wait-set
 binding (``rclpy.impl.implementation_singleton.rclpy_implementation``: ``WaitSet``, and the entity
 ``handle`` objects of subscriptions, timers and the context: ``__enter__``/``__exit__``,
-``pointer``, ``take_message``, ``is_timer_ready``, ``call_timer``), not a public API. Importing this
+``pointer``, ``take_message``, ``is_timer_ready``, ``call_timer``), not a public API; the compiled
+controller loop takes /clock down from a node's ``TimeSource`` (:func:`clock_subscription`). Importing this
 module checks the installed rclpy against :data:`PINNED` (requirements.in) and warns on any other
 version with what to re-check: tests/test_hot_path.py and the node tests exercise every one of them.
 """
@@ -20,8 +21,9 @@ DISTRIBUTION = "ros-jazzy-rclpy"
 PINNED = "7.1.6"
 RECHECK = ("biobiped_ros.executor.HotWait: rclpy_implementation.WaitSet(subscriptions, guards, timers, clients, "
            "services, events, context), entity.handle (context manager, .pointer, take_message(type, raw), "
-           "is_timer_ready(), call_timer()), rclpy.exceptions.InvalidHandle; run tests/test_hot_path.py and the "
-           "node tests")
+           "is_timer_ready(), call_timer()), rclpy.exceptions.InvalidHandle; "
+           "clock_subscription: Node._time_source, TimeSource._clock_sub, _subscribe_to_clock_topic(); "
+           "run tests/test_hot_path.py and the node tests")
 
 
 def installed() -> str | None:
@@ -41,3 +43,15 @@ def check() -> str | None:
 
 if (_message := check()) is not None:
     warnings.warn(_message, RuntimeWarning, stacklevel=2)
+
+
+def clock_subscription(node, on: bool) -> None:
+    """Takes down (``on`` False) or puts back a node's /clock subscription, made and destroyed as
+    rclpy's ``TimeSource`` does when ``use_sim_time`` changes, the ROS time override left enabled:
+    while a compiled loop takes /clock itself and sets the node clock's time."""
+    source = node._time_source
+    if on and source._clock_sub is None:
+        source._subscribe_to_clock_topic()
+    elif not on and source._clock_sub is not None:
+        node.destroy_subscription(source._clock_sub)
+        source._clock_sub = None
