@@ -89,3 +89,18 @@ def test_the_c_entry_point_guards_as_the_controller_does(config):
         np.testing.assert_array_equal(out[kernel.OUT_MODE], command.mode)
         np.testing.assert_array_equal(out[1:], 0.0)
         np.testing.assert_array_equal(command.voltage, 0.0)
+
+
+def test_the_compiled_loops_library_is_refused_when_its_layout_is_not_the_kernels(monkeypatch):
+    """The C loop takes the law's out rows by index (controller_loop.c): the library's layout is
+    checked against the kernel's when it loads, and a mismatch is refused with what to do."""
+    from biobiped_control import compiled_loop      # the ROS side, only here
+
+    monkeypatch.setattr(compiled_loop, "_LIBRARY", None)
+    assert compiled_loop.library() is not None
+    swapped = list(compiled_loop.LAYOUT)
+    swapped[2], swapped[3] = swapped[3], swapped[2]        # OUT_MODE and OUT_VOLTAGE swapped
+    monkeypatch.setattr(compiled_loop, "LAYOUT", tuple(swapped))
+    monkeypatch.setattr(compiled_loop, "_LIBRARY", None)
+    with pytest.raises(compiled_loop.CompiledLoopError, match="layout"):
+        compiled_loop.library()

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import ctypes
 import dataclasses
 import math
 
 import numpy as np
 import pytest
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from lifecycle_msgs.msg import State
 from rclpy.lifecycle import TransitionCallbackReturn
 from rclpy.parameter import Parameter
@@ -213,8 +215,14 @@ def test_stale_state_nan_and_joint_limits_give_the_safe_command_within_a_period_
     assert any(is_safe(c) for c in rig.commands[n:]), "no safe command after the state went stale"
     first_safe_clock = node.get_clock().now().nanoseconds
     assert first_safe_clock <= (9 + stale_periods + 2) * MS
-    run_ticks(ros, rig, [20 * MS])
+    # The state again: commanded. (The clock may reach 20 ms before the state does: one more safe
+    # command for the old state then comes first, rightly — no state for 11 ms.)
+    n = len(rig.commands)
+    rig.tick(20 * MS)
+    ros.spin_until(lambda: any(stamp_ns(c.header.stamp) == 20 * MS for c in rig.commands[n:]),
+                   what="the command for the state at 20 ms")
     assert not is_safe(rig.commands[-1]) and stamp_ns(rig.commands[-1].header.stamp) == 20 * MS
+    assert all(stamp_ns(c.header.stamp) == 9 * MS for c in rig.commands[n:-1])
     # NaN in the state: the safe command for that very state, then back.
     bad = rig.q.copy()
     bad[2] = math.nan
@@ -263,6 +271,38 @@ def test_a_state_lacking_a_joint_is_refused_one_with_short_arrays_gets_the_safe_
 def test_the_compiled_loop_with_the_timer_trigger_is_refused_at_configure(ros):
     node = make_controller(ros, "compiled", **{"controller.trigger": "timer"})
     assert node.trigger_configure() == TransitionCallbackReturn.FAILURE
+
+
+def test_a_compiled_loop_that_fails_says_so_and_sends_the_safe_command(ros, config):
+    """The loop's thread ending by itself (here: its subscriptions taken down under it, so that
+    its run fails at once) leaves nothing commanding the drives: the node's diagnostics say so
+    (ERROR, why) and it sends the safe command once."""
+    rig = Rig(ros, config)
+    diagnostics = []
+    rig.node.create_subscription(DiagnosticArray, "/diagnostics", diagnostics.append, qos.DIAGNOSTICS)
+    node = make_controller(ros, "compiled")
+    assert node.trigger_configure() == TransitionCallbackReturn.SUCCESS
+    compiled = node._compiled_loop
+    compiled._lib.bb_controller_loop_fini(ctypes.byref(compiled.loop))
+    rig.trajectory.publish(to_msg(hold_trajectory(config)))
+    ros.spin_until(lambda: node.trajectory is not None, what="the trajectory")
+    assert node.trigger_activate() == TransitionCallbackReturn.SUCCESS
+    ros.spin_until(lambda: compiled.failed() != "", what="the loop's failure")
+
+    def reported():
+        return [s for a in diagnostics for s in a.status
+                if s.level == DiagnosticStatus.ERROR and "compiled controller loop stopped" in s.message]
+
+    for k in range(1, 500):     # the diagnostics timer runs on the (sim) clock
+        rig.tick(k * 10 * MS, state=False)
+        ros.spin_for(0.01)
+        if reported():
+            break
+    assert reported(), [s.message for a in diagnostics for s in a.status]
+    assert "before bb_controller_loop_init" in reported()[0].message
+    safe = [c for c in rig.commands if np.all(np.asarray(c.mode) == VOLTAGE) and np.all(np.asarray(c.voltage) == 0)]
+    assert len(safe) == len(rig.commands) == 1
+    assert node.trigger_deactivate() == TransitionCallbackReturn.SUCCESS
 
 
 def test_voltage_output_with_the_paper_hip_gains_at_1khz_is_refused(ros, config):

@@ -75,7 +75,8 @@ class ControllerNode(LifecycleNode):
         self._hot: tuple[list, list] = ([], [])    # what hot_entities() returns while active
         self.command_pub = None
         self.diagnostics_pub = None
-        self.compiled: CompiledLoop | None = None   # controller.loop compiled, while active
+        self._compiled_loop: CompiledLoop | None = None   # controller.loop compiled, while configured
+        self.compiled: CompiledLoop | None = None         # the same, while active
         # The state and command messages as raw CDR, decoded and encoded without message objects
         # (biobiped_ros.messages): rclpy's conversions cost more than the law (bench/realtime.py).
         self.decoders = {"/joint_states": StateDecoder("JointState"), "/biobiped/motor_states": StateDecoder("MotorStates")}
@@ -109,7 +110,16 @@ class ControllerNode(LifecycleNode):
         # Lifecycle publishers: they carry messages only while the node is active.
         self.command_pub = self.create_lifecycle_publisher(MotorCommands, "/biobiped/motor_commands", qos.COMMAND_OUT)
         self.diagnostics_pub = self.create_lifecycle_publisher(DiagnosticArray, "/diagnostics", qos.DIAGNOSTICS)
-        # the state subscriptions: here (rclpy), or the compiled loop's own while active
+        # the state subscriptions: here (rclpy), or the compiled loop's own (made in C, now, so that
+        # they are matched with their publishers by the time the node is activated)
+        if self.cfg.loop == "compiled":
+            try:
+                self._compiled_loop = CompiledLoop(self, self.command_pub, self.joints, self.names, self.cfg.rate,
+                                                   self.cfg.stale_periods, qos.STATE_IN.depth, qos.CLOCK.depth)
+            except CompiledLoopError as err:
+                self.get_logger().error(f"configure failed: {err}")
+                self._destroy_entities()
+                return TransitionCallbackReturn.FAILURE
         self._subs = [] if self.cfg.loop == "compiled" else [
             self.create_subscription(JointState, "/joint_states", self.on_joints, qos.STATE_IN, raw=True),
             self.create_subscription(MotorStates, "/biobiped/motor_states", self.on_motors, qos.STATE_IN, raw=True)]
@@ -132,9 +142,8 @@ class ControllerNode(LifecycleNode):
         result = super().on_activate(state)          # enables the lifecycle publishers
         self.active = True
         if self.cfg.loop == "compiled":
-            self.compiled = CompiledLoop(self, self.command_pub, self.controller, self.cfg.rate, self.cfg.stale_periods,
-                                         qos.STATE_IN.depth, qos.CLOCK.depth)
-            self.compiled.start()
+            self.compiled = self._compiled_loop
+            self.compiled.start(self.controller)
             self._timers = [self.create_timer(0.1, self.publish_diagnostics)]
             self._hot = ([], [])                     # nothing of the 1 kHz path in Python
         else:
@@ -172,6 +181,9 @@ class ControllerNode(LifecycleNode):
             self.destroy_timer(timer)
         for sub in self._subs:
             self.destroy_subscription(sub)
+        if self._compiled_loop is not None:
+            self._compiled_loop.close()
+            self._compiled_loop = None
         for pub in (self.command_pub, self.diagnostics_pub):
             if pub is not None:
                 self.destroy_lifecycle_publisher(pub)
@@ -324,14 +336,16 @@ class ControllerNode(LifecycleNode):
             why = self.stale_reason()
         else:
             why = self.controller.fault(code, self.compiled.fault_state()[:len(self.joints)])
+        failed = self.compiled.failed()
+        if failed:      # nothing commands the drives any more: the safe command, once, from here
+            why = f"the compiled controller loop stopped: {failed}"
+            if why != self.fault:
+                self.command_pub.publish(self.encoder.encode(safe_command(self.names), max(int(lp.last_commanded), 0)))
         if why and why != self.fault:
             self.get_logger().error(f"safe command: {why}")
         elif not why and self.fault:
             self.get_logger().info(f"recovered from: {self.fault}")
         self.fault = why
-        failed = self.compiled.failed()
-        if failed:
-            self.get_logger().error(f"the compiled controller loop stopped: {failed}", throttle_duration_sec=1.0)
 
     def publish_diagnostics(self) -> None:
         if self.diagnostics_pub is None:

@@ -12,6 +12,7 @@
 
 #include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 #include <time.h>
 
@@ -31,7 +32,8 @@
 #define M BB_MOTORS
 /* a call whose failure leaves nothing to do (clearing, finalizing): its error is reset */
 #define IGNORE(call) do { rcl_ret_t ignored_ = (call); (void)ignored_; } while (0)
-#define ROWS 7            /* biobiped_control.kernel.ROWS: mode, voltage, position, velocity, kp, kd, u_ff */
+/* the law's out rows: biobiped_control.kernel's OUT_* and ROWS (checked at load: bb_controller_loop_layout) */
+enum { OUT_MODE, OUT_VOLTAGE, OUT_POSITION, OUT_VELOCITY, OUT_KP, OUT_KD, OUT_FEEDFORWARD, ROWS };
 
 typedef struct {
   int64_t ns;             /* -1: none yet */
@@ -131,13 +133,13 @@ static int publish(bb_controller_loop *loop, biobiped_msgs__msg__MotorCommands *
   cmd->header.stamp.sec = (int32_t)(ns / 1000000000LL);
   cmd->header.stamp.nanosec = (uint32_t)(ns % 1000000000LL);
   for (int j = 0; j < M; ++j) {
-    cmd->mode.data[j] = (uint8_t)out[0][j];
-    cmd->voltage.data[j] = out[1][j];
-    cmd->position.data[j] = out[2][j];
-    cmd->velocity.data[j] = out[3][j];
-    cmd->kp.data[j] = out[4][j];
-    cmd->kd.data[j] = out[5][j];
-    cmd->feedforward_voltage.data[j] = out[6][j];
+    cmd->mode.data[j] = (uint8_t)out[OUT_MODE][j];
+    cmd->voltage.data[j] = out[OUT_VOLTAGE][j];
+    cmd->position.data[j] = out[OUT_POSITION][j];
+    cmd->velocity.data[j] = out[OUT_VELOCITY][j];
+    cmd->kp.data[j] = out[OUT_KP][j];
+    cmd->kd.data[j] = out[OUT_KD][j];
+    cmd->feedforward_voltage.data[j] = out[OUT_FEEDFORWARD][j];
   }
   /* the stamp step since the last commanded state (not for the same stamp again) */
   if (loop->last_commanded >= 0 && ns != loop->last_commanded) {
@@ -199,71 +201,174 @@ int64_t bb_controller_loop_size(void)
   return (int64_t)sizeof(bb_controller_loop);
 }
 
-int32_t bb_controller_loop_run(bb_controller_loop *loop)
+void bb_controller_loop_layout(int64_t out[BB_LAYOUT])
+{
+  const int64_t layout[BB_LAYOUT] = {BB_MOTORS, ROWS, OUT_MODE, OUT_VOLTAGE, OUT_POSITION, OUT_VELOCITY,
+                                     OUT_KP, OUT_KD, OUT_FEEDFORWARD, BB_STALE};
+  memcpy(out, layout, sizeof(layout));
+}
+
+/* what bb_controller_loop_init makes and bb_controller_loop_fini takes down */
+typedef struct {
+  rcl_subscription_t subs[3];   /* /joint_states, /biobiped/motor_states, /clock (sim time only) */
+  int nsubs;
+  rcl_wait_set_t ws;
+  sensor_msgs__msg__JointState js;
+  biobiped_msgs__msg__MotorStates ms;
+  rosgraph_msgs__msg__Clock clock_msg;
+  biobiped_msgs__msg__MotorCommands cmd;
+  int have_js, have_ms, have_clock, have_cmd;
+} impl_t;
+
+static void release(bb_controller_loop *loop, impl_t *impl)
 {
   rcl_node_t *node = (rcl_node_t *)loop->node;
-  rcl_allocator_t allocator = rcl_get_default_allocator();
-  rcl_subscription_t subs[3] = {rcl_get_zero_initialized_subscription(), rcl_get_zero_initialized_subscription(),
-                                rcl_get_zero_initialized_subscription()};
+  for (int i = 0; i < 3; ++i) {
+    if (rcl_subscription_is_valid(&impl->subs[i])) {
+      IGNORE(rcl_subscription_fini(&impl->subs[i], node));
+    }
+  }
+  rcl_reset_error();
+  if (impl->ws.impl != NULL) {
+    IGNORE(rcl_wait_set_fini(&impl->ws));
+  }
+  if (impl->have_js) {
+    sensor_msgs__msg__JointState__fini(&impl->js);
+  }
+  if (impl->have_ms) {
+    biobiped_msgs__msg__MotorStates__fini(&impl->ms);
+  }
+  if (impl->have_clock) {
+    rosgraph_msgs__msg__Clock__fini(&impl->clock_msg);
+  }
+  if (impl->have_cmd) {
+    biobiped_msgs__msg__MotorCommands__fini(&impl->cmd);
+  }
+  rcl_reset_error();
+  free(impl);
+}
+
+int32_t bb_controller_loop_init(bb_controller_loop *loop)
+{
+  rcl_node_t *node = (rcl_node_t *)loop->node;
   const char *topics[3] = {"/joint_states", "/biobiped/motor_states", "/clock"};
   const rosidl_message_type_support_t *types[3] = {
     ROSIDL_GET_MSG_TYPE_SUPPORT(sensor_msgs, msg, JointState),
     ROSIDL_GET_MSG_TYPE_SUPPORT(biobiped_msgs, msg, MotorStates),
     ROSIDL_GET_MSG_TYPE_SUPPORT(rosgraph_msgs, msg, Clock)};
-  int nsubs = loop->use_sim_time ? 3 : 2;
-  int result = 0;
-  rcl_wait_set_t ws = rcl_get_zero_initialized_wait_set();
-  sensor_msgs__msg__JointState js;
-  biobiped_msgs__msg__MotorStates ms;
-  rosgraph_msgs__msg__Clock clock_msg;
-  biobiped_msgs__msg__MotorCommands cmd;
-  int have_js = sensor_msgs__msg__JointState__init(&js);
-  int have_ms = biobiped_msgs__msg__MotorStates__init(&ms);
-  int have_clock = rosgraph_msgs__msg__Clock__init(&clock_msg);
-  int have_cmd = init_command(&cmd, loop->motor_names) == 0;
   loop->error[0] = '\0';
-  if (!have_js || !have_ms || !have_clock || !have_cmd) {
-    snprintf(loop->error, BB_TEXT, "could not allocate the messages");
-    result = -1;
-    goto done;
+  loop->impl = NULL;
+  impl_t *impl = (impl_t *)calloc(1, sizeof(impl_t));
+  if (impl == NULL) {
+    snprintf(loop->error, BB_TEXT, "out of memory");
+    return -1;
   }
-  for (int i = 0; i < nsubs; ++i) {
+  for (int i = 0; i < 3; ++i) {
+    impl->subs[i] = rcl_get_zero_initialized_subscription();
+  }
+  impl->ws = rcl_get_zero_initialized_wait_set();
+  impl->nsubs = loop->use_sim_time ? 3 : 2;
+  impl->have_js = sensor_msgs__msg__JointState__init(&impl->js);
+  impl->have_ms = biobiped_msgs__msg__MotorStates__init(&impl->ms);
+  impl->have_clock = rosgraph_msgs__msg__Clock__init(&impl->clock_msg);
+  impl->have_cmd = init_command(&impl->cmd, loop->motor_names) == 0;
+  if (!impl->have_js || !impl->have_ms || !impl->have_clock || !impl->have_cmd) {
+    snprintf(loop->error, BB_TEXT, "could not allocate the messages");
+    release(loop, impl);
+    return -1;
+  }
+  for (int i = 0; i < impl->nsubs; ++i) {
     rcl_subscription_options_t options = rcl_subscription_get_default_options();
     options.qos.history = RMW_QOS_POLICY_HISTORY_KEEP_LAST;
     options.qos.depth = (size_t)(i < 2 ? loop->state_depth : loop->clock_depth);
     options.qos.reliability = RMW_QOS_POLICY_RELIABILITY_RELIABLE;
     options.qos.durability = RMW_QOS_POLICY_DURABILITY_VOLATILE;
-    if (rcl_subscription_init(&subs[i], node, types[i], topics[i], &options) != RCL_RET_OK) {
-      result = fail(loop, topics[i]);
-      goto done;
+    if (rcl_subscription_init(&impl->subs[i], node, types[i], topics[i], &options) != RCL_RET_OK) {
+      fail(loop, topics[i]);
+      release(loop, impl);
+      return -1;
     }
   }
-  if (rcl_wait_set_init(&ws, (size_t)nsubs, 0, 0, 0, 0, 0, (rcl_context_t *)loop->context, allocator) != RCL_RET_OK) {
-    result = fail(loop, "wait set");
-    goto done;
+  if (rcl_wait_set_init(&impl->ws, (size_t)impl->nsubs, 0, 0, 0, 0, 0, (rcl_context_t *)loop->context,
+                        rcl_get_default_allocator()) != RCL_RET_OK) {
+    fail(loop, "wait set");
+    release(loop, impl);
+    return -1;
   }
+  loop->impl = impl;
+  return 0;
+}
+
+void bb_controller_loop_fini(bb_controller_loop *loop)
+{
+  if (loop->impl != NULL) {
+    release(loop, (impl_t *)loop->impl);
+    loop->impl = NULL;
+  }
+}
+
+/* The newest /clock message taken (if any) as the node clock's ROS time. */
+static void take_clock(bb_controller_loop *loop, impl_t *impl)
+{
+  int64_t latest = -1;
+  while (rcl_take(&impl->subs[2], &impl->clock_msg, NULL, NULL) == RCL_RET_OK) {
+    latest = (int64_t)impl->clock_msg.clock.sec * 1000000000LL + impl->clock_msg.clock.nanosec;
+  }
+  rcl_reset_error();
+  if (latest >= 0) {
+    IGNORE(rcl_set_ros_time_override((rcl_clock_t *)loop->clock, latest));
+    rcl_reset_error();
+  }
+}
+
+void bb_controller_loop_drain(bb_controller_loop *loop)
+{
+  impl_t *impl = (impl_t *)loop->impl;
+  if (impl == NULL) {
+    return;
+  }
+  while (rcl_take(&impl->subs[0], &impl->js, NULL, NULL) == RCL_RET_OK) {
+  }
+  while (rcl_take(&impl->subs[1], &impl->ms, NULL, NULL) == RCL_RET_OK) {
+  }
+  rcl_reset_error();
+  if (loop->use_sim_time) {
+    take_clock(loop, impl);
+  }
+}
+
+int32_t bb_controller_loop_run(bb_controller_loop *loop)
+{
+  impl_t *impl = (impl_t *)loop->impl;
+  if (impl == NULL) {
+    snprintf(loop->error, BB_TEXT, "bb_controller_loop_run before bb_controller_loop_init");
+    return -1;
+  }
+  rcl_node_t *node = (rcl_node_t *)loop->node;
+  int nsubs = impl->nsubs;
+  int result = 0;
+  loop->error[0] = '\0';
   loop->running = 1;
+  if (loop->use_sim_time) {
+    take_clock(loop, impl);
+  }
   sample_t joints = {.ns = -1}, motors = {.ns = -1};
   int again = 0;
   int64_t fresh = node_now(loop);
   int64_t tick = fresh;       /* staleness is checked once per period of the node's clock (sim time: /clock) */
   const char *logger = rcl_node_get_logger_name(node);
   while (!loop->stop) {
-    IGNORE(rcl_wait_set_clear(&ws));
+    IGNORE(rcl_wait_set_clear(&impl->ws));
     for (int i = 0; i < nsubs; ++i) {
-      IGNORE(rcl_wait_set_add_subscription(&ws, &subs[i], NULL));
+      IGNORE(rcl_wait_set_add_subscription(&impl->ws, &impl->subs[i], NULL));
     }
-    rcl_ret_t waited = rcl_wait(&ws, loop->period_ns);
+    rcl_ret_t waited = rcl_wait(&impl->ws, loop->period_ns);
     if (waited != RCL_RET_OK && waited != RCL_RET_TIMEOUT) {
       result = fail(loop, "wait");
       break;
     }
     if (loop->use_sim_time) {
-      while (rcl_take(&subs[2], &clock_msg, NULL, NULL) == RCL_RET_OK) {
-        IGNORE(rcl_set_ros_time_override((rcl_clock_t *)loop->clock,
-                                         (int64_t)clock_msg.clock.sec * 1000000000LL + clock_msg.clock.nanosec));
-      }
-      rcl_reset_error();
+      take_clock(loop, impl);
     }
     /* one message at a time, joints then motors, as the Python node's callbacks take them */
     for (;;) {
@@ -271,12 +376,12 @@ int32_t bb_controller_loop_run(bb_controller_loop *loop)
       for (int which = 0; which < 2; ++which) {
         sample_t got;
         if (which == 0) {
-          if (rcl_take(&subs[0], &js, NULL, NULL) != RCL_RET_OK) {
+          if (rcl_take(&impl->subs[0], &impl->js, NULL, NULL) != RCL_RET_OK) {
             continue;
           }
           took = 1;
-          if (sample_of(loop, logger, "/joint_states", &js.header.stamp, &js.name, &js.position, &js.velocity,
-                        loop->joint_names, &got) != 0) {
+          if (sample_of(loop, logger, "/joint_states", &impl->js.header.stamp, &impl->js.name, &impl->js.position,
+                        &impl->js.velocity, loop->joint_names, &got) != 0) {
             continue;
           }
           if (got.ns == loop->last_commanded) {
@@ -284,12 +389,12 @@ int32_t bb_controller_loop_run(bb_controller_loop *loop)
           }
           joints = got;
         } else {
-          if (rcl_take(&subs[1], &ms, NULL, NULL) != RCL_RET_OK) {
+          if (rcl_take(&impl->subs[1], &impl->ms, NULL, NULL) != RCL_RET_OK) {
             continue;
           }
           took = 1;
-          if (sample_of(loop, logger, "/biobiped/motor_states", &ms.header.stamp, &ms.name, &ms.position,
-                        &ms.velocity, loop->motor_names, &got) != 0) {
+          if (sample_of(loop, logger, "/biobiped/motor_states", &impl->ms.header.stamp, &impl->ms.name,
+                        &impl->ms.position, &impl->ms.velocity, loop->motor_names, &got) != 0) {
             continue;
           }
           motors = got;
@@ -297,7 +402,7 @@ int32_t bb_controller_loop_run(bb_controller_loop *loop)
         if (joints.ns >= 0 && joints.ns == motors.ns && (joints.ns != loop->last_commanded || again)) {
           again = 0;
           fresh = node_now(loop);
-          if (step(loop, &cmd, &joints, &motors) != 0) {
+          if (step(loop, &impl->cmd, &joints, &motors) != 0) {
             loop->stop = 1;
           }
         }
@@ -318,32 +423,10 @@ int32_t bb_controller_loop_run(bb_controller_loop *loop)
       loop->fault = BB_STALE;
       loop->safe_commands += 1;
       int64_t ns = joints.ns >= 0 ? joints.ns : 0;
-      if (publish(loop, &cmd, (const double (*)[M])out, ns) != 0) {
+      if (publish(loop, &impl->cmd, (const double (*)[M])out, ns) != 0) {
         loop->stop = 1;
       }
     }
-  }
-done:
-  for (int i = 0; i < 3; ++i) {
-    if (rcl_subscription_is_valid(&subs[i])) {
-      IGNORE(rcl_subscription_fini(&subs[i], node));
-    }
-  }
-  rcl_reset_error();
-  if (ws.impl != NULL) {
-    IGNORE(rcl_wait_set_fini(&ws));
-  }
-  if (have_js) {
-    sensor_msgs__msg__JointState__fini(&js);
-  }
-  if (have_ms) {
-    biobiped_msgs__msg__MotorStates__fini(&ms);
-  }
-  if (have_clock) {
-    rosgraph_msgs__msg__Clock__fini(&clock_msg);
-  }
-  if (have_cmd) {
-    biobiped_msgs__msg__MotorCommands__fini(&cmd);
   }
   loop->running = 0;
   return result;
