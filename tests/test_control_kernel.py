@@ -94,7 +94,7 @@ def test_the_c_entry_point_guards_as_the_controller_does(config):
 def test_the_compiled_loops_library_is_refused_when_its_layout_is_not_the_kernels(monkeypatch):
     """The C loop takes the law's out rows by index (controller_loop.c): the library's layout is
     checked against the kernel's when it loads, and a mismatch is refused with what to do."""
-    from biobiped_control import compiled_loop      # the ROS side, only here
+    from biobiped_control import compiled_loop  # the ROS side, only here
 
     monkeypatch.setattr(compiled_loop, "_LIBRARY", None)
     assert compiled_loop.library() is not None
