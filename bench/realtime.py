@@ -6,7 +6,8 @@ on the wall clock (as on the hardware), planning_node publishing the excitation,
 
 Setups, measured in turns in one run (each from a fresh start of its processes):
 - ``bare``: sim + controller, nothing recorded (the baseline);
-- ``recorder``: + the recorder as its own process (``biobiped record``: 8 topics at 1 kHz through DDS);
+- ``recorder``: + the recorder as its own process (``biobiped record``: 8 topics at 1 kHz through DDS,
+  at its default niceness 10 or ``--recorder-nice``), with the messages it lost (its summary);
 - ``killed``: the ``recorder`` setup whose recorder is SIGKILLed at the end: how much sim time before
   the kill its repaired bag lacks (the last /joint_states stamp against the last /clock the bench saw);
 - ``tap``: + the sim's in-process tap (``sim.record``: the sim writes its own serialized states and
@@ -30,6 +31,7 @@ from __future__ import annotations
 import argparse
 import os
 import pathlib
+import re
 import sys
 import tempfile
 import time
@@ -74,7 +76,7 @@ def last_stamp(bag: pathlib.Path) -> int:
 
 
 def run_setup(setup: str, seconds: float, warm_up: float, tmp: pathlib.Path, controller_loop: str = "python",
-              cpus: dict[str, str] | None = None) -> dict:
+              cpus: dict[str, str] | None = None, recorder_nice: int | None = None) -> dict:
     sim = {"mode": "realtime", "start_paused": True}
     if setup == "tap":
         sim["record"] = str(tmp / f"bag-{setup}-{controller_loop}")
@@ -96,7 +98,8 @@ def run_setup(setup: str, seconds: float, warm_up: float, tmp: pathlib.Path, con
 
     recording = setup in ("recorder", "killed")
     if recording:
-        start("biobiped_bringup", "recorder", "--out", str(tmp / f"bag-{name}"))
+        start("biobiped_bringup", "recorder", "--out", str(tmp / f"bag-{name}"),
+              *(() if recorder_nice is None else ("--nice", str(recorder_nice))))
     for executable, package in (("planning_node", "biobiped_planning"), ("controller_node", "biobiped_control"),
                                 ("sim_node", "biobiped_sim")):
         start(package, executable, *ros_args)
@@ -159,6 +162,10 @@ def run_setup(setup: str, seconds: float, warm_up: float, tmp: pathlib.Path, con
     finally:
         node.destroy_node()
         children.stop_all()
+    recorder_lost = None
+    if setup == "recorder":     # its summary, printed as it stopped (biobiped_bringup.recorder.Recorder.close)
+        found = re.findall(r"^  lost: (\d+) message", (tmp / name / "recorder.log").read_text(), re.MULTILINE)
+        recorder_lost = int(found[-1]) if found else None
     sim_dt = float(last[1]["sim_time"]) - float(first[1]["sim_time"])
     cpu = {n: 100 * ((cpu1[n].user + cpu1[n].system) - (cpu0[n].user + cpu0[n].system)) / wall for n in procs}
     loop = last[0]
@@ -170,7 +177,7 @@ def run_setup(setup: str, seconds: float, warm_up: float, tmp: pathlib.Path, con
             "behind": int(last[0]["periods_behind"]) - int(first[0]["periods_behind"]),
             "overruns": int(last[2]["overruns"]) - int(first[2]["overruns"]),
             "trips": int(last[1]["watchdog_trips"]) - int(first[1]["watchdog_trips"]),
-            "cpu": cpu, "lost_ms": lost_ms}
+            "cpu": cpu, "lost_ms": lost_ms, "recorder_lost": recorder_lost}
 
 
 def main() -> None:
@@ -181,6 +188,7 @@ def main() -> None:
     parser.add_argument("--setups", default=",".join(SETUPS))
     parser.add_argument("--loops", default="python,compiled", help="the controller's per-period path(s)")
     parser.add_argument("--cpus", default="", help="pin processes: NAME=LIST[ NAME=LIST...] (taskset -c LIST)")
+    parser.add_argument("--recorder-nice", type=int, help="the recorder's --nice (default: its own, 10)")
     args = parser.parse_args()
     pins = parse_cpus(args.cpus)
     loops = [s for s in args.loops.split(",") if s]
@@ -196,7 +204,7 @@ def main() -> None:
     try:
         with tempfile.TemporaryDirectory() as tmp:
             for setup, loop in ((s, lp) for s in setups for lp in loops):
-                r = run_setup(setup, args.seconds, args.warm_up, pathlib.Path(tmp), loop, pins)
+                r = run_setup(setup, args.seconds, args.warm_up, pathlib.Path(tmp), loop, pins, args.recorder_nice)
                 results.append(r)
                 per_period = {n: c / 100 for n, c in r["cpu"].items()}   # a share of a core x the 1 ms period
                 print(f"{setup:9s} {loop:8s} real-time factor {r['rtf']:.4f}; period p50/p99/max {'/'.join(r['period'])} ms; "
@@ -206,7 +214,9 @@ def main() -> None:
                       "CPU " + ", ".join(f"{n} {c:.0f} % ({per_period[n]:.3f} ms per period)"
                                          for n, c in r["cpu"].items())
                       + ("" if r["lost_ms"] is None else f"; SIGKILLed recorder: {r['lost_ms']:.0f} ms of sim time "
-                         "before the kill not in its repaired bag"), flush=True)
+                         "before the kill not in its repaired bag")
+                      + ("" if r["recorder_lost"] is None else f"; the recorder lost {r['recorder_lost']} message(s) "
+                         "over its whole run (its summary)"), flush=True)
     finally:
         rclpy.shutdown()
     for loop in loops:

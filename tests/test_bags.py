@@ -121,7 +121,38 @@ def test_a_recorder_stopped_with_sigint_mid_run_leaves_a_readable_bag(ros, tmp_p
     assert code == 0, out
     info = bag_info(bag)
     assert {t.topic: t.count for t in info.topics}["/joint_states"] == 200
-    assert "/joint_states: 200 messages" in out
+    assert "/joint_states: 200 messages\n" in out and "lost: 0 message(s)" in out
+
+
+def test_the_gap_counter_counts_the_messages_missing_in_each_gap():
+    from biobiped_data.bags import GapCounter
+
+    gaps = GapCounter()
+    stamps = [k * 1_000_000 for k in range(50)] + [k * 1_000_000 for k in range(55, 80)] + [120_000_000]
+    missing = [gaps.see("/a", ns) for ns in stamps]
+    assert missing[50] == 5 and missing[-1] == 40 and sum(missing) == 45
+    assert gaps.gaps == {"/a": 2} and gaps.missing == {"/a": 45}
+    assert gaps.see("/a", 120_000_000) == 0 and gaps.see("/a", None) == 0     # the same stamp again; none
+
+
+@pytest.mark.process
+def test_a_recorder_that_misses_messages_says_how_many_and_runs_below_the_loops_priority(ros, tmp_path):
+    """Stamps with a hole of 10 periods (what a recorder that fell behind a publisher's keep-last
+    queue sees): a warning while it records, the count in its summary; it runs at niceness 10."""
+    bag = tmp_path / "holes"
+    with start_recorder(bag, tmp_path / "logs") as procs:
+        pub = joint_state_talker(ros)
+        for k in [*range(100), *range(110, 200)]:
+            msg = JointState(name=["a"], position=[float(k)])
+            msg.header.stamp.nanosec = k * 1_000_000
+            pub.publish(msg)
+            ros.spin_for(0.001)
+        ros.spin_for(0.3)
+        code, out = procs.finish("recorder", signal.SIGINT)
+    assert code == 0, out
+    assert "at niceness 10" in out
+    assert "/joint_states: 190 messages, 1 gap(s) in the stamps (10 missing)" in out
+    assert "lost: 10 message(s)" in out and "behind: 10 message(s) lost so far (latest on /joint_states)" in out
 
 
 @pytest.mark.process

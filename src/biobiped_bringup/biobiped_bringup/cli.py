@@ -67,11 +67,16 @@ def cmd_record(args) -> int:
             return 2
         topics = {t: TOPICS[t] for t in args.topics}
     out = pathlib.Path(args.out) if args.out else repo_root() / "bags" / f"record-{utc_stamp()}"
+    if not 0 <= args.nice <= 19:
+        print(f"biobiped record: --nice {args.nice}: give 0 (unchanged) to 19", file=sys.stderr)
+        return 2
+    if args.nice:
+        os.nice(args.nice)      # below the control loop's processes: it falls behind (and says so) first
     rclpy.init(args=["--ros-args", "-p", f"use_sim_time:={'true' if args.use_sim_time else 'false'}"],
                signal_handler_options=SignalHandlerOptions.NO)
     stop = stop_on_signals()
     node = Recorder(out, topics)
-    print(f"recording {len(topics)} topics to {out} (Ctrl-C to stop)", flush=True)
+    print(f"recording {len(topics)} topics to {out} at niceness {os.nice(0)} (Ctrl-C to stop)", flush=True)
     deadline = time.monotonic() + args.seconds if args.seconds else None
     try:
         spin_until(node, lambda: stop.is_set() or (deadline is not None and time.monotonic() >= deadline))
@@ -398,6 +403,10 @@ def main(argv: list[str] | None = None) -> int:
     record.add_argument("--topics", nargs="+", help="topics (default: all of the stack's, docs/architecture.md)")
     record.add_argument("--seconds", type=float, help="stop after this long (default: until Ctrl-C)")
     record.add_argument("--use-sim-time", action="store_true")
+    record.add_argument("--nice", type=int, default=10,
+                        help="lower the recorder's CPU priority by this much (0-19; default 10, nice's own): on a "
+                             "busy computer the control loop keeps its CPU and the recorder loses messages (counted, "
+                             "reported) rather than slow it")
     play = sub.add_parser("play", help="replay a bag with its recorded timing")
     play.add_argument("bag")
     play.add_argument("--rate", type=float, default=1.0)

@@ -4,7 +4,11 @@ The recorder subscribes raw (serialized CDR, nothing deserialized) and writes ea
 its log time: the stamp it carries (every stack message starts with one: header.stamp, or the clock
 value), else the receive time on the node's clock. Each topic's connection is added when its first
 message arrives, with the QoS its publisher offers; topics that never publish are still listed, with
-count 0. It counts messages per topic and the gaps in their stamps.
+count 0. It counts messages per topic and, on the periodic ones (:data:`biobiped_data.topics.PERIODIC`),
+the gaps in their stamps: a recorder that falls behind a
+publisher's queue loses the oldest messages (keep-last history: the publisher never waits for it);
+it says so while it records (a warning at most once a second) and in its summary, as rosbag2
+reports lost messages.
 """
 
 from __future__ import annotations
@@ -18,7 +22,7 @@ from std_srvs.srv import Trigger
 
 from biobiped_data.bag_writer import BagWriter, leading_stamp, rosbags_qos
 from biobiped_data.bags import GapCounter, message_class
-from biobiped_data.topics import TOPICS, qos_for
+from biobiped_data.topics import PERIODIC, TOPICS, qos_for
 from biobiped_ros.peers import PeerWatch, sim_states
 
 
@@ -69,7 +73,10 @@ class Recorder(Node):
         log_time = stamp if stamp is not None else self.get_clock().now().nanoseconds
         self.writer.write(topic, log_time, data)
         self.received[topic] += 1
-        self.gaps.see(topic, stamp)
+        if topic in PERIODIC and self.gaps.see(topic, stamp):
+            self.get_logger().warning(
+                f"behind: {sum(self.gaps.missing.values())} message(s) lost so far (latest on {topic}); the "
+                "publishers' queues overflowed while this recorder was not taking them", throttle_duration_sec=1.0)
 
     def drain(self, quiet: float = 0.1, limit: float = 5.0) -> None:
         """Takes what the subscriptions still hold (delivered, not yet handled) until nothing has
@@ -92,8 +99,11 @@ class Recorder(Node):
             self.writer.close()
         lines = [f"bag {self.path}:"]
         for topic in self.topics:
-            gaps = self.gaps.gaps.get(topic, 0)
-            lines.append(f"  {topic}: {self.received[topic]} messages" + (f", {gaps} gap(s) in the stamps" if gaps else ""))
+            gaps, missing = self.gaps.gaps.get(topic, 0), self.gaps.missing.get(topic, 0)
+            lines.append(f"  {topic}: {self.received[topic]} messages"
+                         + (f", {gaps} gap(s) in the stamps ({missing} missing)" if gaps else ""))
+        lost = sum(self.gaps.missing.values())
+        lines.append(f"  lost: {lost} message(s)" + (" (gaps in the stamps: the recorder fell behind)" if lost else ""))
         return "\n".join(lines)
 
 

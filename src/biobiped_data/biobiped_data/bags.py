@@ -130,29 +130,36 @@ def read_raw(path: str | pathlib.Path, topics: Iterable[str] | None = None, type
 
 
 class GapCounter:
-    """Counts messages per topic and gaps in their header stamps (a jump of more than 1.5 periods)."""
+    """Counts gaps in each topic's header stamps (a jump of more than 1.5 periods, the period the
+    median of the recent steps) and the messages missing in them (a jump of n periods: n - 1)."""
 
     def __init__(self):
         self.last: dict[str, int] = {}
         self.steps: dict[str, list[int]] = {}
         self.gaps: dict[str, int] = {}
+        self.missing: dict[str, int] = {}
 
-    def see(self, topic: str, stamp_ns: int | None) -> None:
+    def see(self, topic: str, stamp_ns: int | None) -> int:
+        """The messages missing before this one (0 when none or not known yet)."""
         if stamp_ns is None:
-            return
+            return 0
         last = self.last.get(topic)
         self.last[topic] = stamp_ns
         if last is None or stamp_ns == last:
-            return
+            return 0
         steps = self.steps.setdefault(topic, [])
         step = stamp_ns - last
+        missing = 0
         if len(steps) >= 20:
             period = float(np.median(steps[-200:]))
             if step > 1.5 * period:
+                missing = max(1, round(step / period) - 1)
                 self.gaps[topic] = self.gaps.get(topic, 0) + 1
+                self.missing[topic] = self.missing.get(topic, 0) + missing
         steps.append(step)
         if len(steps) > 400:
             del steps[:200]
+        return missing
 
 
 def play(path: str | pathlib.Path, publish: Callable[[str, str, bytes], None], rate: float = 1.0,

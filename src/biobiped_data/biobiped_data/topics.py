@@ -27,6 +27,11 @@ TOPICS = {
 SCENE_TOPIC = "/biobiped/scene"
 SCENE_TOPICS = {SCENE_TOPIC: "foxglove_msgs/msg/SceneUpdate"}
 TRANSIENT_LOCAL = {"/biobiped/trajectory"}
+#: The topics the sim publishes once every control period, stamped with the period's time: a
+#: recorder counts the messages missing in their stamps' gaps. Not the commands (a state the
+#: controller did not answer is no gap of the recorder's), /diagnostics (several nodes, each on its
+#: own clock) nor the plan.
+PERIODIC = frozenset(TOPICS) - {"/biobiped/motor_commands", "/diagnostics", "/biobiped/trajectory"}
 
 
 def qos_for(topic: str) -> QoSProfile:
