@@ -90,3 +90,62 @@ def test_hot_and_polled_entities_all_run_once_in_order(monkeypatch):
     finally:
         rclpy.shutdown(context=context)
         retire(context, node)          # kept, not destroyed (tests/rosutil.py)
+
+
+def test_between_full_polls_the_executor_runs_only_when_something_of_its_own_is_ready(monkeypatch):
+    """ReadyCheck: with a hot timer running, the executor's full poll (its wait set of every entity)
+    runs once per FULL_POLL_PERIOD; in between, only when a subscription, timer, client or service
+    of the node's own is ready — a service call is answered within a poll period all the same, and
+    what only the executor waits on (a guard condition) is run by the next full poll."""
+    import rclpy
+    from rclpy.node import Node
+    from std_srvs.srv import Trigger
+
+    from biobiped_ros import executor
+    from biobiped_ros.executor import retire, spin_until
+    from rosutil import fresh_domain
+
+    drains = []
+    original = executor._drain
+    monkeypatch.setattr(executor, "_drain", lambda ex, *a: (drains.append(time.monotonic()), original(ex, *a)))
+    monkeypatch.setattr(executor, "FULL_POLL_PERIOD", 0.4)
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=fresh_domain())
+    node = None
+    try:
+        node = Node("ready_check_test", context=context)
+        ticks, guarded = [], []
+        tick = node.create_timer(0.002, lambda: ticks.append(time.monotonic()))
+        node.create_service(Trigger, "~/ping", lambda req, res: setattr(res, "success", True) or res)
+        node.hot_entities = lambda: ([], [tick])
+        guard = node.create_guard_condition(lambda: guarded.append(time.monotonic()))
+        start = time.monotonic()
+        spin_until(node, lambda: time.monotonic() - start > 1.0)
+        idle = len(drains)
+        assert len(ticks) > 200, "the hot timer ran"
+        assert 2 <= idle <= 4, f"{idle} full polls in 1 s with nothing of the executor's ready"
+        # a service call: answered at the next poll, whatever the full polls' period
+        client = Node("ready_check_client", context=context)
+        other = rclpy.executors.SingleThreadedExecutor(context=context)
+        other.add_node(client)
+        ping = client.create_client(Trigger, "/ready_check_test/ping")
+        asked = {}
+
+        def ask() -> bool:
+            other.spin_once(timeout_sec=0)
+            if "future" not in asked and ping.service_is_ready():
+                asked["future"], asked["at"] = ping.call_async(Trigger.Request()), time.monotonic()
+            return "future" in asked and asked["future"].done()
+
+        deadline = time.monotonic() + 20
+        spin_until(node, lambda: ask() or time.monotonic() > deadline)
+        assert asked["future"].done() and asked["future"].result().success
+        # the guard condition: only the executor waits on it — run by a full poll
+        drains.clear()
+        guard.trigger()
+        triggered = time.monotonic()
+        spin_until(node, lambda: bool(guarded) or time.monotonic() - triggered > 5)
+        assert guarded and guarded[0] - triggered <= 0.4 + 0.1, "the guard condition waited past a full poll"
+    finally:
+        rclpy.shutdown(context=context)
+        retire(context, node)

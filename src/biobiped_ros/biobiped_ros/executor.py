@@ -144,6 +144,55 @@ class HotWait:
         return len(ready)
 
 
+class ReadyCheck:
+    """Whether any of a node's other entities — subscriptions, timers, services, clients — is
+    ready now: one zero-timeout wait on them with rclpy's wait-set binding, as :class:`HotWait`'s.
+    A tenth of what the executor's own poll costs when nothing is ready (it builds its wait set
+    from every entity of the node, QoS event handlers and guard conditions included, in Python)."""
+
+    KINDS = ("subscription", "timer", "client", "service")
+
+    def __init__(self, context) -> None:
+        self.context = context
+        self._rclpy = rclpy_compat.rclpy_implementation
+        self._sizes: tuple[int, ...] | None = None
+        self._wait_set = None
+
+    def any_ready(self, subscriptions: Sequence, timers: Sequence, clients: Sequence, services: Sequence) -> bool:
+        """True when one is ready (or one was destroyed meanwhile: let the executor see to it)."""
+        groups = (list(subscriptions), list(timers), list(clients), list(services))
+        subscriptions, timers, clients, services = groups
+        entered = []
+        try:
+            with self.context.handle:
+                for group in groups:
+                    for entity in group:
+                        entity.handle.__enter__()
+                        entered.append(entity.handle)
+                sizes = tuple(len(g) for g in groups)
+                if sizes != self._sizes:
+                    self._wait_set = self._rclpy.WaitSet(sizes[0], 0, sizes[1], sizes[2], sizes[3], 0,
+                                                         self.context.handle)
+                    self._sizes = sizes
+                ws = self._wait_set
+                ws.clear_entities()
+                for sub in subscriptions:
+                    ws.add_subscription(sub.handle)
+                for tmr in timers:
+                    ws.add_timer(tmr.handle)
+                for client in clients:
+                    ws.add_client(client.handle)
+                for service in services:
+                    ws.add_service(service.handle)
+                ws.wait(0)
+                return any(ws.get_ready_entities(kind) for kind, group in zip(self.KINDS, groups, strict=True) if group)
+        except rclpy_compat.InvalidHandle:
+            return True
+        finally:
+            for handle in reversed(entered):
+                handle.__exit__(None, None, None)
+
+
 #: s: how often the hot path (:class:`HotWait`) lets the executor run everything else that is ready.
 #: Estimate: 50 ms. Basis: the slowest answer acceptable from what is not on the 1 kHz path — a
 #: service call (reset, pause, a parameter set, a lifecycle transition) within a twentieth of a
@@ -151,6 +200,12 @@ class HotWait:
 #: rebuilds the executor's wait set from every entity of the node: at 10 ms, py-spy (``--gil``,
 #: during the study) put 17-18 % of the sim's and the controller's interpreter time in it.
 HOT_POLL_PERIOD = 0.05
+#: s: how often the hot path runs the executor's full poll whatever :class:`ReadyCheck` says: what
+#: only the executor waits on (QoS event handlers, guard conditions: a task's future, an entity
+#: made from another thread) is seen within this. Estimate: 1 s. Basis: none of those is on a
+#: control path (a QoS mismatch warning, a coroutine callback); a full poll costs 0.7-0.9 ms of the
+#: sim's thread (p50 / p90, bench/realtime.py), so at 20 Hz it delayed 2 % of the 1 kHz periods.
+FULL_POLL_PERIOD = 1.0
 HOT_POLL_LIMIT = 200      # callbacks per poll at most (a burst of service calls waits for the next)
 
 
@@ -236,8 +291,9 @@ def spin_until(node: Node, done: Callable[[], bool]) -> None:
     timer = node.create_timer(SIGNAL_CHECK_PERIOD, lambda: None, clock=Clock(clock_type=ClockType.STEADY_TIME))
     hot = getattr(node, "hot_entities", None)
     waiter = HotWait(node.context) if hot is not None else None
+    check = ReadyCheck(node.context) if hot is not None else None
     hot_set = _HotSet()
-    next_poll = 0.0
+    next_poll = next_full = 0.0
     try:
         while not done():
             subscriptions, timers = hot() if hot is not None else ((), ())
@@ -247,7 +303,15 @@ def spin_until(node: Node, done: Callable[[], bool]) -> None:
                 continue
             now = time.monotonic()
             if now >= next_poll:
-                _drain(executor)
+                if now >= next_full:
+                    _drain(executor)
+                    next_full = now + FULL_POLL_PERIOD
+                else:
+                    hot_now = set(subscriptions) | set(timers)
+                    if check.any_ready([e for e in node.subscriptions if e not in hot_now],
+                                       [e for e in node.timers if e not in hot_now and e is not timer],
+                                       node.clients, node.services):
+                        _drain(executor)
                 next_poll = now + HOT_POLL_PERIOD
             else:
                 waiter.wait(subscriptions, timers, next_poll - now)
