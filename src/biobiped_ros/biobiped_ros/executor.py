@@ -82,75 +82,10 @@ def flush_publishers(node: Node, timeout: float = 2.0) -> bool:
     return all([pub.wait_for_all_acked(Duration(seconds=timeout)) for pub in node.publishers])
 
 
-class HotWait:
-    """One wait on a node's hot path — the few subscriptions and timers a 1 kHz loop runs on
-    (``node.hot_entities()``) — and their callbacks called directly.
-
-    rclpy's SingleThreadedExecutor rebuilds its wait set from every entity of the node on each wake:
-    the parameter and lifecycle services, every QoS event handler, all timers; with two state
-    messages, a command and a timer per period that costs more than the period's own work in the
-    controller (py-spy during the study: over half of its samples in the executor's wait-set code).
-    This waits on the hot entities alone; the caller runs the executor over everything else
-    without waiting every :data:`HOT_POLL_PERIOD` (the hot entities are left out of the executor's
-    wait set while they are hot: :class:`_HotPathOnly`).
-    Uses rclpy's own wait-set binding (``rclpy.impl``; rclpy is pinned in requirements.lock)."""
-
-    def __init__(self, context) -> None:
-
-        self.context = context
-        self._rclpy = rclpy_compat.rclpy_implementation
-        self._sizes: tuple[int, int] | None = None
-        self._wait_set = None
-
-    def wait(self, subscriptions: Sequence, timers: Sequence, timeout_s: float) -> int:
-        """Waits up to ``timeout_s`` for one of them, then runs every ready one; how many ran."""
-
-        entered = []
-        try:
-            with self.context.handle:
-                for entity in (*subscriptions, *timers):
-                    entity.handle.__enter__()
-                    entered.append(entity.handle)
-                sizes = (len(subscriptions), len(timers))
-                if sizes != self._sizes:
-                    self._wait_set = self._rclpy.WaitSet(sizes[0], 0, sizes[1], 0, 0, 0, self.context.handle)
-                    self._sizes = sizes
-                ws = self._wait_set
-                ws.clear_entities()
-                for sub in subscriptions:
-                    ws.add_subscription(sub.handle)
-                for tmr in timers:
-                    ws.add_timer(tmr.handle)
-                ws.wait(max(0, int(timeout_s * 1e9)))
-                subs_ready = ws.get_ready_entities("subscription")
-                timers_ready = ws.get_ready_entities("timer") if timers else ()
-                ready = []
-                for tmr in timers:
-                    if tmr.handle.pointer in timers_ready and tmr.handle.is_timer_ready():
-                        tmr.handle.call_timer()
-                        ready.append((tmr.callback, None))
-                for sub in subscriptions:
-                    if sub.handle.pointer in subs_ready:
-                        taken = sub.handle.take_message(sub.msg_type, sub.raw)
-                        if taken is not None:
-                            ready.append((sub.callback, taken[0]))
-        except rclpy_compat.InvalidHandle:     # an entity was destroyed meanwhile: the executor's turn next
-            return 0
-        finally:
-            for handle in reversed(entered):
-                handle.__exit__(None, None, None)
-        for callback, message in ready:
-            callback() if message is None else callback(message)
-        return len(ready)
-
-
-class ReadyCheck:
-    """Whether any of a node's other entities — subscriptions, timers, services, clients — is
-    ready now: one zero-timeout wait on them with rclpy's wait-set binding, as :class:`HotWait`'s.
-    A tenth of what the executor's own poll costs when nothing is ready (it builds its wait set
-    from every entity of the node, QoS event handlers and guard conditions included, in Python)."""
-
-    KINDS = ("subscription", "timer", "client", "service")
+class _Waiting:
+    """rclpy's wait-set binding (``rclpy.impl``) over a few entities: made once per set of sizes,
+    refilled at each wait; :meth:`filled` holds the context's and the entities' handles while the
+    caller waits and takes (raises ``InvalidHandle`` if one was destroyed meanwhile)."""
 
     def __init__(self, context) -> None:
         self.context = context
@@ -158,18 +93,16 @@ class ReadyCheck:
         self._sizes: tuple[int, ...] | None = None
         self._wait_set = None
 
-    def any_ready(self, subscriptions: Sequence, timers: Sequence, clients: Sequence, services: Sequence) -> bool:
-        """True when one is ready (or one was destroyed meanwhile: let the executor see to it)."""
-        groups = (list(subscriptions), list(timers), list(clients), list(services))
-        subscriptions, timers, clients, services = groups
+    @contextlib.contextmanager
+    def filled(self, subscriptions: Sequence = (), timers: Sequence = (), clients: Sequence = (),
+               services: Sequence = ()):
         entered = []
         try:
             with self.context.handle:
-                for group in groups:
-                    for entity in group:
-                        entity.handle.__enter__()
-                        entered.append(entity.handle)
-                sizes = tuple(len(g) for g in groups)
+                for entity in (*subscriptions, *timers, *clients, *services):
+                    entity.handle.__enter__()
+                    entered.append(entity.handle)
+                sizes = (len(subscriptions), len(timers), len(clients), len(services))
                 if sizes != self._sizes:
                     self._wait_set = self._rclpy.WaitSet(sizes[0], 0, sizes[1], sizes[2], sizes[3], 0,
                                                          self.context.handle)
@@ -184,13 +117,72 @@ class ReadyCheck:
                     ws.add_client(client.handle)
                 for service in services:
                     ws.add_service(service.handle)
+                yield ws
+        finally:
+            for handle in reversed(entered):
+                handle.__exit__(None, None, None)
+
+
+class HotWait:
+    """One wait on a node's hot path — the few subscriptions and timers a 1 kHz loop runs on
+    (``node.hot_entities()``) — and their callbacks called directly.
+
+    rclpy's SingleThreadedExecutor rebuilds its wait set from every entity of the node on each wake:
+    the parameter and lifecycle services, every QoS event handler, all timers; with two state
+    messages, a command and a timer per period that costs more than the period's own work in the
+    controller (py-spy during the study: over half of its samples in the executor's wait-set code).
+    This waits on the hot entities alone; the caller runs the executor over everything else
+    without waiting every :data:`HOT_POLL_PERIOD` (the hot entities are left out of the executor's
+    wait set while they are hot: :class:`_HotPathOnly`).
+    Uses rclpy's own wait-set binding (``rclpy.impl``; rclpy is pinned in requirements.lock)."""
+
+    def __init__(self, context) -> None:
+        self._waiting = _Waiting(context)
+
+    def wait(self, subscriptions: Sequence, timers: Sequence, timeout_s: float) -> int:
+        """Waits up to ``timeout_s`` for one of them, then runs every ready one; how many ran."""
+        ready = []
+        try:
+            with self._waiting.filled(subscriptions, timers) as ws:
+                ws.wait(max(0, int(timeout_s * 1e9)))
+                subs_ready = ws.get_ready_entities("subscription")
+                timers_ready = ws.get_ready_entities("timer") if timers else ()
+                for tmr in timers:
+                    if tmr.handle.pointer in timers_ready and tmr.handle.is_timer_ready():
+                        tmr.handle.call_timer()
+                        ready.append((tmr.callback, None))
+                for sub in subscriptions:
+                    if sub.handle.pointer in subs_ready:
+                        taken = sub.handle.take_message(sub.msg_type, sub.raw)
+                        if taken is not None:
+                            ready.append((sub.callback, taken[0]))
+        except rclpy_compat.InvalidHandle:     # an entity was destroyed meanwhile: the executor's turn next
+            return 0
+        for callback, message in ready:
+            callback() if message is None else callback(message)
+        return len(ready)
+
+
+class ReadyCheck:
+    """Whether any of a node's other entities — subscriptions, timers, services, clients — is
+    ready now: one zero-timeout wait on them with rclpy's wait-set binding, as :class:`HotWait`'s.
+    A tenth of what the executor's own poll costs when nothing is ready (it builds its wait set
+    from every entity of the node, QoS event handlers and guard conditions included, in Python)."""
+
+    KINDS = ("subscription", "timer", "client", "service")
+
+    def __init__(self, context) -> None:
+        self._waiting = _Waiting(context)
+
+    def any_ready(self, subscriptions: Sequence, timers: Sequence, clients: Sequence, services: Sequence) -> bool:
+        """True when one is ready (or one was destroyed meanwhile: let the executor see to it)."""
+        groups = (list(subscriptions), list(timers), list(clients), list(services))
+        try:
+            with self._waiting.filled(*groups) as ws:
                 ws.wait(0)
                 return any(ws.get_ready_entities(kind) for kind, group in zip(self.KINDS, groups, strict=True) if group)
         except rclpy_compat.InvalidHandle:
             return True
-        finally:
-            for handle in reversed(entered):
-                handle.__exit__(None, None, None)
 
 
 #: s: how often the hot path (:class:`HotWait`) lets the executor run everything else that is ready.
