@@ -43,7 +43,7 @@ class Loop(ctypes.Structure):
         ("stale_ns", ctypes.c_int64), ("period_ns", ctypes.c_int64),
         ("state_depth", ctypes.c_int32), ("use_sim_time", ctypes.c_int32), ("clock_depth", ctypes.c_int32),
         ("impl", ctypes.c_void_p), ("stop", ctypes.c_int32),
-        ("running", ctypes.c_int32), ("fault", ctypes.c_int32),
+        ("fault", ctypes.c_int32),
         ("commands", ctypes.c_int64), ("safe_commands", ctypes.c_int64), ("overruns", ctypes.c_int64),
         ("malformed", ctypes.c_int64), ("t_start", ctypes.c_int64), ("last_commanded", ctypes.c_int64),
         ("fault_state", ctypes.c_double * (4 * MOTORS)),

@@ -348,7 +348,6 @@ int32_t bb_controller_loop_run(bb_controller_loop *loop)
   int nsubs = impl->nsubs;
   int result = 0;
   loop->error[0] = '\0';
-  loop->running = 1;
   if (loop->use_sim_time) {
     take_clock(loop, impl);
   }
@@ -428,6 +427,5 @@ int32_t bb_controller_loop_run(bb_controller_loop *loop)
       }
     }
   }
-  loop->running = 0;
   return result;
 }

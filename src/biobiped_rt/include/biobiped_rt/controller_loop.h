@@ -55,7 +55,6 @@ typedef struct bb_controller_loop {
   void *impl;                 /* the subscriptions, wait set and messages: bb_controller_loop_init/_fini */
   volatile int32_t stop;      /* set by the caller: the loop returns */
   /* out: written by the loop, read by the node */
-  volatile int32_t running;   /* 1 while bb_controller_loop_run runs */
   volatile int32_t fault;     /* 0: none; the law's status, or BB_STALE, of the last safe command */
   volatile int64_t commands;
   volatile int64_t safe_commands;
