@@ -1,5 +1,5 @@
-"""The ``biobiped`` subcommands of the design studies: ``sweep``, ``dimension``, ``robustness``
-(added to the command through the ``biobiped.commands`` entry points)."""
+"""The ``biobiped`` subcommands of the design studies: ``sweep``, ``dimension``, ``robustness``,
+``optimize`` (added to the command through the ``biobiped.commands`` entry points)."""
 
 from __future__ import annotations
 
@@ -23,6 +23,32 @@ def cmd_sweep(args) -> int:
     feasible = sum(bool(r.get("feasible")) for r in rows if r["status"] == "ok")
     print(f"{len(rows)} designs: {feasible} feasible, {len(rows) - failed - feasible} infeasible, {failed} failed")
     print(f"table: {out / 'results.csv'}\nreport: {out / 'report.md'} (one page: {out / 'report.html'})")
+    return 0
+
+
+def cmd_optimize(args) -> int:
+    from biobiped_design.optimize import OptimizeError, run_optimize  # noqa: PLC0415
+
+    space = args.space or str(repo_root() / "config" / "design_space.yaml")
+    out = pathlib.Path(args.out) if args.out else repo_root() / "runs" / f"optimize-{utc_stamp()}"
+    try:
+        summary = run_optimize(space, out, args.trials, args.workers, args.seed, args.config, args.set,
+                               args.reference, args.plan, args.verify, args.dimension, args.margin, args.catalogue,
+                               args.frequency, args.cycles)
+    except OptimizeError as err:
+        print(f"biobiped optimize: {err}", file=sys.stderr)
+        return 2
+    print(f"{summary['trials']} candidates: {summary['feasible']} feasible, {summary['failed']} failed "
+          f"({summary['search_s']:.1f} s)")
+    winner = summary["winner"]
+    if winner:
+        name = f"objective:{summary['objectives'][0]}"
+        print(f"winner: trial {winner['trial']}: {summary['objectives'][0]} {winner[name]:.4g} "
+              f"(nominal {summary['nominal'][name]:.4g}); hops like the nominal in closed loop")
+    elif summary["verified"]:
+        print("no verified design hops like the nominal in closed loop: no winner (see the report)")
+    print(f"study: {out / 'study.db'} (optuna-dashboard sqlite:///{out / 'study.db'})\n"
+          f"table: {out / 'results.csv'}\nreport: {out / 'report.md'} (one page: {out / 'report.html'})")
     return 0
 
 
@@ -87,6 +113,28 @@ def add_sweep(sub) -> None:
     sweep.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="the base design's overrides")
     sweep.add_argument("--out", help="output folder (default: runs/sweep-<UTC>/); an existing one resumes")
     sweep.set_defaults(handler=cmd_sweep)
+
+
+def add_optimize(sub) -> None:
+    """``biobiped optimize``."""
+    opt = sub.add_parser("optimize", help="search a design space for the design that asks least of the motors")
+    opt.add_argument("space", nargs="?", help="the design space (default: config/design_space.yaml)")
+    opt.add_argument("--trials", type=int, default=200, help="candidates in all (a resumed study counts its own)")
+    opt.add_argument("--workers", type=int, default=1, help="processes sharing the study (default 1: this process)")
+    opt.add_argument("--seed", type=int, default=0, help="the samplers' seed")
+    opt.add_argument("--reference", help="a recording (bag) whose joint angles and tau_e,J are the motion")
+    opt.add_argument("--plan", help="a plan (.npz) whose q_hat and tau_hat are the motion")
+    opt.add_argument("--verify", type=int, default=3,
+                     help="run this many of the best feasible designs in closed loop on the robot (default 3; 0: none)")
+    opt.add_argument("--dimension", action="store_true", help="also rank the catalogue's motor-gearboxes per candidate")
+    opt.add_argument("--margin", type=float, default=0.2, help="--dimension: reserve on every limit (default 0.2)")
+    opt.add_argument("--catalogue", help="motors and gearboxes (default: config/motors.yaml)")
+    opt.add_argument("--frequency", type=float, default=2.0)
+    opt.add_argument("--cycles", type=int, default=10)
+    opt.add_argument("--config", help="ROS params file (default: config/biobiped1.yaml): the base design")
+    opt.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="the base design's overrides")
+    opt.add_argument("--out", help="output folder (default: runs/optimize-<UTC>/); an existing one resumes its study")
+    opt.set_defaults(handler=cmd_optimize)
 
 
 def add_dimension(sub) -> None:

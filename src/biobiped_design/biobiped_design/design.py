@@ -137,6 +137,13 @@ def requirements(plan: MotorTrajectory, plant_config: PlantConfig) -> dict:
     row["voltage_s"] = _spans_time(spans, "voltage", dt)
     row["current_s"] = _spans_time(spans, "current", dt)
     row["feasible"] = not spans
+    # what made it infeasible: each kind with where (a u-SEA's joint, a motor) and its time
+    causes: dict[str, float] = {}
+    for v in spans:
+        causes[f"{v.kind}: {v.name}"] = causes.get(f"{v.kind}: {v.name}", 0.0) + v.end - v.start + dt
+    row["infeasible_because"] = "; ".join(f"{k} {t:.3f} s" for k, t in sorted(causes.items(), key=lambda kv: -kv[1]))
+    row["supply_V"] = plant_config.motor.supply_voltage
+    row["current_limit_A"] = plant_config.drive.current_limit if plant_config.drive.limit_current else float("inf")
     return row
 
 
@@ -151,6 +158,20 @@ def structure_contributions(plan: MotorTrajectory, plant_config: PlantConfig) ->
             if np.any(torque[:, j]):
                 out[f"share_{name}_{joint}_rms_Nm"] = float(np.sqrt(np.mean(torque[:, j] ** 2)))
     return out
+
+
+def dimension_summary(plan: MotorTrajectory, plant_config: PlantConfig, motors, gears, margin: float) -> dict:
+    """The catalogue's motor-gearbox combinations against a design's plan
+    (:func:`biobiped_design.dimensioning.dimension`): how many are accepted, the best one (least
+    energy) and its energy, or for none the closest (least worst use) and what it exceeds."""
+    from biobiped_design import dimensioning  # noqa: PLC0415
+
+    ranked = dimensioning.dimension(plan, plant_config, motors, gears, margin)
+    best = ranked[0]
+    return {"dimension_accepted": sum(r["accepted"] for r in ranked), "dimension_combinations": len(ranked),
+            "dimension_best": f"{best['motor']} x {best['ratio']:g}",
+            "dimension_best_energy_J": best["electrical_energy_J"],
+            "dimension_best_exceeds": best["exceeds"]}
 
 
 def needs_step1(reference, overrides: dict) -> bool:
@@ -178,7 +199,9 @@ def evaluate(task: dict) -> dict:
     recording, model based) for duty factor, hop height, energy and sigma_q.
 
     ``task``: ``overrides``, ``base`` (the nominal PlantConfig), ``planning``, ``reference`` (a
-    JointReference), ``step3`` (bool), ``frequency``, ``cycles``. Returns the row (the design's
+    JointReference), ``step3`` (bool), ``frequency``, ``cycles``; ``dimension``: None, or the
+    catalogue's (motors, gearboxes, margin) to rank against the design's plan
+    (:func:`dimension_summary`). Returns the row (the design's
     values, its requirements, its structures' shares).
     """
     overrides = task["overrides"]
@@ -188,6 +211,8 @@ def evaluate(task: dict) -> dict:
     row.update(requirements(plan, design))
     row.update(structure_contributions(plan, design))
     row["planned_from"] = "steps 1-2" if needs_step1(task["reference"], overrides) else "step 2"
+    if task.get("dimension"):
+        row.update(dimension_summary(plan, design, *task["dimension"]))
     if task.get("step3"):
         row.update(pipeline.closed_loop_figures(design, design, task["planning"], task["frequency"], task["cycles"]))
     return row
