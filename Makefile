@@ -34,6 +34,7 @@ bench: bootstrap
 	@bash scripts/run.sh python bench/planning.py
 	@bash scripts/run.sh python bench/learning.py
 	@bash scripts/run.sh python bench/design.py
+	@bash scripts/run.sh python bench/optimize.py
 	@bash scripts/run.sh python bench/realtime.py
 	@bash scripts/run.sh python bench/render.py
 	@bash scripts/run.sh python bench/bags.py

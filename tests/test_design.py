@@ -251,3 +251,24 @@ def test_a_dask_scheduler_without_workers_is_said_and_waited_on():
     assert lines[0] == "sweep: the Dask scheduler at tcp://127.0.0.1:8786 has 0 worker(s)"
     assert sum("waiting for a worker to join tcp://127.0.0.1:8786" in line for line in lines) == 2
     assert lines[-1] == "sweep: 1 worker(s) joined"
+
+
+def test_a_sweep_with_dimension_ranks_the_catalogue_per_design(config, hop_plan, tmp_path):
+    """Each row's dimension_* columns are dimensioning's ranking of the catalogue on that design's plan."""
+    import pathlib
+
+    catalogue = pathlib.Path(__file__).resolve().parents[1] / "config" / "motors.yaml"
+    motors, gears = dimensioning.load_catalogue(catalogue)
+    rows = run_sweep(["motor.gear_ratio=53,86"], tmp_path / "sweep", plan=str(hop_plan), workers=1, cycles=2,
+                     dimension=(motors, gears, 0.2))
+    plan = MotorTrajectory.load(hop_plan)
+    from biobiped_planning.reference import JointReference
+    from biobiped_planning.steps import step2
+
+    reference = JointReference(plan.time, plan.joint_position, plan.joint_torque, "plan")
+    for row in rows:
+        cfg = design.apply(config, {"motor.gear_ratio": row["motor.gear_ratio"]})
+        ranked = dimensioning.dimension(step2(reference, cfg, PlanningConfig()), cfg, motors, gears, 0.2)
+        assert row["dimension_combinations"] == len(motors) * len(gears)
+        assert row["dimension_accepted"] == sum(r["accepted"] for r in ranked)
+        assert row["dimension_best"] == f"{ranked[0]['motor']} x {ranked[0]['ratio']:g}"

@@ -12,11 +12,17 @@ from biobiped_bringup.cli import loopback, repo_root, utc_stamp
 def cmd_sweep(args) -> int:
     from biobiped_design.sweep import SweepError, run_sweep  # noqa: PLC0415
 
+    from biobiped_design import dimensioning  # noqa: PLC0415
+
     out = pathlib.Path(args.out) if args.out else repo_root() / "runs" / f"sweep-{utc_stamp()}"
     try:
+        catalogue = None
+        if args.dimension:
+            catalogue = (*dimensioning.load_catalogue(args.catalogue or str(repo_root() / "config" / "motors.yaml")),
+                         args.margin)
         rows = run_sweep(args.vary, out, args.config, args.set, args.reference, args.plan, args.step3,
-                         args.workers, args.dask, args.frequency, args.cycles)
-    except SweepError as err:
+                         args.workers, args.dask, args.frequency, args.cycles, catalogue)
+    except (SweepError, ValueError, OSError) as err:
         print(f"biobiped sweep: {err}", file=sys.stderr)
         return 2
     failed = sum(r["status"] != "ok" for r in rows)
@@ -105,6 +111,9 @@ def add_sweep(sub) -> None:
     sweep.add_argument("--reference", help="a recording (bag) whose joint angles and tau_e,J are the motion")
     sweep.add_argument("--plan", help="a plan (.npz) whose q_hat and tau_hat are the motion")
     sweep.add_argument("--step3", action="store_true", help="also run each design in closed loop (duty, hop, energy, sigma_q)")
+    sweep.add_argument("--dimension", action="store_true", help="also rank the catalogue's motor-gearboxes per design")
+    sweep.add_argument("--margin", type=float, default=0.2, help="--dimension: reserve on every limit (default 0.2)")
+    sweep.add_argument("--catalogue", help="--dimension: motors and gearboxes (default: config/motors.yaml)")
     sweep.add_argument("--workers", type=int, help="processes (default: the machine's cores; 1: in this process)")
     sweep.add_argument("--dask", metavar="ADDRESS", help="run on an existing Dask scheduler, e.g. tcp://127.0.0.1:8786")
     sweep.add_argument("--frequency", type=float, default=2.0)

@@ -73,13 +73,30 @@ def _optuna():
     return optuna
 
 
+def _sqlite_pragmas(connection, _record) -> None:
+    # Write-ahead log, synced at checkpoints rather than at every commit: a trial writes a dozen
+    # rows, and with a sync per commit the study's SQLite cost 3x the Step 2 it stores
+    # (bench/optimize.py). A killed process loses nothing committed (the log is in the file
+    # system's cache); a power cut may lose the last commits. Readers do not block the writer,
+    # so several workers share the file.
+    cursor = connection.cursor()
+    cursor.execute("PRAGMA journal_mode=WAL")
+    cursor.execute("PRAGMA synchronous=NORMAL")
+    cursor.close()
+
+
 def storage(db: pathlib.Path):
     """The study's RDB storage on SQLite, with heartbeats (a dead worker's trial is retried)."""
+    import sqlalchemy  # noqa: PLC0415
+
     optuna = _optuna()
-    return optuna.storages.RDBStorage(
+    store = optuna.storages.RDBStorage(
         f"sqlite:///{db}", heartbeat_interval=HEARTBEAT_S, grace_period=GRACE_S,
         heartbeat_stale_trial_callback=optuna.storages.RetryHeartbeatStaleTrialCallback(max_retry=3),
         engine_kwargs={"connect_args": {"timeout": 60}})
+    sqlalchemy.event.listen(store.engine, "connect", _sqlite_pragmas)
+    store.engine.dispose()          # the connections made while setting the storage up: made anew, with the pragmas
+    return store
 
 
 def sampler(space: DesignSpace, seed: int):
@@ -141,7 +158,8 @@ def _jsonable(row: dict) -> dict:
 
 def objective(space: DesignSpace, evaluate: Callable[[dict], Outcome]):
     """The Optuna objective: the candidate's values, its evaluation kept in the trial's user
-    attributes (``row``, ``violations``, ``constraint``, ``feasible``, ``objectives``)."""
+    attributes (``worker``, ``constraint``: the violations for NSGA-II, ``feasible``, and
+    ``evaluation``: the objectives, the violations and the requirements row)."""
     single = len(space.objectives) == 1
 
     def run(trial):
@@ -153,11 +171,10 @@ def objective(space: DesignSpace, evaluate: Callable[[dict], Outcome]):
             trial.set_user_attr("error", f"{type(err).__name__}: {err}")
             raise
         feasible = not any(v > 0 for v in outcome.violations.values())
-        trial.set_user_attr("row", _jsonable(outcome.row))
-        trial.set_user_attr("violations", outcome.violations)
         trial.set_user_attr("constraint", [float(v) for v in outcome.violations.values()])
         trial.set_user_attr("feasible", feasible)
-        trial.set_user_attr("objectives", outcome.objectives)
+        trial.set_user_attr("evaluation", {"objectives": outcome.objectives, "violations": outcome.violations,
+                                           "row": _jsonable(outcome.row)})
         if single:
             return outcome.objectives[0] if feasible else INFEASIBLE + sum(outcome.violations.values())
         return outcome.objectives
@@ -278,10 +295,11 @@ def trials_table(study) -> list[dict]:
                "feasible": t.user_attrs.get("feasible", False)}
         if "error" in t.user_attrs:
             row["reason"] = t.user_attrs["error"]
-        for name, value in zip(study.user_attrs.get("objectives", []), t.user_attrs.get("objectives", []), strict=False):
+        evaluation = t.user_attrs.get("evaluation", {})
+        for name, value in zip(study.user_attrs.get("objectives", []), evaluation.get("objectives", []), strict=False):
             row[f"objective:{name}"] = value
-        row.update({f"violation:{k}": v for k, v in t.user_attrs.get("violations", {}).items()})
-        row.update({k: v for k, v in t.user_attrs.get("row", {}).items() if k not in row})
+        row.update({f"violation:{k}": v for k, v in evaluation.get("violations", {}).items()})
+        row.update({k: v for k, v in evaluation.get("row", {}).items() if k not in row})
         rows.append(row)
     return rows
 

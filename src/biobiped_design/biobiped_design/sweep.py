@@ -1,14 +1,16 @@
 """``biobiped sweep``: a design study over one or more config keys for one reference motion.
 
     biobiped sweep --vary structures.vas.stiffness=8e3:24e3:8 --vary structures.sol.stiffness=7e3:20e3:8
-                   [--reference BAG | --plan PLAN.npz] [--step3] [--out DIR] [--workers N] [--dask ADDRESS]
+                   [--reference BAG | --plan PLAN.npz] [--step3] [--dimension] [--out DIR] [--workers N]
+                   [--dask ADDRESS]
 
 The reference motion: a recording's ``/joint_states`` (``--reference BAG``: angles and tau_e,J,
 e.g. ``bags/hop-<UTC>/open_loop``), a plan's q_hat and tau_hat (``--plan``, e.g. a study's
 ``model_based_plan.npz``), or by default the nominal robot's open-loop excitation run here (the
 study's run 1, in process). Writes to the output folder: ``results.csv`` (one row per design),
 ``journal.jsonl`` (the rows as they finish: a killed sweep resumes from it), ``designs/<id>.yaml``
-(each design's overrides), ``report.md`` with a plot of each requirement against each swept key
+(each design's overrides; with ``--dimension`` each row also ranks the motor-gearbox catalogue
+against the design's plan: ``dimension_*`` columns), ``report.md`` with a plot of each requirement against each swept key
 (infeasible designs marked) and the nominal design's structure shares.
 """
 
@@ -63,8 +65,9 @@ def load_reference(reference: str | None, plan: str | None, base, planning, freq
 
 def run_sweep(vary: list[str], out: pathlib.Path, config: str | None = None, overrides=(), reference: str | None = None,
               plan: str | None = None, step3: bool = False, workers: int | None = None, dask: str | None = None,
-              frequency: float = 2.0, cycles: int = 10) -> list[dict]:
-    """The sweep (see the module doc); returns the rows in the designs' order."""
+              frequency: float = 2.0, cycles: int = 10, dimension: tuple | None = None) -> list[dict]:
+    """The sweep (see the module doc); returns the rows in the designs' order. ``dimension``:
+    the catalogue's (motors, gearboxes, margin), ranked against each design's plan too."""
     from biobiped_bringup.configs import planning_config, split_overrides  # noqa: PLC0415
     from biobiped_model.config import load_plant_config  # noqa: PLC0415
 
@@ -93,7 +96,8 @@ def run_sweep(vary: list[str], out: pathlib.Path, config: str | None = None, ove
     if nominal not in designs:
         designs = [*designs, nominal]          # the base design, for comparison: its row says nominal
     tasks = [(design.design_id(d), {"overrides": d, "base": base, "planning": planning, "reference": ref,
-                                    "step3": step3, "frequency": frequency, "cycles": cycles}) for d in designs]
+                                    "step3": step3, "frequency": frequency, "cycles": cycles, "dimension": dimension})
+             for d in designs]
     rows = run_tasks(design.evaluate, tasks, out / "journal.jsonl", workers, dask, label="designs")
     for d, row in zip(designs, rows, strict=True):
         row["nominal"] = d == nominal
