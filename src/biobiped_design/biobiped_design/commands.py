@@ -10,9 +10,8 @@ from biobiped_bringup.cli import loopback, repo_root, utc_stamp
 
 
 def cmd_sweep(args) -> int:
-    from biobiped_design.sweep import SweepError, run_sweep  # noqa: PLC0415
-
     from biobiped_design import dimensioning  # noqa: PLC0415
+    from biobiped_design.sweep import SweepError, run_sweep  # noqa: PLC0415
 
     out = pathlib.Path(args.out) if args.out else repo_root() / "runs" / f"sweep-{utc_stamp()}"
     try:
