@@ -697,7 +697,8 @@ def write_report(rows, space: DesignSpace, nominal: dict, verified: list[dict], 
         lines += ["", "Each structure's share of each joint torque (RMS over the motion, N m, left leg):", "",
                   "| structure, joint | nominal | best |", "|---|---|---|"]
         for k in shares:
-            label = k.removeprefix("share_").removesuffix("_rms_Nm").replace("_", ", ", 1)
+            structure, _, joint = k.removeprefix("share_").removesuffix("_rms_Nm").rpartition("_")
+            label = f"{structure}, {joint}"
             lines.append(f"| {label} | {_fmt(nominal.get(k, 0.0))} | {_fmt(best.get(k, 0.0))} |")
         lines.append("")
     attached = summary.get("attachments") or []
@@ -713,7 +714,11 @@ def write_report(rows, space: DesignSpace, nominal: dict, verified: list[dict], 
                          f"{_fmt(a['knee_current_rms_A'])} | {_fmt(a['ankle_current_rms_A'])} | "
                          f"{_fmt(a['electrical_energy_J'])} | {_fmt(a['copper_loss_J'])} | {_fmt(a['infeasible_s'])} | "
                          + (" / ".join(f"{share[j]:.3g}" for j in JOINTS) if share else "") + " |")
+        slack = [a["structure"] for a in attached if a.get("share_rms_Nm") and not any(a["share_rms_Nm"].values())]
         lines.append("")
+        if slack:
+            lines += [f"Slack along the whole motion at every stiffness tried (its rest angles are beyond the "
+                      f"motion's joint angles): {', '.join(slack)}.", ""]
     lines += ["## What made candidates infeasible", ""]
     explained = cliffs(rows, space)
     lines += (explained or ["Every candidate was feasible."]) + [""]
