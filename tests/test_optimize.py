@@ -41,7 +41,8 @@ SYNTHETIC = textwrap.dedent('''
     if __name__ == "__main__":
         out = pathlib.Path(sys.argv[1])
         space = load_space(out / "space.yaml", sys.argv[4])
-        run_study(out / "study.db", space, evaluate, int(sys.argv[2]), seed=int(sys.argv[5]), progress=False)
+        seed = None if sys.argv[5] == "none" else int(sys.argv[5])
+        run_study(out / "study.db", space, evaluate, int(sys.argv[2]), seed=seed, progress=False)
         print("done")
 ''')
 SPACE = {"objectives": ["electrical_energy_J"],
@@ -50,6 +51,7 @@ SPACE = {"objectives": ["electrical_energy_J"],
 
 
 def _synthetic(tmp_path: pathlib.Path) -> tuple[pathlib.Path, pathlib.Path]:
+    tmp_path.mkdir(parents=True, exist_ok=True)
     script = tmp_path / "synthetic.py"
     script.write_text(SYNTHETIC)
     out = tmp_path / "study"
@@ -58,7 +60,7 @@ def _synthetic(tmp_path: pathlib.Path) -> tuple[pathlib.Path, pathlib.Path]:
     return script, out
 
 
-def _start(script, out, trials, sleep, seed=0) -> subprocess.Popen:
+def _start(script, out, trials, sleep, seed="none") -> subprocess.Popen:
     return subprocess.Popen([sys.executable, str(script), str(out), str(trials), str(sleep), str(CATALOGUE), str(seed)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
@@ -82,6 +84,11 @@ def test_the_space_file_is_read_and_checked(tmp_path):
     overrides = bound.overrides({"catalogue.motor": "illustrative-larger", "catalogue.gearbox": 43.0})
     assert overrides["motor.torque_constant"] == pytest.approx(3.64e-2) and overrides["motor.gear_ratio"] == 43.0
     assert bound.speed_limit({"catalogue.motor": "illustrative-fast"}) == 12000.0
+    # ordered choices go to the study as their index (CMA-ES learns their order), names as they are
+    study_params = optimize.encode(bound, nominal)
+    assert study_params["catalogue.gearbox"] == [p for p in bound.parameters if p.name == "catalogue.gearbox"][0].choices.index(66.0)
+    assert study_params["structures.gas.enabled"] == 0 and study_params["catalogue.motor"] == "paper"
+    assert optimize.decode(bound, study_params) == nominal
     element = tmp_path / "element.yaml"
     element.write_text(yaml.safe_dump({"parameters": {"structures.gas.rest_angles_deg[0]": {"low": -60, "high": 0}}}))
     e = load_space(element, CATALOGUE).bind(base)
@@ -122,6 +129,17 @@ def test_cma_es_finds_a_known_constrained_optimum(tmp_path):
     assert best.value == pytest.approx(4.0, abs=0.2)
     infeasible = [t for t in _trials(out) if not t.user_attrs.get("feasible")]
     assert infeasible and all(t.value > optimize.INFEASIBLE for t in infeasible)    # ranked behind every feasible one
+
+
+def test_the_same_seed_gives_the_same_trials(tmp_path):
+    runs = []
+    for k in range(2):
+        script, out = _synthetic(tmp_path / str(k))
+        proc = _start(script, out, 15, 0.0, seed=7)
+        _, err = proc.communicate(timeout=300)
+        assert proc.returncode == 0, err
+        runs.append([t.params for t in _trials(out)])
+    assert runs[0] == runs[1] and len(runs[0]) == 15
 
 
 def test_a_killed_run_resumes_with_no_trial_lost_or_repeated(tmp_path):
@@ -167,14 +185,14 @@ def test_two_processes_sharing_one_study_make_distinct_trials(tmp_path):
     script, out = _synthetic(tmp_path)
     first = _start(script, out, 1, 0.0)          # makes the study (and its nominal-less first trial)
     assert first.wait(timeout=120) == 0
-    procs = [_start(script, out, 24, 0.3, seed=0) for _ in range(2)]
+    procs = [_start(script, out, 24, 0.3) for _ in range(2)]
     for p in procs:
         _, err = p.communicate(timeout=300)
         assert p.returncode == 0, err
     complete = [t for t in _trials(out) if t.state == optuna.trial.TrialState.COMPLETE]
     assert 24 <= len(complete) <= 25                 # the two stop together at the total (one may overshoot by one)
     values = [tuple(sorted(t.params.items())) for t in complete]
-    assert len(set(values)) == len(values)           # the same --seed, yet distinct candidates
+    assert len(set(values)) == len(values)           # distinct candidates
     workers = {t.user_attrs["worker"] for t in complete if t.number > 0}
     assert len(workers) == 2                         # both processes ran trials of it
 

@@ -129,7 +129,9 @@ def add_optimize(sub) -> None:
     opt.add_argument("space", nargs="?", help="the design space (default: config/design_space.yaml)")
     opt.add_argument("--trials", type=int, default=200, help="candidates in all (a resumed study counts its own)")
     opt.add_argument("--workers", type=int, default=1, help="processes sharing the study (default 1: this process)")
-    opt.add_argument("--seed", type=int, default=0, help="the samplers' seed")
+    opt.add_argument("--seed", type=int, help="the samplers' seed: the same seed, space and motion give the same "
+                                              "trials in one process (default: drawn afresh; processes joining one "
+                                              "study with --seed need distinct seeds)")
     opt.add_argument("--reference", help="a recording (bag) whose joint angles and tau_e,J are the motion")
     opt.add_argument("--plan", help="a plan (.npz) whose q_hat and tau_hat are the motion")
     opt.add_argument("--verify", type=int, default=3,

@@ -100,19 +100,39 @@ def storage(db: pathlib.Path):
 
 
 def sampler(space: DesignSpace, seed: int):
-    """CMA-ES (one objective; its mean starts at the space's centre, categorical parameters drawn
-    independently) or NSGA-II (several)."""
+    """CMA-ES (one objective; its mean starts at the space's centre; with margin, for the integer
+    and ordinal parameters; choices of names drawn independently) or NSGA-II (several)."""
     optuna = _optuna()
     if len(space.objectives) == 1:
-        return optuna.samplers.CmaEsSampler(seed=seed, warn_independent_sampling=False,
+        return optuna.samplers.CmaEsSampler(seed=seed, warn_independent_sampling=False, with_margin=True,
                                             independent_sampler=optuna.samplers.RandomSampler(seed=seed))
     return optuna.samplers.NSGAIISampler(seed=seed, constraints_func=lambda t: t.user_attrs["constraint"])
+
+
+def ordinal(p) -> bool:
+    """Choices that are numbers or booleans are ordered: the study draws their index as an integer,
+    so that CMA-ES learns which end is better (a gearbox ratio, a current limit, a structure on or
+    off); choices of names (a catalogue motor) are drawn independently."""
+    return p.categorical and len(p.choices) > 1 and all(isinstance(c, (int, float, bool)) for c in p.choices)
+
+
+def encode(space: DesignSpace, values: dict) -> dict:
+    """A candidate's values as the study's parameters (an ordinal choice: its index)."""
+    return {p.name: (list(p.choices).index(values[p.name]) if ordinal(p) else values[p.name]) for p in space.parameters}
+
+
+def decode(space: DesignSpace, params: dict) -> dict:
+    """The study's parameters as the candidate's values."""
+    return {p.name: (p.choices[params[p.name]] if ordinal(p) else params[p.name])
+            for p in space.parameters if p.name in params}
 
 
 def suggest(trial, space: DesignSpace) -> dict:
     values = {}
     for p in space.parameters:
-        if p.categorical:
+        if ordinal(p):
+            values[p.name] = p.choices[trial.suggest_int(p.name, 0, len(p.choices) - 1)]
+        elif p.categorical:
             values[p.name] = trial.suggest_categorical(p.name, list(p.choices))
         elif p.integer:
             values[p.name] = trial.suggest_int(p.name, int(p.low), int(p.high), log=p.log)
@@ -191,17 +211,19 @@ def done(study) -> int:
                if t.state == optuna.trial.TrialState.COMPLETE or "error" in t.user_attrs)
 
 
-def work(db: pathlib.Path, space: DesignSpace, evaluate, n_trials: int, seed: int,
+def work(db: pathlib.Path, space: DesignSpace, evaluate, n_trials: int, seed: int | None,
          on_trial: Callable[[int], None] = lambda n: None) -> int:
     """One worker: trials on the study until it holds ``n_trials`` done (:func:`done`), calling
     ``on_trial(done)`` after each; returns how many this worker ran. The sampler's seed is drawn from
-    ``seed``, the trials already in the study and the process id: a resumed run does not draw its
-    first candidates again, and two processes on one study do not draw the same ones. A retried
-    trial (WAITING) is taken before a new one."""
+    ``seed`` and the trials already in the study (a resumed run does not draw its first candidates
+    again); ``seed`` None: from the process id and the clock too, so that processes joining one
+    study draw distinct candidates (give each its own ``seed`` otherwise). A retried trial
+    (WAITING) is taken before a new one."""
     optuna = _optuna()
     store = storage(db)
     existing = optuna.load_study(study_name=STUDY, storage=store)
-    drawn = int(np.random.SeedSequence([seed, len(existing.trials), os.getpid()]).generate_state(1)[0] >> 1)
+    entropy = [len(existing.trials)] + ([os.getpid(), time.time_ns()] if seed is None else [seed])
+    drawn = int(np.random.SeedSequence(entropy).generate_state(1)[0] >> 1)
     study = optuna.load_study(study_name=STUDY, storage=store, sampler=sampler(space, drawn))
     run, ran = objective(space, evaluate), 0
     while (count := done(study)) < n_trials:
@@ -227,7 +249,7 @@ def create(db: pathlib.Path, space: DesignSpace, nominal: dict | None):
     if not study.trials and nominal is not None:
         study.set_user_attr("nominal", nominal)
         study.set_user_attr("objectives", list(space.objectives))
-        study.enqueue_trial(nominal, user_attrs={"nominal": True})
+        study.enqueue_trial(encode(space, nominal), user_attrs={"nominal": True})
     recover(study)
     return study
 
@@ -245,7 +267,7 @@ def recover(study) -> int:
     return len(running) - len(study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,)))
 
 
-def run_study(db: pathlib.Path, space: DesignSpace, evaluate, n_trials: int, workers: int = 1, seed: int = 0,
+def run_study(db: pathlib.Path, space: DesignSpace, evaluate, n_trials: int, workers: int = 1, seed: int | None = None,
               nominal: dict | None = None, progress: bool = True):
     """Runs the study to ``n_trials`` done trials with ``workers`` processes (1: in this process);
     returns it."""
@@ -264,7 +286,8 @@ def run_study(db: pathlib.Path, space: DesignSpace, evaluate, n_trials: int, wor
         else:
             context = multiprocessing.get_context("spawn")
             with concurrent.futures.ProcessPoolExecutor(workers, mp_context=context) as pool:
-                futures = [pool.submit(_work_task, (db, space, evaluate, n_trials, seed + 1000 * (i + 1)))
+                futures = [pool.submit(_work_task, (db, space, evaluate, n_trials,
+                                                    None if seed is None else seed + 1000 * (i + 1)))
                            for i in range(workers)]
                 while not all(f.done() for f in futures):
                     concurrent.futures.wait(futures, timeout=0.5)
@@ -280,7 +303,7 @@ def run_study(db: pathlib.Path, space: DesignSpace, evaluate, n_trials: int, wor
 
 
 # ----------------------------------------------------------------------------- results
-def trials_table(study) -> list[dict]:
+def trials_table(study, space: DesignSpace) -> list[dict]:
     """Every finished trial as a row: number, state, the candidate's values, feasibility, the
     objectives and the requirements."""
     optuna = _optuna()
@@ -291,7 +314,7 @@ def trials_table(study) -> list[dict]:
         if t.state == optuna.trial.TrialState.FAIL and "error" not in t.user_attrs:
             continue        # a dead worker's trial: its retry is another trial
         row = {"trial": t.number, "status": "ok" if t.state == optuna.trial.TrialState.COMPLETE else "failed",
-               "nominal": bool(t.user_attrs.get("nominal")), **t.params,
+               "nominal": bool(t.user_attrs.get("nominal")), **decode(space, t.params),
                "feasible": t.user_attrs.get("feasible", False)}
         if "error" in t.user_attrs:
             row["reason"] = t.user_attrs["error"]
@@ -414,7 +437,7 @@ def hops_like(verified: dict, nominal: dict) -> bool:
 
 
 # ----------------------------------------------------------------------------- the command
-def run_optimize(space_path: str, out: pathlib.Path, trials: int = 200, workers: int = 1, seed: int = 0,
+def run_optimize(space_path: str, out: pathlib.Path, trials: int = 200, workers: int = 1, seed: int | None = None,
                  config: str | None = None, overrides=(), reference: str | None = None, plan: str | None = None,
                  verify: int = 3, dimension: bool = False, margin: float = 0.2, catalogue: str | None = None,
                  frequency: float = 2.0, cycles: int = 10, say: Callable[[str], None] = print) -> dict:
@@ -455,7 +478,7 @@ def run_optimize(space_path: str, out: pathlib.Path, trials: int = 200, workers:
     evaluate = DesignEvaluator(space, base, planning, ref, (motors, gears, margin) if dimension else None)
     study = run_study(out / "study.db", space, evaluate, trials, workers, seed, nominal)
     searched = time.monotonic() - start
-    rows = trials_table(study)
+    rows = trials_table(study, space)
     sweep.write_table(rows, out / "results.csv")
     nominal_row = next((r for r in rows if r["nominal"] and r["status"] == "ok"), None)
     if nominal_row is None:
@@ -533,8 +556,12 @@ def cliffs(rows: list[dict], space: DesignSpace) -> list[str]:
     ok = [r for r in rows if r["status"] == "ok"]
     causes: dict[str, list[int]] = {}
     for i, r in enumerate(ok):
+        seen = set()
         for part in filter(None, str(r.get("infeasible_because", "")).split("; ")):
-            causes.setdefault(part.rsplit(" ", 2)[0], []).append(i)
+            cause = part.rsplit(" ", 2)[0].replace("left_", "").replace("right_", "")     # both legs as one
+            if cause not in seen:
+                seen.add(cause)
+                causes.setdefault(cause, []).append(i)
         if r.get("violation:speed_excess", 0) > 0:
             causes.setdefault("speed: beyond the motor's speed limit", []).append(i)
     lines = []
@@ -722,6 +749,10 @@ def write_report(rows, space: DesignSpace, nominal: dict, verified: list[dict], 
     lines += ["## What made candidates infeasible", ""]
     explained = cliffs(rows, space)
     lines += (explained or ["Every candidate was feasible."]) + [""]
+    if explained:
+        lines += ["Per cause, the parameter whose lowest and highest third (or whose choices) differ most in how "
+                  "often the cause occurs, among the candidates the sampler drew: where the sampler moved several "
+                  "parameters together, one can stand in for another.", ""]
     if nominal.get("infeasible_because"):
         lines += [f"The nominal design: {nominal['infeasible_because']}.", ""]
     (out / "report.md").write_text("\n".join(lines) + "\n")
