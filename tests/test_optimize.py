@@ -131,6 +131,28 @@ def test_cma_es_finds_a_known_constrained_optimum(tmp_path):
     assert infeasible and all(t.value > optimize.INFEASIBLE for t in infeasible)    # ranked behind every feasible one
 
 
+def test_nsga_ii_keeps_to_the_constraint_and_spans_the_front(tmp_path):
+    """Two objectives x and 30 - x (x, y the stiffnesses in kN/m, plus (y - 9)^2 on both) with
+    x >= 12 required: the feasible front runs along y = 9 from x = 12 to 30."""
+    spec = dict(SPACE, objectives=["electrical_energy_J", "copper_loss_J"])
+    (tmp_path / "space.yaml").write_text(yaml.safe_dump(spec))
+    space = load_space(tmp_path / "space.yaml", CATALOGUE)
+
+    def evaluate(values):
+        x, y = values["structures.vas.stiffness"] / 1e3, values["structures.sol.stiffness"] / 1e3
+        return optimize.Outcome([x + (y - 9) ** 2, 30 - x + (y - 9) ** 2], {"push_s": max(0.0, 12 - x)}, {})
+
+    study = optimize.run_study(tmp_path / "study.db", space, evaluate, 300, seed=3, progress=False)
+    rows = optimize.trials_table(study, space)
+    assert len(rows) == 300
+    front = [t for t in study.best_trials]
+    xs = [t.params["structures.vas.stiffness"] / 1e3 for t in front]
+    assert all(t.user_attrs["feasible"] for t in front) and min(xs) >= 12.0     # no infeasible point on the front
+    assert min(xs) < 13.5 and max(xs) > 27.0                                   # it spans the front
+    assert np.median([abs(t.params["structures.sol.stiffness"] / 1e3 - 9) for t in front]) < 1.0
+    assert any(not r["feasible"] for r in rows)                                # infeasible ones were drawn
+
+
 def test_the_same_seed_gives_the_same_trials(tmp_path):
     runs = []
     for k in range(2):

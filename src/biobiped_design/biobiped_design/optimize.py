@@ -106,7 +106,7 @@ def sampler(space: DesignSpace, seed: int):
     if len(space.objectives) == 1:
         return optuna.samplers.CmaEsSampler(seed=seed, warn_independent_sampling=False, with_margin=True,
                                             independent_sampler=optuna.samplers.RandomSampler(seed=seed))
-    return optuna.samplers.NSGAIISampler(seed=seed, constraints_func=lambda t: t.user_attrs["constraint"])
+    return optuna.samplers.NSGAIISampler(seed=seed)     # the constraints: each trial's (objective(): set_constraint)
 
 
 def ordinal(p) -> bool:
@@ -177,8 +177,9 @@ def _jsonable(row: dict) -> dict:
 
 
 def objective(space: DesignSpace, evaluate: Callable[[dict], Outcome]):
-    """The Optuna objective: the candidate's values, its evaluation kept in the trial's user
-    attributes (``worker``, ``constraint``: the violations for NSGA-II, ``feasible``, and
+    """The Optuna objective: the candidate's values, its violations as the trial's constraints, its
+    evaluation kept in the trial's user
+    attributes (``worker``, ``feasible``, and
     ``evaluation``: the objectives, the violations and the requirements row)."""
     single = len(space.objectives) == 1
 
@@ -191,7 +192,8 @@ def objective(space: DesignSpace, evaluate: Callable[[dict], Outcome]):
             trial.set_user_attr("error", f"{type(err).__name__}: {err}")
             raise
         feasible = not any(v > 0 for v in outcome.violations.values())
-        trial.set_user_attr("constraint", [float(v) for v in outcome.violations.values()])
+        for name, value in outcome.violations.items():      # <= 0: holds (NSGA-II's constrained domination)
+            trial.set_constraint(name, float(value))
         trial.set_user_attr("feasible", feasible)
         trial.set_user_attr("evaluation", {"objectives": outcome.objectives, "violations": outcome.violations,
                                            "row": _jsonable(outcome.row)})
