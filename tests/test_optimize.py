@@ -7,8 +7,6 @@ from __future__ import annotations
 import json
 import os
 import pathlib
-import signal
-import subprocess
 import sys
 import textwrap
 import time
@@ -21,6 +19,7 @@ from biobiped_design import optimize
 from biobiped_design.space import load_space
 from biobiped_model.config import load_plant_config
 from biobiped_model.params import ConfigError
+from biobiped_ros.processes import Supervisor
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
 CATALOGUE = REPO / "config" / "motors.yaml"
@@ -60,9 +59,13 @@ def _synthetic(tmp_path: pathlib.Path) -> tuple[pathlib.Path, pathlib.Path]:
     return script, out
 
 
-def _start(script, out, trials, sleep, seed="none") -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, str(script), str(out), str(trials), str(sleep), str(CATALOGUE), str(seed)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+def _start(procs: Supervisor, name: str, script, out, trials, sleep, seed="none"):
+    return procs.start(name, [sys.executable, str(script), str(out), str(trials), str(sleep), str(CATALOGUE), str(seed)])
+
+
+def _finish(procs: Supervisor, name: str, timeout: float = 300) -> None:
+    code, output = procs.finish(name, None, timeout)
+    assert code == 0, output
 
 
 def _trials(out: pathlib.Path):
@@ -119,9 +122,9 @@ def test_cma_es_finds_a_known_constrained_optimum(tmp_path):
     """200 trials: within 0.3 kN/m (1.2 % of the range) of the optimum on both axes (measured on
     three seeds: within 0.08)."""
     script, out = _synthetic(tmp_path)
-    proc = _start(script, out, 200, 0.0)
-    _, err = proc.communicate(timeout=300)
-    assert proc.returncode == 0, err
+    with Supervisor(tmp_path / "logs") as procs:
+        _start(procs, "cma", script, out, 200, 0.0)
+        _finish(procs, "cma")
     feasible = [t for t in _trials(out) if t.user_attrs.get("feasible")]
     best = min(feasible, key=lambda t: t.value)
     assert best.params["structures.vas.stiffness"] == pytest.approx(20e3, abs=300)
@@ -155,41 +158,40 @@ def test_nsga_ii_keeps_to_the_constraint_and_spans_the_front(tmp_path):
 
 def test_the_same_seed_gives_the_same_trials(tmp_path):
     runs = []
-    for k in range(2):
-        script, out = _synthetic(tmp_path / str(k))
-        proc = _start(script, out, 15, 0.0, seed=7)
-        _, err = proc.communicate(timeout=300)
-        assert proc.returncode == 0, err
-        runs.append([t.params for t in _trials(out)])
+    with Supervisor(tmp_path / "logs") as procs:
+        for k in range(2):
+            script, out = _synthetic(tmp_path / str(k))
+            _start(procs, f"run{k}", script, out, 15, 0.0, seed=7)
+            _finish(procs, f"run{k}")
+            runs.append([t.params for t in _trials(out)])
     assert runs[0] == runs[1] and len(runs[0]) == 15
 
 
 def test_a_killed_run_resumes_with_no_trial_lost_or_repeated(tmp_path):
     optuna = optimize._optuna()
     script, out = _synthetic(tmp_path)
-    proc = _start(script, out, 30, 0.25)
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline:
-        time.sleep(0.2)
-        if (out / "study.db").exists():
-            try:
-                trials = _trials(out)
-            except Exception:  # noqa: BLE001 -- the study is being made
-                continue
-            states = [t.state for t in trials]
-            # killed inside the evaluation: the running trial has its values (one killed before
-            # it drew them would be retried with what it had drawn, the rest drawn anew)
-            if (states.count(optuna.trial.TrialState.COMPLETE) >= 6
-                    and any(t.state == optuna.trial.TrialState.RUNNING and len(t.params) == 2 for t in trials)):
-                break
-    proc.send_signal(signal.SIGKILL)
-    proc.wait()
-    before = {t.number: t.params for t in _trials(out) if t.state == optuna.trial.TrialState.COMPLETE}
-    killed = [t for t in _trials(out) if t.state == optuna.trial.TrialState.RUNNING]
-    assert len(before) >= 6 and len(killed) == 1
-    resumed = _start(script, out, 30, 0.0)
-    _, err = resumed.communicate(timeout=300)
-    assert resumed.returncode == 0, err
+    with Supervisor(tmp_path / "logs") as procs:
+        _start(procs, "killed", script, out, 30, 0.25)
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:
+            time.sleep(0.2)
+            if (out / "study.db").exists():
+                try:
+                    trials = _trials(out)
+                except Exception:  # noqa: BLE001 -- the study is being made
+                    continue
+                states = [t.state for t in trials]
+                # killed inside the evaluation: the running trial has its values (one killed before
+                # it drew them would be retried with what it had drawn, the rest drawn anew)
+                if (states.count(optuna.trial.TrialState.COMPLETE) >= 6
+                        and any(t.state == optuna.trial.TrialState.RUNNING and len(t.params) == 2 for t in trials)):
+                    break
+        procs.kill("killed")
+        before = {t.number: t.params for t in _trials(out) if t.state == optuna.trial.TrialState.COMPLETE}
+        killed = [t for t in _trials(out) if t.state == optuna.trial.TrialState.RUNNING]
+        assert len(before) >= 6 and len(killed) == 1
+        _start(procs, "resumed", script, out, 30, 0.0)
+        _finish(procs, "resumed")
     trials = _trials(out)
     complete = [t for t in trials if t.state == optuna.trial.TrialState.COMPLETE]
     assert len(complete) == 30                                                   # none lost, none extra
@@ -205,12 +207,13 @@ def test_a_killed_run_resumes_with_no_trial_lost_or_repeated(tmp_path):
 def test_two_processes_sharing_one_study_make_distinct_trials(tmp_path):
     optuna = optimize._optuna()
     script, out = _synthetic(tmp_path)
-    first = _start(script, out, 1, 0.0)          # makes the study (and its nominal-less first trial)
-    assert first.wait(timeout=120) == 0
-    procs = [_start(script, out, 24, 0.3) for _ in range(2)]
-    for p in procs:
-        _, err = p.communicate(timeout=300)
-        assert p.returncode == 0, err
+    with Supervisor(tmp_path / "logs") as procs:
+        _start(procs, "first", script, out, 1, 0.0)          # makes the study and its first trial
+        _finish(procs, "first")
+        for name in ("a", "b"):
+            _start(procs, name, script, out, 24, 0.3)
+        for name in ("a", "b"):
+            _finish(procs, name)
     complete = [t for t in _trials(out) if t.state == optuna.trial.TrialState.COMPLETE]
     assert 24 <= len(complete) <= 25                 # the two stop together at the total (one may overshoot by one)
     values = [tuple(sorted(t.params.items())) for t in complete]
@@ -252,3 +255,28 @@ def test_optimize_on_the_hop_writes_a_verified_report(tmp_path):
         optimize.run_optimize(str(other), out, trials=6, say=lambda s: None)
     assert json.loads((out / "summary.json").read_text())["trials"] == 6
     assert os.path.getsize(out / "study.db") > 0
+
+
+def test_the_paper_route_plans_on_the_simulators_own_torques(tmp_path):
+    space = tmp_path / "space.yaml"
+    space.write_text(yaml.safe_dump({"parameters": {"structures.vas.stiffness": {"low": 12e3, "high": 20e3}}}))
+    with pytest.raises(optimize.OptimizeError, match="--route paper"):
+        optimize.run_optimize(str(space), tmp_path / "bad", trials=2, route="paper", plan="x.npz", say=lambda s: None)
+    with pytest.raises(optimize.OptimizeError, match="--route"):
+        optimize.run_optimize(str(space), tmp_path / "bad", trials=2, route="truth", say=lambda s: None)
+    base = load_plant_config(None, [])
+    planning = optimize_planning(3)
+    paper = optimize.motion("paper", base, planning, 2.0, 3)
+    recorded = optimize.motion("recorded", base, planning, 2.0, 3)
+    np.testing.assert_allclose(paper.position, recorded.position, atol=1e-9)   # exact sensors: the same angles
+    assert np.abs(paper.torque - recorded.torque).max() > 0.1                  # the simulator's own tau_e,J differs
+    summary = optimize.run_optimize(str(space), tmp_path / "run", trials=3, verify=0, cycles=3, route="paper",
+                                    say=lambda s: None)
+    assert summary["trials"] == 3
+    assert "the simulator's own tau_e,J" in (tmp_path / "run" / "report.md").read_text()
+
+
+def optimize_planning(cycles: int):
+    from biobiped_bringup.configs import planning_config
+
+    return planning_config(None, [], 2.0, cycles)

@@ -39,7 +39,7 @@ def cmd_optimize(args) -> int:
     try:
         summary = run_optimize(space, out, args.trials, args.workers, args.seed, args.config, args.set,
                                args.reference, args.plan, args.verify, args.dimension, args.margin, args.catalogue,
-                               args.frequency, args.cycles)
+                               args.frequency, args.cycles, route=args.route)
     except OptimizeError as err:
         print(f"biobiped optimize: {err}", file=sys.stderr)
         return 2
@@ -134,6 +134,9 @@ def add_optimize(sub) -> None:
                                               "study with --seed need distinct seeds)")
     opt.add_argument("--reference", help="a recording (bag) whose joint angles and tau_e,J are the motion")
     opt.add_argument("--plan", help="a plan (.npz) whose q_hat and tau_hat are the motion")
+    opt.add_argument("--route", choices=("recorded", "paper"), default="recorded",
+                     help="the default motion's tau_hat: the open loop's recorded /joint_states (the driver's estimate; "
+                          "for the nominal design a replay), or its simulated tau_e,J (paper: the paper's route)")
     opt.add_argument("--verify", type=int, default=3,
                      help="run this many of the best feasible designs in closed loop on the robot (default 3; 0: none)")
     opt.add_argument("--dimension", action="store_true", help="also rank the catalogue's motor-gearboxes per candidate")

@@ -442,8 +442,10 @@ def hops_like(verified: dict, nominal: dict) -> bool:
 def run_optimize(space_path: str, out: pathlib.Path, trials: int = 200, workers: int = 1, seed: int | None = None,
                  config: str | None = None, overrides=(), reference: str | None = None, plan: str | None = None,
                  verify: int = 3, dimension: bool = False, margin: float = 0.2, catalogue: str | None = None,
-                 frequency: float = 2.0, cycles: int = 10, say: Callable[[str], None] = print) -> dict:
-    """The whole command (see the module doc); returns the summary written to ``summary.json``."""
+                 frequency: float = 2.0, cycles: int = 10, say: Callable[[str], None] = print,
+                 route: str = "recorded") -> dict:
+    """The whole command (see the module doc); returns the summary written to ``summary.json``.
+    ``route``: where the default motion's tau_hat comes from (:func:`motion`)."""
     from biobiped_bringup.cli import repo_root  # noqa: PLC0415
     from biobiped_bringup.configs import planning_config, split_overrides  # noqa: PLC0415
     from biobiped_design import dimensioning, sweep  # noqa: PLC0415
@@ -452,6 +454,10 @@ def run_optimize(space_path: str, out: pathlib.Path, trials: int = 200, workers:
 
     if trials < 1:
         raise OptimizeError(f"--trials {trials}: need at least 1")
+    if route not in ROUTES:
+        raise OptimizeError(f"--route {route!r}: valid are {', '.join(ROUTES)}")
+    if route != "recorded" and (reference or plan):
+        raise OptimizeError(f"--route {route} makes the motion from the nominal open loop: give it or --reference/--plan")
     catalogue = catalogue or str(repo_root() / "config" / "motors.yaml")
     out.mkdir(parents=True, exist_ok=True)
     kept = out / "space.yaml"
@@ -473,7 +479,8 @@ def run_optimize(space_path: str, out: pathlib.Path, trials: int = 200, workers:
     say(f"design space {space_path}: {len(space.parameters)} parameters, objective(s) {', '.join(space.objectives)} "
         f"({'CMA-ES' if len(space.objectives) == 1 else 'NSGA-II'}); study {out / 'study.db'}")
     try:
-        ref = sweep.load_reference(reference, plan, base, planning, frequency, cycles)
+        ref = motion(route, base, planning, frequency, cycles) if route != "recorded" else sweep.load_reference(
+            reference, plan, base, planning, frequency, cycles)
     except ValueError as err:
         raise OptimizeError(str(err)) from None
     say(f"motion: {ref.source} ({ref.duration:.2f} s)")
@@ -513,6 +520,33 @@ def run_optimize(space_path: str, out: pathlib.Path, trials: int = 200, workers:
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
     write_report(rows, space, nominal_row, verified, winner, ref, base, out, summary)
     return summary
+
+
+#: the default motion's tau_hat: ``recorded``, the open loop's /joint_states (the driver's estimate from
+#: the measured motor angles: for the nominal design a replay); ``paper``, the simulator's own tau_e,J
+#: of the open loop (its ground truth: the paper's route, read by nothing else of the design studies)
+ROUTES = ("recorded", "paper")
+PAPER_SOURCE = "the nominal open loop's own tau_e,J (the simulator's: the paper's route)"
+
+
+def motion(route: str, base, planning, frequency: float, cycles: int):
+    """The nominal robot's open-loop excitation (in process) as the fixed motion: its measured joint
+    angles with tau_hat by ``route`` (:data:`ROUTES`; ``recorded``: :func:`biobiped_design.sweep.nominal_reference`)."""
+    from biobiped_bringup import pipeline  # noqa: PLC0415
+    from biobiped_planning.reference import JointReference  # noqa: PLC0415
+
+    if route == "recorded":
+        return sweep_reference(base, planning, frequency, cycles)
+    runner = pipeline.InProcess(base, base, planning, frequency, cycles)
+    runner.run("open_loop", None)
+    truth = runner.truth("open_loop")
+    return JointReference(truth.time, truth.position, truth.torque, PAPER_SOURCE)
+
+
+def sweep_reference(base, planning, frequency: float, cycles: int):
+    from biobiped_design import sweep  # noqa: PLC0415
+
+    return sweep.nominal_reference(base, planning, frequency, cycles)
 
 
 def _summary_row(row: dict, space: DesignSpace) -> dict:
@@ -621,6 +655,11 @@ def write_report(rows, space: DesignSpace, nominal: dict, verified: list[dict], 
              "Parameters: " + "; ".join(
                  f"`{p.name}` " + (f"in {list(p.choices)}" if p.categorical else
                                    f"{p.low:g} .. {p.high:g}{' (log)' if p.log else ''}") for p in space.parameters), ""]
+    if reference.source == PAPER_SOURCE:
+        lines += ["The motion's tau_hat is the simulator's own tau_e,J of the nominal open loop (its ground truth, "
+                  "as the paper's study plans): no design's plan, the nominal's included, is a replay of the open "
+                  "loop. The planner's model knows the losses of its `identified` section (all 0: the paper's "
+                  "inverse).", ""]
     if reference.source == "the nominal open-loop excitation":
         lines += ["The motion's tau_hat is the driver's estimate of tau_e,J from the measured motor angles with the "
                   "nominal model (what `biobiped sweep` uses by default): Step 2 of the nominal design gives back the "
