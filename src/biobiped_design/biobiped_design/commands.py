@@ -110,17 +110,22 @@ def add_sweep(sub) -> None:
     sweep.add_argument("--reference", help="a recording (bag) whose joint angles and tau_e,J are the motion")
     sweep.add_argument("--plan", help="a plan (.npz) whose q_hat and tau_hat are the motion")
     sweep.add_argument("--step3", action="store_true", help="also run each design in closed loop (duty, hop, energy, sigma_q)")
-    sweep.add_argument("--dimension", action="store_true", help="also rank the catalogue's motor-gearboxes per design")
-    sweep.add_argument("--margin", type=float, default=0.2, help="--dimension: reserve on every limit (default 0.2)")
-    sweep.add_argument("--catalogue", help="--dimension: motors and gearboxes (default: config/motors.yaml)")
     sweep.add_argument("--workers", type=int, help="processes (default: the machine's cores; 1: in this process)")
     sweep.add_argument("--dask", metavar="ADDRESS", help="run on an existing Dask scheduler, e.g. tcp://127.0.0.1:8786")
-    sweep.add_argument("--frequency", type=float, default=2.0)
-    sweep.add_argument("--cycles", type=int, default=10)
-    sweep.add_argument("--config", help="ROS params file (default: config/biobiped1.yaml)")
-    sweep.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="the base design's overrides")
-    sweep.add_argument("--out", help="output folder (default: runs/sweep-<UTC>/); an existing one resumes")
+    _design_options(sweep, "design", "runs/sweep-<UTC>/); an existing one resumes")
     sweep.set_defaults(handler=cmd_sweep)
+
+
+def _design_options(parser, row: str, out: str) -> None:
+    """The options ``sweep`` and ``optimize`` share: dimensioning, the motion's rate, the base design, the folder."""
+    parser.add_argument("--dimension", action="store_true", help=f"also rank the catalogue's motor-gearboxes per {row}")
+    parser.add_argument("--margin", type=float, default=0.2, help="--dimension: reserve on every limit (default 0.2)")
+    parser.add_argument("--catalogue", help="motors and gearboxes (default: config/motors.yaml)")
+    parser.add_argument("--frequency", type=float, default=2.0)
+    parser.add_argument("--cycles", type=int, default=10)
+    parser.add_argument("--config", help="ROS params file (default: config/biobiped1.yaml): the base design")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="the base design's overrides")
+    parser.add_argument("--out", help=f"output folder (default: {out}")
 
 
 def add_optimize(sub) -> None:
@@ -139,14 +144,7 @@ def add_optimize(sub) -> None:
                           "for the nominal design a replay), or its simulated tau_e,J (paper: the paper's route)")
     opt.add_argument("--verify", type=int, default=3,
                      help="run this many of the best feasible designs in closed loop on the robot (default 3; 0: none)")
-    opt.add_argument("--dimension", action="store_true", help="also rank the catalogue's motor-gearboxes per candidate")
-    opt.add_argument("--margin", type=float, default=0.2, help="--dimension: reserve on every limit (default 0.2)")
-    opt.add_argument("--catalogue", help="motors and gearboxes (default: config/motors.yaml)")
-    opt.add_argument("--frequency", type=float, default=2.0)
-    opt.add_argument("--cycles", type=int, default=10)
-    opt.add_argument("--config", help="ROS params file (default: config/biobiped1.yaml): the base design")
-    opt.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="the base design's overrides")
-    opt.add_argument("--out", help="output folder (default: runs/optimize-<UTC>/); an existing one resumes its study")
+    _design_options(opt, "candidate", "runs/optimize-<UTC>/); an existing one resumes its study")
     opt.set_defaults(handler=cmd_optimize)
 
 

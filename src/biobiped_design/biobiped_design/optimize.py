@@ -578,11 +578,9 @@ def write_params(config: str | None, overrides: dict, path: pathlib.Path) -> Non
 
 # ----------------------------------------------------------------------------- report
 def _fmt(value) -> str:
-    if isinstance(value, bool):
-        return "yes" if value else "**no**"
-    if isinstance(value, float):
-        return f"{value:.4g}"
-    return "" if value is None else str(value)
+    from biobiped_design.sweep import fmt  # noqa: PLC0415
+
+    return fmt(value)
 
 
 def cliffs(rows: list[dict], space: DesignSpace) -> list[str]:

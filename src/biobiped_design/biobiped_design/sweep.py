@@ -147,7 +147,7 @@ def write_report(rows, axes, base, reference, planning, out: pathlib.Path, elaps
     lines.append("| " + " | ".join(keys + show) + " |")
     lines.append("|" + "---|" * (len(keys) + len(show)))
     for r in ok:
-        lines.append("| " + " | ".join(("yes" if r.get(k) else "") if k == "nominal" else _fmt(r.get(k))
+        lines.append("| " + " | ".join(("yes" if r.get(k) else "") if k == "nominal" else fmt(r.get(k))
                                        for k in keys + show) + " |")
     for r in failed:
         lines.append(f"| {r['key']} failed: {r['reason']} |")
@@ -183,7 +183,8 @@ def write_report(rows, axes, base, reference, planning, out: pathlib.Path, elaps
     write_html(out / "report.md")
 
 
-def _fmt(value) -> str:
+def fmt(value) -> str:
+    """A table cell: yes / **no**, 4 significant digits, or the text."""
     if isinstance(value, bool):
         return "yes" if value else "**no**"
     if isinstance(value, float):
