@@ -4,6 +4,10 @@
 _bb_top="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 export VIRTUAL_ENV="$_bb_top/.venv"
 export PATH="$VIRTUAL_ENV/bin:$PATH"
+# `ros2` (scripts/bin/ros2: ros2cli's everyday verbs on rclpy) unless a real one is on PATH already
+if ! command -v ros2 > /dev/null 2>&1 || [ "$(command -v ros2)" = "$_bb_top/scripts/bin/ros2" ]; then
+  case ":$PATH:" in *":$_bb_top/scripts/bin:"*) ;; *) export PATH="$_bb_top/scripts/bin:$PATH" ;; esac
+fi
 unset PYTHONHOME
 # The ROS wheels install share/, lib/, include/ into the venv: it is the underlay prefix.
 export AMENT_PREFIX_PATH="$VIRTUAL_ENV${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}"

@@ -18,5 +18,6 @@ setup(
     maintainer_email="biobiped@example.com",
     description="Running the BioBiped stack: process runner, bag recorder and player, experiments, reports, the biobiped CLI.",
     license="Apache-2.0",
-    entry_points={"console_scripts": ["biobiped = biobiped_bringup.cli:run", "recorder = biobiped_bringup.cli:recorder_main"]},
+    entry_points={"console_scripts": ["biobiped = biobiped_bringup.cli:run", "recorder = biobiped_bringup.cli:recorder_main",
+                                      "ros2 = biobiped_bringup.ros2:console"]},
 )

@@ -192,8 +192,9 @@ def objective(space: DesignSpace, evaluate: Callable[[dict], Outcome]):
             trial.set_user_attr("error", f"{type(err).__name__}: {err}")
             raise
         feasible = not any(v > 0 for v in outcome.violations.values())
-        for name, value in outcome.violations.items():      # <= 0: holds (NSGA-II's constrained domination)
-            trial.set_constraint(name, float(value))
+        if not single:                                      # NSGA-II's constrained domination (<= 0: holds)
+            for name, value in outcome.violations.items():
+                trial.set_constraint(name, float(value))
         trial.set_user_attr("feasible", feasible)
         trial.set_user_attr("evaluation", {"objectives": outcome.objectives, "violations": outcome.violations,
                                            "row": _jsonable(outcome.row)})
