@@ -42,6 +42,10 @@ class Ros2Error(RuntimeError):
     """A verb that cannot do what was asked: said on stderr, exit code 1."""
 
 
+class Stopped(Exception):
+    """Ctrl-C (SIGINT) or SIGTERM: the verb ends, exit code 0."""
+
+
 # ----------------------------------------------------------------------------- messages
 def message_class(type_name: str):
     """``pkg/msg/Name`` (or ``pkg/Name``) -> the message (or service) class."""
@@ -123,6 +127,10 @@ class Session:
         from rclpy.executors import SingleThreadedExecutor  # noqa: PLC0415
         from rclpy.signals import SignalHandlerOptions  # noqa: PLC0415
 
+        from biobiped_ros.executor import stop_on_signals  # noqa: PLC0415
+
+        # a signal only sets a flag, checked between spins (raised inside rclpy's C++ it comes out garbled)
+        self.stop = stop_on_signals()
         os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
         self.rclpy = rclpy
         self.context = rclpy.Context()
@@ -138,17 +146,25 @@ class Session:
             self.spin(seconds)
             self._discovered = True
 
+    def spin_once(self, timeout: float) -> None:
+        """One spin of at most ``timeout`` [s]; raises :class:`Stopped` once a signal came."""
+        if self.stop.is_set():
+            raise Stopped
+        self.executor.spin_once(timeout_sec=timeout)
+        if self.stop.is_set():
+            raise Stopped
+
     def spin(self, seconds: float) -> None:
         end = time.monotonic() + seconds
         while time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=min(0.05, max(0.0, end - time.monotonic())))
+            self.spin_once(min(0.05, max(0.0, end - time.monotonic())))
 
     def spin_until(self, done, timeout: float) -> bool:
         end = time.monotonic() + timeout
         while not done():
             if time.monotonic() > end:
                 return False
-            self.executor.spin_once(timeout_sec=0.05)
+            self.spin_once(0.05)
         return True
 
     def own(self, name: str) -> bool:
@@ -254,7 +270,7 @@ def topic_echo(session: Session, args) -> int:
 
     session.node.create_subscription(kind, args.topic, show, _subscription_qos(session, args.topic))
     while not (args.once and got["n"]):
-        session.executor.spin_once(timeout_sec=0.1)
+        session.spin_once(0.1)
     return 0
 
 
@@ -271,7 +287,7 @@ def topic_hz(session: Session, args) -> int:
     printed = 0
     next_print = time.monotonic() + 1.0
     while args.count is None or printed < args.count:
-        session.executor.spin_once(timeout_sec=0.02)
+        session.spin_once(0.02)
         if time.monotonic() < next_print:
             continue
         next_print += 1.0
@@ -333,16 +349,24 @@ _LABELS = {1: "Boolean value is", 2: "Integer value is", 3: "Double value is", 4
            9: "String values are"}
 
 
-def _param_service(session: Session, node: str, what: str) -> str:
-    full = session.require_node(node)
-    return f"{full}/{what}"
+def _param_call(session: Session, node: str, what: str, kind, **request):
+    """The node's parameter service ``what`` called with ``request``'s fields."""
+    return session.call(f"{session.require_node(node)}/{what}", kind, kind.Request(**request))
+
+
+def _one(items, unset: str):
+    """The one value or descriptor asked for; None (``unset`` printed) when the node has no such parameter."""
+    item = items[0] if items else None
+    if item is None or item.type == 0:
+        print(unset)
+        return None
+    return item
 
 
 def param_list(session: Session, args) -> int:
     from rcl_interfaces.srv import ListParameters  # noqa: PLC0415
 
-    response = session.call(_param_service(session, args.node, "list_parameters"), ListParameters,
-                            ListParameters.Request())
+    response = _param_call(session, args.node, "list_parameters", ListParameters)
     print(f"{session.require_node(args.node)}:")
     for name in sorted(response.result.names):
         print(f"  {name}")
@@ -352,11 +376,9 @@ def param_list(session: Session, args) -> int:
 def param_get(session: Session, args) -> int:
     from rcl_interfaces.srv import GetParameters  # noqa: PLC0415
 
-    response = session.call(_param_service(session, args.node, "get_parameters"), GetParameters,
-                            GetParameters.Request(names=[args.name]))
-    value = response.values[0] if response.values else None
-    if value is None or value.type == 0:
-        print("Parameter not set.")
+    value = _one(_param_call(session, args.node, "get_parameters", GetParameters, names=[args.name]).values,
+                 "Parameter not set.")
+    if value is None:
         return 1
     shown = getattr(value, _VALUE_FIELDS[value.type])
     if value.type >= 5:
@@ -368,11 +390,9 @@ def param_get(session: Session, args) -> int:
 def param_describe(session: Session, args) -> int:
     from rcl_interfaces.srv import DescribeParameters  # noqa: PLC0415
 
-    response = session.call(_param_service(session, args.node, "describe_parameters"), DescribeParameters,
-                            DescribeParameters.Request(names=[args.name]))
-    d = response.descriptors[0] if response.descriptors else None
-    if d is None or d.type == 0:
-        print(f"Parameter not set: {args.name}")
+    d = _one(_param_call(session, args.node, "describe_parameters", DescribeParameters, names=[args.name]).descriptors,
+             f"Parameter not set: {args.name}")
+    if d is None:
         return 1
     lines = [f"Parameter name: {d.name}", f"  Type: {_TYPES.get(d.type, d.type)}"]
     if d.description:
@@ -421,9 +441,8 @@ def param_set(session: Session, args) -> int:
     from rcl_interfaces.msg import Parameter  # noqa: PLC0415
     from rcl_interfaces.srv import SetParameters  # noqa: PLC0415
 
-    request = SetParameters.Request(parameters=[Parameter(name=args.name, value=_parameter_value(args.value))])
-    response = session.call(_param_service(session, args.node, "set_parameters"), SetParameters, request)
-    result = response.results[0]
+    result = _param_call(session, args.node, "set_parameters", SetParameters,
+                         parameters=[Parameter(name=args.name, value=_parameter_value(args.value))]).results[0]
     if result.successful:
         print("Set parameter successful")
         return 0
@@ -551,56 +570,44 @@ def run_executable(rest: list[str]) -> int:
 
 
 # ----------------------------------------------------------------------------- the command
+def _positional(parser, *names: str):
+    """``parser`` with positional arguments ``names`` (a trailing ``?``: optional)."""
+    for name in names:
+        if name.endswith("?"):
+            parser.add_argument(name[:-1], nargs="?")
+        else:
+            parser.add_argument(name)
+    return parser
+
+
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="ros2", description="the everyday ros2cli verbs on this workspace (rclpy)")
     verbs = p.add_subparsers(dest="verb", required=True, metavar="VERB")
     topic = verbs.add_parser("topic").add_subparsers(dest="sub", required=True)
-    t = topic.add_parser("list")
-    t.add_argument("-t", "--show-types", action="store_true")
-    t = topic.add_parser("info")
-    t.add_argument("topic")
-    t.add_argument("-v", "--verbose", action="store_true")
-    t = topic.add_parser("echo")
-    t.add_argument("topic")
-    t.add_argument("type", nargs="?")
-    t.add_argument("--once", action="store_true")
-    t = topic.add_parser("hz")
-    t.add_argument("topic")
-    t.add_argument("type", nargs="?")
+    topic.add_parser("list").add_argument("-t", "--show-types", action="store_true")
+    _positional(topic.add_parser("info"), "topic").add_argument("-v", "--verbose", action="store_true")
+    _positional(topic.add_parser("echo"), "topic", "type?").add_argument("--once", action="store_true")
+    t = _positional(topic.add_parser("hz"), "topic", "type?")
     t.add_argument("-w", "--window", type=int, default=10000)
     t.add_argument("--count", type=int, help="stop after this many reports (default: until Ctrl-C)")
-    t = topic.add_parser("pub")
-    t.add_argument("--once", "-1", action="store_true")
-    t.add_argument("topic")
-    t.add_argument("type")
-    t.add_argument("values", nargs="?")
+    _positional(topic.add_parser("pub"), "topic", "type", "values?").add_argument("--once", "-1", action="store_true")
     node = verbs.add_parser("node").add_subparsers(dest="sub", required=True)
     node.add_parser("list")
-    node.add_parser("info").add_argument("node")
+    _positional(node.add_parser("info"), "node")
     param = verbs.add_parser("param").add_subparsers(dest="sub", required=True)
-    param.add_parser("list").add_argument("node")
-    for name in ("get", "describe"):
-        q = param.add_parser(name)
-        q.add_argument("node")
-        q.add_argument("name")
-    q = param.add_parser("set")
-    q.add_argument("node")
-    q.add_argument("name")
-    q.add_argument("value")
+    _positional(param.add_parser("list"), "node")
+    _positional(param.add_parser("get"), "node", "name")
+    _positional(param.add_parser("describe"), "node", "name")
+    _positional(param.add_parser("set"), "node", "name", "value")
     service = verbs.add_parser("service").add_subparsers(dest="sub", required=True)
     service.add_parser("list").add_argument("-t", "--show-types", action="store_true")
-    s = service.add_parser("call")
-    s.add_argument("service")
-    s.add_argument("type")
-    s.add_argument("values", nargs="?")
+    _positional(service.add_parser("call"), "service", "type", "values?")
     lifecycle = verbs.add_parser("lifecycle").add_subparsers(dest="sub", required=True)
     lifecycle.add_parser("nodes")
-    lifecycle.add_parser("get").add_argument("node")
-    s = lifecycle.add_parser("set")
-    s.add_argument("node")
-    s.add_argument("transition")
+    _positional(lifecycle.add_parser("get"), "node")
+    _positional(lifecycle.add_parser("set"), "node", "transition")
     interface = verbs.add_parser("interface").add_subparsers(dest="sub", required=True)
-    interface.add_parser("show").add_argument("type")
+    _positional(interface.add_parser("show"), "type")
     b = verbs.add_parser("bag", add_help=False)
     b.add_argument("bag_verb", choices=("info", "play", "record"))
     verbs.add_parser("run", add_help=False)
@@ -653,6 +660,8 @@ def main(argv: list[str] | None = None) -> int:
         session = Session()
         try:
             return VERBS[(args.verb, args.sub)](session, args)
+        except Stopped:
+            return 0
         finally:
             session.close()
     except Ros2Error as err:
