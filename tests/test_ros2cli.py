@@ -148,6 +148,22 @@ def test_ctrl_c_ends_every_long_verb_cleanly(stack):
         assert code == 0 and "Traceback" not in output, output
 
 
+def test_bag_record_and_play(stack, tmp_path):
+    bag = tmp_path / "recorded"
+    name = stack.start("bag", "record", "-o", str(bag), "/clock", "/joint_states")
+    stack.procs.wait_for_output(name, r"recording", timeout=60)
+    time.sleep(2.0)
+    code, output = stack.procs.finish(name, signal.SIGINT, 30)
+    assert code == 0, output
+    from biobiped_data.bags import bag_info
+
+    info = str(bag_info(bag))
+    assert "/clock" in info and "/joint_states" in info
+    # played back at 4x: /clock only (nothing of the running stack reads it: no node is on sim time)
+    played = stack("bag", "play", str(bag), "-r", "4.0", "--topics", "/clock", timeout=120)
+    assert "Traceback" not in played
+
+
 def test_bag_info_matches_biobiped_bag_info(tmp_path):
     from biobiped_data.bag_writer import BagWriter
     from biobiped_data.topics import TOPICS

@@ -539,7 +539,16 @@ def bag(args, rest: list[str]) -> int:
     if args.bag_verb == "info":
         return cli.main(["bag-info", *rest])
     if args.bag_verb == "play":
-        return cli.main(["play", *rest])
+        play = argparse.ArgumentParser(prog="ros2 bag play")
+        play.add_argument("bag")
+        play.add_argument("-r", "--rate", type=float)
+        play.add_argument("-l", "--loop", action="store_true")
+        play.add_argument("--topics", nargs="+")
+        play.add_argument("--clock", nargs="?", const=True, help="publish /clock from the bag's time")
+        opts = play.parse_args(rest)
+        return cli.main(["play", opts.bag] + (["--rate", str(opts.rate)] if opts.rate else [])
+                        + (["--loop"] if opts.loop else []) + (["--topics", *opts.topics] if opts.topics else [])
+                        + (["--clock"] if opts.clock else []))
     record = argparse.ArgumentParser(prog="ros2 bag record")
     record.add_argument("topics", nargs="*")
     record.add_argument("-a", "--all", action="store_true")
