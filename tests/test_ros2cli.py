@@ -3,6 +3,7 @@ planner and controller, in ros2cli's output layout; handing over to a real ros2c
 
 from __future__ import annotations
 
+import contextlib
 import os
 import pathlib
 import re
@@ -16,7 +17,6 @@ import pytest
 from biobiped_ros.processes import Supervisor
 
 REPO = pathlib.Path(__file__).resolve().parents[1]
-pytestmark = pytest.mark.process
 
 
 class Verbs:
@@ -39,22 +39,19 @@ class Verbs:
         return output
 
 
-@pytest.fixture(scope="module")
-def stack(tmp_path_factory):
+@contextlib.contextmanager
+def running_stack(tmp: pathlib.Path):
+    """A realtime sim, the planner (excitation) and the controller as processes, in the test's
+    domain; yields :class:`Verbs` once the controller is active."""
     from biobiped_bringup.configs import params_file
     from biobiped_model.config import load_plant_config
-    from biobiped_ros.domains import PRIVATE_VARIABLE
-    from rosutil import fresh_domain
 
-    tmp = tmp_path_factory.mktemp("ros2cli")
-    domain = str(fresh_domain(1))        # the module's stack and every verb run against it: one domain of their own
-    env = dict(os.environ, ROS_DOMAIN_ID=domain, **{PRIVATE_VARIABLE: domain})
     file = params_file(tmp / "params.yaml", load_plant_config(), {
         "sim_node": {"sim": {"mode": "realtime", "watchdog_timeout": 0.05}, "use_sim_time": False},
         "planning_node": {"reference": {"source": "excitation"}, "planning": {"excitation": {"cycles": 200}}},
         "controller_node": {"use_sim_time": False},
     })
-    with Supervisor(tmp / "logs", env=env) as procs:
+    with Supervisor(tmp / "logs") as procs:
         for package, name in (("biobiped_sim", "sim_node"), ("biobiped_planning", "planning_node"),
                               ("biobiped_control", "controller_node")):
             procs.start_node(package, name, "--ros-args", "--params-file", str(file))
@@ -66,7 +63,7 @@ def stack(tmp_path_factory):
         yield verbs
 
 
-def test_node_and_topic_verbs(stack):
+def _node_and_topic_verbs(stack):
     nodes = stack("node", "list").split()
     assert {"/sim_node", "/controller_node", "/planning_node"} <= set(nodes)
     assert not any(n.startswith("/_ros2_") for n in nodes)                    # its own node is not listed
@@ -79,7 +76,7 @@ def test_node_and_topic_verbs(stack):
     assert "Publisher count: 1" in info and "Subscription count: 1" in info
 
 
-def test_echo_prints_ros2clis_yaml(stack):
+def _echo_prints_ros2clis_yaml(stack):
     out = stack("topic", "echo", "--once", "/joint_states")
     assert out.rstrip().endswith("---")
     import yaml
@@ -91,7 +88,7 @@ def test_echo_prints_ros2clis_yaml(stack):
     assert re.search(r"^position:\n(- -?\d+\.\d+(e-?\d+)?\n){6}", out, re.M)        # block style, one per line
 
 
-def test_hz_reports_the_clock_at_about_1_khz(stack):
+def _hz_reports_the_clock_at_about_1_khz(stack):
     out = stack("topic", "hz", "/clock", "--window", "1000", "--count", "3")
     reports = re.findall(r"average rate: ([\d.]+)\n\tmin: ([\d.]+)s max: ([\d.]+)s std dev: ([\d.]+)s window: (\d+)", out)
     assert len(reports) == 3, out
@@ -100,7 +97,7 @@ def test_hz_reports_the_clock_at_about_1_khz(stack):
     assert int(reports[-1][4]) == 1001
 
 
-def test_param_verbs(stack):
+def _param_verbs(stack):
     described = stack("param", "describe", "/sim_node", "sim.watchdog_timeout")
     assert described.startswith("Parameter name: sim.watchdog_timeout\n  Type: double\n")
     assert "    Min value: 0.0001\n    Max value: 10.0" in described
@@ -115,7 +112,7 @@ def test_param_verbs(stack):
     assert "Node not found: /nobody" in stack("param", "list", "/nobody", code=1)
 
 
-def test_service_and_lifecycle_verbs(stack):
+def _service_and_lifecycle_verbs(stack):
     services = stack("service", "list", "-t").splitlines()
     assert "/sim_node/reset_statistics [std_srvs/srv/Trigger]" in services
     called = stack("service", "call", "/sim_node/reset_statistics", "std_srvs/srv/Trigger")
@@ -130,7 +127,7 @@ def test_service_and_lifecycle_verbs(stack):
     assert "Unknown transition requested, available ones are: deactivate" in wrong
 
 
-def test_pub_once_is_heard(stack):
+def _pub_once_is_heard(stack):
     name = stack.start("topic", "echo", "--once", "/ros2cli_test", "std_msgs/msg/String")
     time.sleep(3.0)                                     # its subscription discovered
     out = stack("topic", "pub", "--once", "/ros2cli_test", "std_msgs/msg/String", "{data: hello}")
@@ -139,7 +136,7 @@ def test_pub_once_is_heard(stack):
     assert code == 0 and "data: hello\n---" in echoed
 
 
-def test_ctrl_c_ends_every_long_verb_cleanly(stack):
+def _ctrl_c_ends_every_long_verb_cleanly(stack):
     for argv in (("topic", "echo", "/joint_states"), ("topic", "hz", "/clock")):
         name = stack.start(*argv)
         time.sleep(3.0)
@@ -148,7 +145,8 @@ def test_ctrl_c_ends_every_long_verb_cleanly(stack):
         assert code == 0 and "Traceback" not in output, output
 
 
-def test_bag_record_and_play(stack, tmp_path):
+def _bag_record_and_play(stack, tmp_path):
+    tmp_path.mkdir(parents=True, exist_ok=True)
     bag = tmp_path / "recorded"
     name = stack.start("bag", "record", "-o", str(bag), "/clock", "/joint_states")
     stack.procs.wait_for_output(name, r"recording", timeout=60)
@@ -164,7 +162,8 @@ def test_bag_record_and_play(stack, tmp_path):
     assert "Traceback" not in played
 
 
-def test_bag_info_matches_biobiped_bag_info(tmp_path):
+def _bag_info_matches_biobiped_bag_info(tmp_path):
+    tmp_path.mkdir(parents=True, exist_ok=True)
     from biobiped_data.bag_writer import BagWriter
     from biobiped_data.topics import TOPICS
 
@@ -186,7 +185,8 @@ def test_bag_info_matches_biobiped_bag_info(tmp_path):
     assert code == 0 and ours == theirs and "/clock" in ours
 
 
-def test_run_launch_and_unknown_verbs(tmp_path):
+def _run_launch_and_unknown_verbs(tmp_path):
+    tmp_path.mkdir(parents=True, exist_ok=True)
     with Supervisor(tmp_path / "logs") as procs:
         verbs = Verbs(procs)
         out = verbs("run", "biobiped_sim", "model_info", code=0)
@@ -200,7 +200,8 @@ def test_run_launch_and_unknown_verbs(tmp_path):
         assert "float64[] feedforward_voltage" in shown
 
 
-def test_a_real_ros2cli_is_handed_over_to(tmp_path):
+def _a_real_ros2cli_is_handed_over_to(tmp_path):
+    tmp_path.mkdir(parents=True, exist_ok=True)
     fake = tmp_path / "fake" / "ros2cli"
     fake.mkdir(parents=True)
     (fake / "__init__.py").write_text("")
@@ -212,7 +213,8 @@ def test_a_real_ros2cli_is_handed_over_to(tmp_path):
     assert code == 0 and "the real ros2cli: ['topic', 'list']" in out
 
 
-def test_the_environment_puts_ros2_on_the_path_unless_one_is_there(tmp_path):
+def _the_environment_puts_ros2_on_the_path_unless_one_is_there(tmp_path):
+    tmp_path.mkdir(parents=True, exist_ok=True)
     def which(path: str) -> str:
         script = f"export PATH={path}; source {REPO / 'scripts' / 'env.sh'} --no-install; command -v ros2"
         return subprocess.run(["bash", "-c", script], capture_output=True, text=True, check=False).stdout.strip()
@@ -223,3 +225,26 @@ def test_the_environment_puts_ros2_on_the_path_unless_one_is_there(tmp_path):
     (native / "ros2").write_text("#!/bin/sh\necho native\n")
     (native / "ros2").chmod(0o755)
     assert which(f"{native}:/usr/bin:/bin") == str(native / "ros2")          # a native install keeps its ros2
+
+
+# Two tests, not one per verb: each test that starts processes takes three private ROS domains of the
+# session's 178 (tests/conftest.py), and the suite needs nearly all of them.
+@pytest.mark.process
+def test_every_verb_against_a_running_stack(tmp_path):
+    with running_stack(tmp_path) as stack:
+        _node_and_topic_verbs(stack)
+        _echo_prints_ros2clis_yaml(stack)
+        _hz_reports_the_clock_at_about_1_khz(stack)
+        _param_verbs(stack)
+        _service_and_lifecycle_verbs(stack)
+        _pub_once_is_heard(stack)
+        _ctrl_c_ends_every_long_verb_cleanly(stack)
+        _bag_record_and_play(stack, tmp_path / 'bag')
+
+
+@pytest.mark.process
+def test_the_verbs_without_a_stack_and_the_hand_over(tmp_path):
+    _bag_info_matches_biobiped_bag_info(tmp_path / 'bag_info')
+    _run_launch_and_unknown_verbs(tmp_path / 'run')
+    _a_real_ros2cli_is_handed_over_to(tmp_path / 'hand_over')
+    _the_environment_puts_ros2_on_the_path_unless_one_is_there(tmp_path / 'path')

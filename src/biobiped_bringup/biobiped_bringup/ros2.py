@@ -32,18 +32,20 @@ import time
 import numpy as np
 import yaml
 
+from biobiped_bringup.errors import BringupError
+
 DISCOVERY_S = 1.5          # how long a verb lets DDS discovery fill the graph before it reads it
 SERVICE_TIMEOUT_S = 5.0
 STACK_HINT = ("start the stack with `biobiped hop` (the study), or each node with `ros2 run PKG EXECUTABLE` in a "
               "terminal of its own (README, \"Running the simulation node\")")
 
 
-class Ros2Error(RuntimeError):
+class Ros2Error(BringupError, RuntimeError):
     """A verb that cannot do what was asked: said on stderr, exit code 1."""
 
 
-class Stopped(Exception):
-    """Ctrl-C (SIGINT) or SIGTERM: the verb ends, exit code 0."""
+class Stopped(BringupError):
+    """Ctrl-C (SIGINT) or SIGTERM: the verb ends, exit code 0 (not an error: how a long verb stops)."""
 
 
 # ----------------------------------------------------------------------------- messages
