@@ -64,7 +64,7 @@ def main() -> None:
         trials = [t for t in results["in process"][2].trials if t.params]
         start = time.perf_counter()
         for t in trials:
-            evaluate(dict(t.params))
+            evaluate(optimize.decode(space, t.params))
         bare = time.perf_counter() - start
     def steady(study) -> float:
         ends = sorted(t.datetime_complete.timestamp() for t in study.trials if t.datetime_complete is not None)
