@@ -19,7 +19,7 @@ from biobiped_data import rosbags_compat
 from biobiped_data.errors import DataError
 
 #: The writer closes its open MCAP chunk (and hands it to the operating system) when it holds this
-#: much wall time or this many bytes, so a killed recorder loses at most that (:func:`repair`), at most
+#: much wall time or this many bytes, so a killed recorder loses at most that (:func:`repair`), under
 #: 100 ms; at the study's ~4 MB/s 256 KiB is ~60 ms of data. rosbags' own policy
 #: closes a chunk at 1 MiB (~0.25 s at that rate).
 CHUNK_SECONDS = 0.05

@@ -49,6 +49,7 @@ import yaml
 from biobiped_design import design
 from biobiped_design.errors import DesignError
 from biobiped_design.space import DesignSpace, objective_values, violations
+from biobiped_design.sweep import fmt as _fmt
 
 STUDY = "biobiped"
 #: CMA-ES: an infeasible candidate's value, plus its total violation (every feasible value is below it)
@@ -480,8 +481,8 @@ def run_optimize(space_path: str, out: pathlib.Path, trials: int = 200, workers:
     say(f"design space {space_path}: {len(space.parameters)} parameters, objective(s) {', '.join(space.objectives)} "
         f"({'CMA-ES' if len(space.objectives) == 1 else 'NSGA-II'}); study {out / 'study.db'}")
     try:
-        ref = motion(route, base, planning, frequency, cycles) if route != "recorded" else sweep.load_reference(
-            reference, plan, base, planning, frequency, cycles)
+        ref = motion(route, base, planning, frequency, cycles) if reference is None and plan is None else \
+            sweep.load_reference(reference, plan, base, planning, frequency, cycles)
     except ValueError as err:
         raise OptimizeError(str(err)) from None
     say(f"motion: {ref.source} ({ref.duration:.2f} s)")
@@ -537,17 +538,13 @@ def motion(route: str, base, planning, frequency: float, cycles: int):
     from biobiped_planning.reference import JointReference  # noqa: PLC0415
 
     if route == "recorded":
-        return sweep_reference(base, planning, frequency, cycles)
+        from biobiped_design import sweep  # noqa: PLC0415
+
+        return sweep.nominal_reference(base, planning, frequency, cycles)
     runner = pipeline.InProcess(base, base, planning, frequency, cycles)
     runner.run("open_loop", None)
     truth = runner.truth("open_loop")
     return JointReference(truth.time, truth.position, truth.torque, PAPER_SOURCE)
-
-
-def sweep_reference(base, planning, frequency: float, cycles: int):
-    from biobiped_design import sweep  # noqa: PLC0415
-
-    return sweep.nominal_reference(base, planning, frequency, cycles)
 
 
 def _summary_row(row: dict, space: DesignSpace) -> dict:
@@ -578,12 +575,6 @@ def write_params(config: str | None, overrides: dict, path: pathlib.Path) -> Non
 
 
 # ----------------------------------------------------------------------------- report
-def _fmt(value) -> str:
-    from biobiped_design.sweep import fmt  # noqa: PLC0415
-
-    return fmt(value)
-
-
 def cliffs(rows: list[dict], space: DesignSpace) -> list[str]:
     """What made the infeasible candidates infeasible: per cause (a kind and where), how many
     candidates, and the parameter that separates them best — the share of candidates with that
