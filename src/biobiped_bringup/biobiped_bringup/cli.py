@@ -4,6 +4,7 @@
                  [--model-set KEY=VALUE ...] [--sensors ideal|robot] [--ideal] [--reference paper|positions|replay|all]
                  [--out DIR] [--in-process]
     biobiped plan REFERENCE [--source S] [--frequency HZ] [--cycles N] [--config FILE] [--set KEY=VALUE ...] [--out DIR]
+                  [--hold-feet] [--no-remedies]
     biobiped sweep --vary KEY=VALUES [--vary ...] [--reference BAG | --plan NPZ] [--step3] [--workers N] [--dask ADDR]
     biobiped dimension PLAN.npz [--catalogue FILE] [--margin M] [--out DIR]
     biobiped robustness [--spec FILE] [--samples N] [--seed S] [--workers N] [--dask ADDR] [--out DIR]
@@ -258,13 +259,15 @@ PLAN_SOURCES = {".csv": "csv", ".yaml": "keyframes", ".yml": "keyframes", ".npz"
 
 def cmd_plan(args) -> int:
     """Plans a reference (Steps 1 and 2, or Step 2 on a recording with torques), prints what the
-    actuation cannot give (per joint, time span and reason), writes the plan, the report and a plot."""
+    actuation cannot give (per joint, time span and reason) and what would make it feasible (each
+    change planned again), writes the plan, the report and a plot."""
     from biobiped_bringup.configs import planning_config, split_overrides  # noqa: PLC0415
     from biobiped_model import params  # noqa: PLC0415
     from biobiped_model.config import load_plant_config  # noqa: PLC0415
-    from biobiped_planning import feasibility  # noqa: PLC0415
-    from biobiped_planning.sources import SOURCES, joint_reference  # noqa: PLC0415
-    from biobiped_planning.steps import run_step1, step2  # noqa: PLC0415
+    from biobiped_model.geometry import LegGeometry  # noqa: PLC0415
+    from biobiped_planning import designed, feasibility, remedies  # noqa: PLC0415
+    from biobiped_planning.sources import SOURCES, joint_reference, yaml_source  # noqa: PLC0415
+    from biobiped_planning.steps import step2  # noqa: PLC0415
 
     reference_arg = args.reference
     path = pathlib.Path(reference_arg)
@@ -274,6 +277,8 @@ def cmd_plan(args) -> int:
             source = "sinusoid"
         elif path.is_dir() or path.suffix == ".mcap":
             source = "positions"
+        elif path.suffix.lower() in (".yaml", ".yml") and path.is_file():
+            source = yaml_source(path)
         else:
             source = PLAN_SOURCES.get(path.suffix.lower())
     if source is None or source in ("excitation", "file"):
@@ -284,19 +289,31 @@ def cmd_plan(args) -> int:
     if source != "sinusoid" and not path.exists():
         print(f"biobiped plan: {reference_arg}: no such file or bag", file=sys.stderr)
         return 2
+    found: list = []
     try:
         both, node_overrides = split_overrides(args.set)
         plant_config = load_plant_config(args.config, both)
         planning = planning_config(args.config, node_overrides, args.frequency, args.cycles)
         reference = joint_reference(source, "" if source == "sinusoid" else str(path), plant_config, planning)
-        rigid = reference if reference.torque is not None else run_step1(reference, plant_config, planning)
-        plan = step2(rigid, plant_config, planning)
+        if reference.torque is not None:
+            rigid, plan = reference, step2(reference, plant_config, planning)
+            report = feasibility.report(plan, plant_config)
+        else:
+            rigid, plan, report = remedies.plan_with_slides(reference, plant_config, planning)
+            if args.hold_feet:
+                given = reference
+                reference = designed.hold_feet(reference, rigid, LegGeometry.from_config(plant_config))
+                print(f"the feet held: the joints moved by {designed.deviation_text(given, reference)}")
+                rigid, plan, report = remedies.plan_with_slides(reference, plant_config, planning)
+            elif not report.feasible and args.remedies:
+                print(report.text(10) + "\nlooking for what would make it feasible ...", flush=True)
+                found = remedies.remedies(reference, report, plant_config, planning, rigid,
+                                          lambda text: print(f"  ... {text}", flush=True))
     except ValueError as err:
         print(f"biobiped plan: {err}", file=sys.stderr)
         return 2
     out = pathlib.Path(args.out) if args.out else repo_root() / "runs" / f"plan-{utc_stamp()}"
     out.mkdir(parents=True, exist_ok=True)
-    report = feasibility.report(plan, plant_config)
     step1_text = "none (the recording's tau_e,J)" if reference.torque is not None else planning.step1.method
     lines = [f"reference: {reference.source} ({reference.time.size} samples, {reference.duration:.3f} s)",
              f"Step 1: {step1_text}; Step 2: eqs. 4-11",
@@ -311,6 +328,17 @@ def cmd_plan(args) -> int:
         if "orbit_cycles" in rigid.extra:
             line += f"; started on its stable periodic orbit (found in {rigid.extra['orbit_cycles']} cycles)"
         lines.insert(2, line)
+    if found:
+        lines.append(remedies.text(found))
+    held = next((r for r in found if r.cause == "slide"), None)
+    if held is not None:
+        consistent = out / "consistent"
+        consistent.mkdir(exist_ok=True)
+        held.plan.save(consistent / "plan.npz")
+        (consistent / "feasibility.txt").write_text(held.report.text() + "\n")
+        feasibility.plot(held.plan, plant_config, held.reference.position, consistent / "plan.png")
+        lines.append(f"the consistent version's plan: {consistent / 'plan.npz'} "
+                     f"(or plan it again: biobiped plan {reference_arg} --hold-feet)")
     text = "\n".join(lines)
     print(text)
     plan.save(out / "plan.npz")
@@ -396,6 +424,10 @@ def main(argv: list[str] | None = None) -> int:
     plan.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                       help="override a model value, or planning.* (e.g. planning.step1.method=pd)")
     plan.add_argument("--out", help="output folder (default: runs/plan-<UTC>/)")
+    plan.add_argument("--hold-feet", action="store_true",
+                      help="plan the contact-consistent version: each stance foot held where it starts")
+    plan.add_argument("--no-remedies", dest="remedies", action="store_false",
+                      help="do not look for what would make an infeasible plan feasible (it plans each change again)")
     for command in sorted(entry_points(group=COMMANDS), key=lambda e: e.name):
         command.load()(sub)             # the subcommands other packages add (biobiped_design: sweep, ...)
     record = sub.add_parser("record", help="record the stack's topics into a rosbag2-MCAP bag")

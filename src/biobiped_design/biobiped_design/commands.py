@@ -1,5 +1,5 @@
 """The ``biobiped`` subcommands of the design studies: ``sweep``, ``dimension``, ``robustness``,
-``optimize`` (added to the command through the ``biobiped.commands`` entry points)."""
+``optimize``, ``execute`` (added to the command through the ``biobiped.commands`` entry points)."""
 
 from __future__ import annotations
 
@@ -175,3 +175,36 @@ def add_robustness(sub) -> None:
     rob.add_argument("--config", help="ROS params file (default: config/biobiped1.yaml)")
     rob.add_argument("--out", help="output folder (default: runs/robustness-<UTC>/); an existing one resumes")
     rob.set_defaults(handler=cmd_robustness)
+
+
+def cmd_execute(args) -> int:
+    from biobiped_design.execute import ExecutionError, execute  # noqa: PLC0415
+
+    out = pathlib.Path(args.out) if args.out else repo_root() / "runs" / f"execute-{utc_stamp()}"
+    try:
+        execute(args.reference, out, args.config, args.set, args.plant_set, args.model_set, args.sensors,
+                args.trials, args.hold_feet, args.identify, args.source)
+    except (ExecutionError, ValueError, OSError) as err:
+        print(f"biobiped execute: {err}", file=sys.stderr)
+        return 2
+    return 0
+
+
+def add_execute(sub) -> None:
+    """``biobiped execute``."""
+    ex = sub.add_parser("execute", help="plan a motion (Steps 1-2) and run it on the robot, judged against its "
+                                        "reference: joints, feet, hop, energy, motors")
+    ex.add_argument("reference", help="a designed motion or keyframes (.yaml) or a joint reference (.csv)")
+    ex.add_argument("--source", help="how to read REFERENCE (default from its name and contents)")
+    ex.add_argument("--trials", type=int, default=1,
+                    help="runs on the robot; each after the first on the plan learned from the one before (default 1)")
+    ex.add_argument("--hold-feet", action="store_true", help="plan the contact-consistent version of the reference")
+    ex.add_argument("--identify", action="store_true",
+                    help="first identify the robot's losses (biobiped identify) and plan with them")
+    ex.add_argument("--config", help="ROS params file (default: config/biobiped1.yaml)")
+    ex.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="on robot and model")
+    ex.add_argument("--plant-set", action="append", default=[], metavar="KEY=VALUE", help="on the robot only")
+    ex.add_argument("--model-set", action="append", default=[], metavar="KEY=VALUE", help="on the model only")
+    ex.add_argument("--sensors", choices=("ideal", "robot"), default="ideal")
+    ex.add_argument("--out", help="output folder (default: runs/execute-<UTC>/)")
+    ex.set_defaults(handler=cmd_execute)

@@ -27,16 +27,23 @@ class TrajectoryError(ModelError, ValueError):
 class Violation:
     """A span of time in which a plan could not be met as computed."""
 
-    kind: str            # "push" (u-SEA would have to push) or "voltage" (beyond the supply)
-    name: str            # joint or motor
+    kind: str            # "push", "voltage", "current" or "slide" (VIOLATION_WORDS)
+    name: str            # joint, motor or foot
     start: float         # [s]
     end: float           # [s]
-    worst: float         # most negative required tension [N], or largest |u| [V]
+    worst: float         # most negative required tension [N], largest |u| [V] or |i| [A], distance slid [m]
 
     def __str__(self) -> str:
-        unit = "N" if self.kind == "push" else "V"
-        what = "u-SEA would have to push" if self.kind == "push" else "voltage beyond the supply"
-        return f"{self.name}: {what} from {self.start:.3f} s to {self.end:.3f} s (worst {self.worst:.3g} {unit})"
+        what, unit, scale = VIOLATION_WORDS[self.kind]
+        return (f"{self.name}: {what} from {self.start:.3f} s to {self.end:.3f} s "
+                f"({'slid' if self.kind == 'slide' else 'worst'} {self.worst * scale:.3g} {unit})")
+
+
+#: Per kind of violation: what it is, the unit of its ``worst`` and the factor to it.
+VIOLATION_WORDS = {"push": ("u-SEA would have to push", "N", 1.0),
+                   "voltage": ("voltage beyond the supply", "V", 1.0),
+                   "current": ("current beyond the drive's limit", "A", 1.0),
+                   "slide": ("the foot slides on the ground", "mm", 1e3)}
 
 
 @dataclasses.dataclass(frozen=True)

@@ -3,8 +3,10 @@
 Step 2 (:func:`biobiped_planning.steps.step2`) records the spans where a u-SEA would have to push
 (a cable only pulls) and where the feedforward voltage exceeds the supply; :func:`report` adds the
 spans where the current the plan draws exceeds the drive's current limit (when the drive limits
-it), sums each joint's infeasible time, and says it in words a designer can act on, before the plan
-is run. :func:`structure_shares` splits each joint's torque into what each elastic structure
+it) and, given Step 1's sliding (:func:`biobiped_planning.designed.sliding`), the spans where a
+stance foot slides, sums each joint's infeasible time, and says it in words a designer can act on,
+before the plan is run (:mod:`biobiped_planning.remedies` says what would make it
+feasible). :func:`structure_shares` splits each joint's torque into what each elastic structure
 contributes along the plan (eqs. 1-3, 9-10), the picture of who carries the motion.
 """
 
@@ -24,6 +26,8 @@ REASONS = {
             "cable's side cannot give",
     "voltage": "the feedforward voltage exceeds the supply: the motor cannot reach the speed and torque asked",
     "current": "the current exceeds the drive's limit: the motor cannot give the torque asked",
+    "slide": "the foot slides on the ground: the motion moves the stance foot relative to the hip, which the "
+             "trunk's rail holds, and kinetic friction flips at every reversal",
 }
 
 
@@ -31,7 +35,8 @@ REASONS = {
 class Feasibility:
     spans: tuple[Violation, ...]
     duration: float                      # of the plan [s]
-    infeasible_time: dict[str, float]    # per joint / motor name [s]
+    infeasible_time: dict[str, float]    # per joint / motor / foot name [s]
+    slides: tuple = ()                   # FootSlide per foot (biobiped_planning.designed), where known
 
     @property
     def feasible(self) -> bool:
@@ -43,8 +48,12 @@ class Feasibility:
         lines = [f"NOT feasible as computed: {len(self.spans)} span(s) over {self.duration:.3f} s"]
         for name, seconds in sorted(self.infeasible_time.items(), key=lambda kv: -kv[1]):
             kinds = sorted({v.kind for v in self.spans if v.name == name})
-            lines.append(f"  {name}: {seconds * 1e3:.0f} ms ({100 * seconds / self.duration:.1f} % of the plan) — "
-                         + "; ".join(REASONS[k] for k in kinds))
+            slid = next((f for f in self.slides if f.foot == name), None)
+            distance = "" if slid is None else (
+                f", {1e3 * slid.distance:.1f} mm slid" + (f" ({1e3 * slid.per_period:.1f} mm per period)"
+                                                          if slid.per_period is not None else ""))
+            lines.append(f"  {name}: {seconds * 1e3:.0f} ms ({100 * seconds / self.duration:.1f} % of the plan{distance})"
+                         " — " + "; ".join(REASONS[k] for k in kinds))
         lines.append("spans (joint or motor: reason, from - to, worst):")
         for v in self.spans[:limit]:
             lines.append(f"  {v}")
@@ -64,14 +73,21 @@ def current_spans(trajectory: MotorTrajectory, plant_config: PlantConfig) -> lis
                            "current", motor_names(), lambda v: v[np.argmax(np.abs(v))])
 
 
-def report(trajectory: MotorTrajectory, plant_config: PlantConfig) -> Feasibility:
-    """The plan's infeasible spans (Step 2's and the current limit's), sorted by start time."""
-    spans = sorted([*trajectory.violations, *current_spans(trajectory, plant_config)], key=lambda v: (v.start, v.name))
+def slide_spans(slides) -> list[Violation]:
+    """Spans where a stance foot slides (Step 1's), each with the distance slid."""
+    return [Violation("slide", s.foot, start, end, distance) for s in slides for start, end, distance in s.spans]
+
+
+def report(trajectory: MotorTrajectory, plant_config: PlantConfig, slides=()) -> Feasibility:
+    """The plan's infeasible spans (Step 2's, the current limit's and, given Step 1's ``slides``,
+    the feet's), sorted by start time."""
+    spans = sorted([*trajectory.violations, *current_spans(trajectory, plant_config), *slide_spans(slides)],
+                   key=lambda v: (v.start, v.name))
     period = trajectory.sample_period
     time: dict[str, float] = {}
     for v in spans:
         time[v.name] = time.get(v.name, 0.0) + (v.end - v.start) + period
-    return Feasibility(tuple(spans), trajectory.duration, time)
+    return Feasibility(tuple(spans), trajectory.duration, time, tuple(slides))
 
 
 def structure_shares(trajectory: MotorTrajectory, plant_config: PlantConfig) -> dict[str, np.ndarray]:

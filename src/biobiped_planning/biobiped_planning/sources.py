@@ -7,6 +7,9 @@ Sources:
 - ``csv``: a joint reference file (``t`` plus one column per joint), Steps 1 and 2;
 - ``keyframes``: postures with times in a YAML file (:func:`biobiped_planning.reference.from_keyframes_file`),
   Steps 1 and 2;
+- ``designed``: a motion named by what a designer cares about, made consistent with the contacts
+  (a YAML file's ``designed`` section, :func:`biobiped_planning.designed.from_designed_file`: a
+  hip-height profile with the feet held, or a hop from its height, frequency and duty), Steps 1 and 2;
 - ``bag``: a recorded run's ``/joint_states`` (positions and efforts = tau_e,J), Step 2 only — the
   paper's own route;
 - ``positions``: a recorded run's joint angles alone, Steps 1 and 2;
@@ -26,8 +29,8 @@ from biobiped_model.trajectory import MotorTrajectory
 from biobiped_planning.config import PlanningConfig
 from biobiped_planning.reference import JointReference, from_bag, from_csv, from_keyframes_file, mean_cycle, sinusoid
 
-SOURCES = ("excitation", "sinusoid", "csv", "keyframes", "bag", "positions", "mean_cycle", "file")
-NEEDS_PATH = ("csv", "keyframes", "bag", "positions", "mean_cycle", "file")
+SOURCES = ("excitation", "sinusoid", "csv", "keyframes", "designed", "bag", "positions", "mean_cycle", "file")
+NEEDS_PATH = ("csv", "keyframes", "designed", "bag", "positions", "mean_cycle", "file")
 
 
 def joint_reference(source: str, path: str, plant_config: PlantConfig, planning: PlanningConfig) -> JointReference:
@@ -46,6 +49,10 @@ def joint_reference(source: str, path: str, plant_config: PlantConfig, planning:
         return from_csv(path)
     if source == "keyframes":
         return from_keyframes_file(path, period)
+    if source == "designed":
+        from biobiped_planning.designed import from_designed_file  # noqa: PLC0415
+
+        return from_designed_file(path, plant_config)
     if source in ("bag", "positions", "mean_cycle"):
         recorded = from_bag(path)
         if source == "bag":
@@ -55,6 +62,14 @@ def joint_reference(source: str, path: str, plant_config: PlantConfig, planning:
             return positions
         return mean_cycle(positions, excitation.frequency, excitation.cycles)
     raise ConfigError(f"reference source {source!r} has no joint reference (it is a motor trajectory)")
+
+
+def yaml_source(path) -> str:
+    """``designed`` for a YAML file with a ``designed`` section, else ``keyframes``."""
+    from biobiped_model.params import read_yaml  # noqa: PLC0415
+
+    doc = read_yaml(path, ConfigError, "no such reference file")
+    return "designed" if isinstance(doc, dict) and "designed" in doc else "keyframes"
 
 
 def make_plan(source: str, path: str, plant_config: PlantConfig, planning: PlanningConfig) -> MotorTrajectory:

@@ -1,0 +1,220 @@
+"""A planned motion executed on the robot and judged against what it was designed to be.
+
+``biobiped execute REFERENCE``: Steps 1-2 on the planner's model (:mod:`biobiped_planning.remedies`,
+with the feet's sliding; ``--hold-feet`` plans the contact-consistent version), then the plan on
+the simulated robot in closed loop under the study's default conditions (feedforward + PD, the
+robot's unmodelled physics, its sensors as chosen), each run a bag, then ``--trials`` - 1 more
+trials, each on the plan updated from the trial before by its measured motor angles
+(:func:`biobiped_planning.learning.update`, the controller's measured signals only). Each trial is
+judged (:func:`judge`) by the simulator's record of the robot, which the planner and controller
+never read: the joints against the reference, how far each stance foot moves on the ground, the
+hop's per-cycle duty factor and height, the energy and what the motors delivered; the plan's
+motor requirements beside it (:func:`biobiped_design.design.requirements`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import pathlib
+
+import numpy as np
+
+from biobiped_design.errors import DesignError
+
+JOINTS = ("hip", "knee", "ankle")
+
+
+class ExecutionError(DesignError, ValueError):
+    """An execution could not be planned or run; the message says why."""
+
+
+def say(text: str) -> None:
+    print(f"[execute] {text}", flush=True)
+
+
+def foot_motion(q: np.ndarray, in_contact: np.ndarray, geometry, per_cycle: int | None) -> list[dict]:
+    """Per foot, how far its contact point moves on the ground while the foot is in contact: per
+    stance phase the excursion (largest minus smallest horizontal position) [m] and the path (the
+    sum of |dx|, which also counts the contact's elastic micro-motion) per cycle [m]. The point is
+    the one lower down while in contact (the heel or the toe); positions from the joint angles
+    (the hip does not move horizontally)."""
+    from biobiped_planning.designed import FEET, point_positions  # noqa: PLC0415
+
+    points = point_positions(geometry, q)                        # (N, feet, points, xz)
+    out = []
+    for f, foot in enumerate(FEET):
+        on = np.asarray(in_contact[:, f], bool)
+        if not on.any():
+            out.append({"foot": foot, "stances": 0, "excursion_max_m": 0.0, "path_per_cycle_m": 0.0, "point": None})
+            continue
+        point = int(np.argmin(points[on, f, :, 1].mean(axis=0)))
+        x = points[:, f, point, 0]
+        edges = np.flatnonzero(np.diff(np.r_[0, on.astype(int), 0]))
+        excursions = [float(np.ptp(x[a:b])) for a, b in zip(edges[::2], edges[1::2], strict=True)]
+        both = on[1:] & on[:-1]
+        path = float(np.abs(np.diff(x))[both].sum())
+        cycles = q.shape[0] / per_cycle if per_cycle else 1.0
+        out.append({"foot": foot, "point": ("heel", "toe")[point], "stances": len(excursions),
+                    "excursion_max_m": max(excursions), "excursion_per_stance_m": excursions,
+                    "path_per_cycle_m": path / cycles})
+    return out
+
+
+def judge(plan, run, model, period: float | None) -> dict:
+    """One trial's figures (module doc). ``period``: the motion's [s] (None: not periodic; the
+    whole run is then the window)."""
+    from biobiped_model.config import motor_names  # noqa: PLC0415
+    from biobiped_model.geometry import LegGeometry  # noqa: PLC0415
+
+    n = min(plan.time.size, run.q.shape[0])
+    dt = run.period
+    per = int(round(period / dt)) if period else None
+    start = per if per and n >= 2 * per else 0
+    error = run.q[:n] - plan.joint_position[:n]
+    rms = np.degrees(np.sqrt(np.mean(error[start:] ** 2, axis=0)))
+    rms_all = np.degrees(np.sqrt(np.mean(error ** 2, axis=0)))
+    measured = run.measured_q[:n] - plan.joint_position[:n]
+    out = {"window_s": [float(start * dt), float((n - 1) * dt)],
+           "joint_rms_deg": dict(zip(JOINTS, map(float, rms[:3]), strict=True)),
+           "joint_rms_deg_whole_run": dict(zip(JOINTS, map(float, rms_all[:3]), strict=True)),
+           "joint_rms_deg_by_the_encoders": dict(zip(JOINTS, map(float, np.degrees(np.sqrt(np.mean(
+               measured[start:] ** 2, axis=0)))[:3]), strict=True)),
+           "feet": foot_motion(run.q[start:n], run.in_contact[start:n], LegGeometry.from_config(model), per),
+           "electrical_energy_J": float(np.sum(run.energy[-1] - run.energy[0]))}
+    motors = {}
+    for j, name in enumerate(motor_names()[:3]):
+        current = run.current[start:n, j]
+        motors[name] = {"current_peak_A": float(np.abs(current).max()),
+                        "current_rms_A": float(np.sqrt(np.mean(current ** 2))),
+                        "voltage_peak_V": float(np.abs(run.voltage[start:n, j]).max()),
+                        "motor_speed_peak_rpm": float(np.abs(run.theta_dot[start:n, j]).max()
+                                                      * model.motor.gear_ratio * 60 / (2 * np.pi))}
+    out["motors"] = motors
+    if per:
+        cycles = [slice(c * per, (c + 1) * per) for c in range(1, n // per)]
+        out["duty_factor_per_cycle"] = [float(run.in_contact[s, 0].mean()) for s in cycles]
+        out["hop_height_per_cycle_m"] = [float(np.ptp(run.height[s])) for s in cycles]
+    return out
+
+
+def summary_line(k: int, figures: dict) -> str:
+    rms = figures["joint_rms_deg"]
+    feet = figures["feet"]
+    text = (f"trial {k}: joints {rms['hip']:.2f} / {rms['knee']:.2f} / {rms['ankle']:.2f} deg RMS off the reference; "
+            "feet move " + " / ".join(f"{1e3 * f['excursion_max_m']:.2f}" for f in feet) + " mm at most per stance")
+    if "duty_factor_per_cycle" in figures:
+        duty, height = figures["duty_factor_per_cycle"], figures["hop_height_per_cycle_m"]
+        text += (f"; duty {min(duty):.3f}-{max(duty):.3f}, hop {min(height):.3f}-{max(height):.3f} m "
+                 "over the cycles after the first")
+    return text + f"; {figures['electrical_energy_J']:.1f} J"
+
+
+def execute(reference_path: str, out: pathlib.Path, config: str | None = None, overrides=(), plant_overrides=(),
+            model_overrides=(), sensors: str = "ideal", trials: int = 1, hold_feet: bool = False,
+            identify: bool = False, source: str | None = None) -> dict:
+    """``biobiped execute`` (module doc): writes ``out``/execution.json, execution.png, the plan and
+    the bags; returns the figures."""
+    from biobiped_bringup.configs import controller_config, planning_config, robot_and_model, split_overrides  # noqa: PLC0415
+    from biobiped_bringup.learning import run_identification  # noqa: PLC0415
+    from biobiped_bringup.pipeline import InProcess  # noqa: PLC0415
+    from biobiped_design.design import requirements  # noqa: PLC0415
+    from biobiped_model import params  # noqa: PLC0415
+    from biobiped_model.geometry import LegGeometry  # noqa: PLC0415
+    from biobiped_planning import designed, remedies  # noqa: PLC0415
+    from biobiped_planning.learning import update  # noqa: PLC0415
+    from biobiped_planning.sources import joint_reference, yaml_source  # noqa: PLC0415
+
+    if trials < 1:
+        raise ExecutionError(f"--trials must be at least 1, got {trials}")
+    path = pathlib.Path(reference_path)
+    if not path.is_file():
+        raise ExecutionError(f"{reference_path}: no such file")
+    if source is None:
+        source = yaml_source(path) if path.suffix.lower() in (".yaml", ".yml") else "csv"
+    bags = out / "bags"
+    if bags.exists() and any(bags.iterdir()):
+        raise ExecutionError(f"{bags} holds bags already; choose another --out")
+    bags.mkdir(parents=True, exist_ok=True)
+    both, node_overrides = split_overrides(overrides)
+    configs = robot_and_model(config, both, plant_overrides, model_overrides, False, sensors)
+    planning = planning_config(config, node_overrides, 2.0, 10)
+    pd = controller_config(config, "pd", node_overrides)
+    model = configs.model
+    identified = None
+    if identify:
+        found, _ = run_identification(configs.robot, model, planning, pd, 6, 2.0, bags, say)
+        model = params.override(model, found.model_overrides(), "identified:")
+        identified = dataclasses.asdict(found)
+    reference = joint_reference(source, str(path), model, planning)
+    say(f"planning {reference.source} ({reference.duration:.2f} s): Steps 1-2 on the planner's model")
+    rigid, plan, report = remedies.plan_with_slides(reference, model, planning)
+    if hold_feet:
+        reference = designed.hold_feet(reference, rigid, LegGeometry.from_config(model))
+        rigid, plan, report = remedies.plan_with_slides(reference, model, planning)
+    say(report.text(6))
+    plan.save(out / "plan.npz")
+    planned = requirements(plan, model)
+    period = reference.period
+    duration = plan.duration
+    frequency, cycles = (1.0 / period, int(round(duration / period))) if period else (1.0 / duration, 1)
+    runner = InProcess(configs.robot, model, planning, frequency, cycles, bags=bags,
+                       controllers={"model_based": controller_config(config, "feedforward_pd", node_overrides)},
+                       label=lambda name: name.replace("_", " "))
+    done = []
+    for k in range(1, trials + 1):
+        name = f"trial{k}"
+        if k > 1:
+            previous = runner.samples(f"trial{k - 1}")
+            plan = update(plan, previous.measured_theta, previous.measured_theta_dot, model, planning.learning)
+        say(f"trial {k}/{trials} on the robot: feedforward + PD" + (", the plan as planned" if k == 1 else
+                                                                    ", the plan learned from the trial before"))
+        runner.run(name, plan)
+        figures = judge(plan, runner.samples(name), model, period)
+        figures["bag"] = str(bags / name)
+        done.append(figures)
+        say("  " + summary_line(k, figures))
+    best = int(np.argmin([sum(t["joint_rms_deg"].values()) for t in done]))
+    result = {"reference": reference.source, "path": str(path), "sensors": sensors, "identified": identified,
+              "feasibility": report.text(), "feasible": report.feasible, "period_s": period,
+              "plan_requirements": planned, "trials": done, "best_trial": best + 1}
+    if "height" in rigid.extra:
+        result["planned_hop_height_m"] = float(np.ptp(rigid.extra["height"][-int(round((period or duration)
+                                                                                   / plan.sample_period)):]))
+        contact = rigid.extra["contact"][:, :2].any(axis=1)
+        result["planned_duty_factor"] = float(contact[-int(round((period or duration) / plan.sample_period)):].mean())
+    (out / "execution.json").write_text(json.dumps(result, indent=2, default=float) + "\n")
+    plot(plan, runner.samples(f"trial{best + 1}"), rigid, out / "execution.png", f"trial {best + 1}")
+    say(f"best: trial {best + 1}; execution.json, execution.png, plan.npz, bags/ in {out}")
+    return result
+
+
+def plot(plan, run, rigid, path: pathlib.Path, label: str) -> None:
+    """The reference and the robot's joints, the hip height and the feet's contact (planned and run)."""
+    import matplotlib  # noqa: PLC0415
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt  # noqa: PLC0415
+
+    n = min(plan.time.size, run.q.shape[0])
+    t = plan.time[:n]
+    fig, axes = plt.subplots(2, 2, figsize=(13, 7), sharex=True)
+    for j, joint in enumerate(JOINTS):
+        ax = axes.flat[j]
+        ax.plot(t, np.degrees(plan.joint_position[:n, j]), lw=1.2, label="reference q_d")
+        ax.plot(t, np.degrees(run.q[:n, j]), lw=0.8, ls="--", label=f"robot ({label})")
+        ax.set(title=f"left {joint}", ylabel="angle [deg]")
+    axes.flat[0].legend(fontsize=8)
+    ax = axes.flat[3]
+    if "height" in rigid.extra:
+        ax.plot(t, rigid.extra["height"][:n], lw=1.2, label="hip height, planned (rigid model)")
+    ax.plot(t, run.height[:n], lw=0.8, ls="--", label="hip height, robot")
+    ax.fill_between(t, 0, 1, where=run.in_contact[:n, 0], transform=ax.get_xaxis_transform(), color="grey",
+                    alpha=0.15, lw=0, label="left foot on the ground (robot)")
+    ax.set(title="hip height", ylabel="[m]")
+    ax.legend(fontsize=8)
+    for ax in axes[1]:
+        ax.set_xlabel("t [s]")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)

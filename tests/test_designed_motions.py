@@ -1,0 +1,158 @@
+"""Designed motions the robot can do (biobiped_planning.designed, .remedies; biobiped_design.execute):
+the leg's inverse kinematics, how far a reference makes the feet slide, its contact-consistent
+version, what would make an infeasible plan feasible, and a designed squat on the robot."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from biobiped_bringup.cli import main
+from biobiped_model.geometry import LegGeometry
+from biobiped_planning import designed, remedies
+from biobiped_planning.config import PlanningConfig
+from biobiped_planning.reference import InvalidReferenceError, keyframes
+
+FLEX, MID = [26.0, -63.0, 13.0], [18.0, -40.0, -2.0]
+
+
+@pytest.fixture(scope="module")
+def geometry(config):
+    return LegGeometry.from_config(config)
+
+
+@pytest.fixture(scope="module")
+def squat(config):
+    """The README's squat (config/references/squat.yaml), one 2 s period, and its Step 1."""
+    reference = keyframes([0.0, 1.0, 2.0], [FLEX, MID, FLEX], config.simulation.control_period, periodic=True)
+    rigid, plan, report = remedies.plan_with_slides(reference, config, PlanningConfig())
+    return reference, rigid, plan, report
+
+
+def test_the_legs_inverse_kinematics_puts_the_point_where_asked(geometry):
+    rng = np.random.default_rng(3)
+    q = np.radians(np.column_stack([rng.uniform(0, 40, 50), rng.uniform(-100, -10, 50), rng.uniform(-30, 30, 50)]))
+    points = geometry.contact_points(q)
+    for k, name in enumerate(designed.POINTS):
+        back = designed.solve_leg(geometry, name, points[:, k, 0], points[:, k, 1], q.sum(axis=1))
+        np.testing.assert_allclose(back, q, atol=1e-12)
+    with pytest.raises(InvalidReferenceError, match=r"at t = 0\.000 s is out of the leg.s reach"):
+        designed.solve_leg(geometry, "toe", np.array([0.0]), np.array([-0.9]), np.array([-0.4]), "test", np.zeros(1))
+
+
+def test_the_squat_slides_its_feet_as_far_as_its_kinematics_move_them(squat, geometry):
+    reference, rigid, _, report = squat
+    slides = designed.sliding(rigid, geometry, reference.period)
+    toe = designed.point_positions(geometry, reference.position)[:, 0, 1, 0]
+    there_and_back = 2 * np.ptp(toe)                 # the toe's horizontal travel per squat, from the angles alone
+    assert there_and_back > 0.04
+    for slide in slides:
+        # slipping nearly all the way: it sticks only around the turnarounds, where the foot stops
+        assert 0.85 * there_and_back < slide.per_period <= there_and_back + 1e-9
+    assert {v.name for v in report.spans if v.kind == "slide"} == {"left_foot", "right_foot"}
+    text = report.text()
+    assert "left_foot: " in text and f"({1e3 * slides[0].per_period:.1f} mm per period)" in text
+    assert "the foot slides on the ground" in text
+
+
+def test_holding_the_feet_keeps_height_and_pitch_and_makes_the_squat_feasible(squat, geometry, config):
+    reference, rigid, _, _ = squat
+    assert designed.stance_points(rigid) == ["toe", "toe"]          # the robot stands on its forefeet
+    held = designed.hold_feet(reference, rigid, geometry)
+    before = designed.point_positions(geometry, reference.position)
+    after = designed.point_positions(geometry, held.position)
+    start = np.broadcast_to(before[0, :, 1, 0], (after.shape[0], 2))
+    np.testing.assert_allclose(after[:, :, 1, 0], start, atol=1e-9)                  # the toes stay put ...
+    np.testing.assert_allclose(after[:, :, 1, 1], before[:, :, 1, 1], atol=1e-9)     # ... at the reference's height
+    np.testing.assert_allclose(held.position[:, :3].sum(axis=1), reference.position[:, :3].sum(axis=1), atol=1e-9)
+    assert held.period == reference.period and held.smooth is not None
+    rigid2, plan, report = remedies.plan_with_slides(held, config, PlanningConfig())
+    assert not (rigid2.extra["contact"] == 1).any()                 # nothing slips
+    assert report.feasible, report.text()
+    assert np.abs(plan.feedforward_current).max() < config.drive.current_limit
+
+
+def test_the_remedy_for_sliding_is_the_consistent_version_planned_again(squat, config):
+    reference, rigid, _, report = squat
+    assert not report.feasible
+    found = remedies.remedies(reference, report, config, PlanningConfig(), rigid)
+    assert found[0].cause == "slide" and found[0].feasible and "hold the stance feet" in found[0].change
+    assert found[0].report.feasible and found[0].plan.time.size == reference.time.size
+
+
+def test_a_stiffer_antagonist_or_a_slower_motion_is_tried_and_judged(config):
+    # a fast squat with its feet held: what remains is the actuation's (push, supply, current limit)
+    reference = keyframes([0.0, 0.15, 0.3], [FLEX, MID, FLEX], config.simulation.control_period, periodic=True)
+    rigid, _, _ = remedies.plan_with_slides(reference, config, PlanningConfig())
+    held = designed.hold_feet(reference, rigid, LegGeometry.from_config(config))
+    _, _, report = remedies.plan_with_slides(held, config, PlanningConfig())
+    kinds = {v.kind for v in report.spans}
+    assert kinds and "slide" not in kinds
+    found = remedies.remedies(held, report, config, PlanningConfig())
+    changes = [r.change for r in found]
+    if kinds & {"voltage", "current"}:
+        slower = next(r for r in found if "slower" in r.change)
+        assert slower.reference.period == pytest.approx(0.3 * remedies.SLOWER)
+    if "push" in kinds:
+        assert any("PL" in c or "BF" in c or "GAS" in c or "TA" in c for c in changes), changes
+    for r in found:                                  # every verdict is a plan made with the change
+        assert r.feasible == r.report.feasible and r.plan is not None
+
+
+def test_a_designed_stance_motion_holds_the_feet_and_rises_as_asked(config, geometry):
+    ref = designed.stance_motion(config, [0.0, 1.0, 2.0], [0.0, 0.05, 0.0], "q_flex", periodic=True, repeat=1)
+    points = designed.point_positions(geometry, ref.position)
+    start = designed.point_positions(geometry, np.tile(np.radians(FLEX), 2)[None])[0]
+    where = np.broadcast_to(start[:, 1, 0], (points.shape[0], 2))
+    np.testing.assert_allclose(points[:, :, 1, 0], where, atol=1e-9)                 # toes where they stand
+    rise = start[0, 1, 1] - points[:, 0, 1, 1]                                        # the toe below the hip: less
+    np.testing.assert_allclose(rise.max(), 0.05, atol=1e-6)
+    assert rise[0] == pytest.approx(0.0, abs=1e-9) and rise[1000] == pytest.approx(0.05, abs=1e-9)
+    np.testing.assert_allclose(ref.position[0], np.radians(FLEX * 2), atol=1e-9)    # it starts in q_flex
+    with pytest.raises(InvalidReferenceError, match="out of the leg's reach"):
+        designed.stance_motion(config, [0.0, 1.0, 2.0], [0.0, 0.3, 0.0])
+
+
+@pytest.mark.parametrize("text, pattern", [
+    ("designed:\n  stance: {times: [0, 1, 2]}\n", "missing 'rise_m'"),
+    ("designed:\n  stance: {times: [0, 1, 2], rise_m: [0, 0.05, 0], speed: 3}\n", "unknown key 'speed'"),
+    ("designed:\n  walk: {}\n", "one of stance"),
+    ("designed:\n  stance: {times: [0, 1, 2], rise_m: [0, 0.05, 0.01]}\n", "must end as it starts"),
+])
+def test_a_bad_designed_motion_is_named(tmp_path, config, text, pattern):
+    path = tmp_path / "motion.yaml"
+    path.write_text(text)
+    with pytest.raises(InvalidReferenceError, match=pattern):
+        designed.from_designed_file(path, config)
+
+
+@pytest.mark.slow
+def test_biobiped_plan_says_what_to_change_and_writes_the_consistent_plan(tmp_path, capsys):
+    reference = tmp_path / "squat.yaml"
+    reference.write_text("keyframes:\n  periodic: true\n  times: [0.0, 1.0, 2.0]\n"
+                         "  postures_deg: [[26, -63, 13], [18, -40, -2], [26, -63, 13]]\n")
+    assert main(["plan", str(reference), "--out", str(tmp_path / "plan")]) == 0
+    text = capsys.readouterr().out
+    assert "mm per period" in text and "the foot slides on the ground" in text
+    assert "hold the stance feet" in text and "FEASIBLE" in text
+    assert (tmp_path / "plan" / "consistent" / "plan.npz").stat().st_size > 0
+    assert main(["plan", str(reference), "--hold-feet", "--out", str(tmp_path / "held")]) == 0
+    assert "feasible: over its" in capsys.readouterr().out
+
+
+@pytest.mark.slow
+def test_the_designed_squat_runs_on_the_robot_on_its_reference(tmp_path, capsys):
+    reference = tmp_path / "squat.yaml"
+    reference.write_text("designed:\n  stance: {posture: q_flex, times: [0.0, 1.0, 2.0], rise_m: [0.0, 0.06, 0.0],"
+                         " repeat: 2}\n")
+    from biobiped_design.execute import execute
+
+    result = execute(str(reference), tmp_path / "out", trials=1)
+    trial = result["trials"][0]
+    assert result["feasible"]
+    assert max(trial["joint_rms_deg"].values()) < 1.0, trial["joint_rms_deg"]
+    for foot in trial["feet"]:
+        assert foot["point"] == "toe" and foot["excursion_max_m"] < 1e-3, foot
+    assert trial["motors"]["left_knee_motor"]["current_peak_A"] < 15.0
+    assert (tmp_path / "out" / "execution.png").stat().st_size > 0
+    assert (tmp_path / "out" / "bags" / "trial1").is_dir()
