@@ -116,14 +116,15 @@ def test_a_designed_stance_motion_holds_the_feet_and_rises_as_asked(config, geom
 @pytest.mark.parametrize("text, pattern", [
     ("designed:\n  stance: {times: [0, 1, 2]}\n", "missing 'rise_m'"),
     ("designed:\n  stance: {times: [0, 1, 2], rise_m: [0, 0.05, 0], speed: 3}\n", "unknown key 'speed'"),
-    ("designed:\n  walk: {}\n", "one of stance"),
+    ("designed:\n  walk: {}\n", "one of stance, hop"),
+    ("designed:\n  hop: {height_m: 0.1, frequency_hz: 2}\n", "missing .duty."),
     ("designed:\n  stance: {times: [0, 1, 2], rise_m: [0, 0.05, 0.01]}\n", "must end as it starts"),
 ])
 def test_a_bad_designed_motion_is_named(tmp_path, config, text, pattern):
     path = tmp_path / "motion.yaml"
     path.write_text(text)
     with pytest.raises(InvalidReferenceError, match=pattern):
-        designed.from_designed_file(path, config)
+        designed.from_designed_file(path, config, 0.0)
 
 
 @pytest.mark.slow
@@ -156,3 +157,84 @@ def test_the_designed_squat_runs_on_the_robot_on_its_reference(tmp_path, capsys)
     assert trial["motors"]["left_knee_motor"]["current_peak_A"] < 15.0
     assert (tmp_path / "out" / "execution.png").stat().st_size > 0
     assert (tmp_path / "out" / "bags" / "trial1").is_dir()
+
+
+# --- designed hops (biobiped_planning.hop_design) ---------------------------------------------------------------
+
+def test_the_hop_is_designed_on_the_model_with_what_it_identified(config):
+    from biobiped_planning.hop_design import design_model
+
+    plain = design_model(config)
+    assert plain.drive.limit_current == config.drive.limit_current and plain.unmodelled.gearbox_efficiency == 1.0
+    assert plain.unmodelled.cable_guide_friction == 0.0 and plain.unmodelled.gearbox_backlash_deg == 0.0
+    known = design_model(config.replace(**{"identified.cable_wrap_friction": 0.15, "identified.gearbox_backlash_deg": 1.0}))
+    u = known.unmodelled
+    assert u.cable_guide_friction * np.radians(u.cable_wrap_deg) == pytest.approx(0.15)   # the capstan's mu phi
+    assert u.gearbox_backlash_deg == 1.0 and u.hip_friction == 0.0
+
+
+def test_a_model_hop_is_its_runs_cycles_and_its_start_changes_only_the_start(config):
+    from biobiped_planning.hop_design import hop_reference, model_hop
+
+    hop = model_hop(config, 2.5, 1.0, 0.0, np.radians(145.9), cycles=6)
+    assert hop.q.shape == (2401, 6) and hop.heights.size == 5 and hop.points.shape == (2401, 4)
+    per = 400
+    np.testing.assert_allclose(hop.heights, [np.ptp(hop.height[c * per:(c + 1) * per]) for c in range(1, 6)])
+    assert 0.05 < hop.height_m < 0.4 and 0.1 < hop.duty < 0.6
+    started = model_hop(config, 2.5, 1.0, 0.0, np.radians(145.9), cycles=6, start=(0.8,))
+    np.testing.assert_array_equal(started.q[0], hop.q[0])            # both from standing ...
+    assert not np.allclose(started.q[per], hop.q[per])               # ... a different first cycle
+    reference = hop_reference(hop, "test hop")
+    assert reference.torque is not None and reference.period == pytest.approx(0.4)
+    np.testing.assert_array_equal(reference.extra["contact"], hop.points)
+
+
+def test_a_hop_beyond_the_model_is_refused_with_the_closest_and_the_bound(config):
+    from biobiped_planning.hop_design import HopDesignError, design_hop
+
+    with pytest.raises(HopDesignError, match=r"the closest: scale .* g / \(8 f\^2\) = 0\.196 m"):
+        design_hop(config, 0.30, 2.5, 0.3, np.radians(145.9), starts=((1.0, 0.0),), evaluations=4)
+
+
+def test_a_run_is_held_to_the_designed_hop_cycle_by_cycle():
+    from biobiped_design.execute import hop_miss
+
+    heights, duties = np.array([0.16, 0.15, 0.14]), np.array([0.30, 0.31, 0.32])
+    assert hop_miss(heights, duties, (0.15, 0.31)) == pytest.approx(1.0)      # duty range 0.02, heights +-0.01
+    assert hop_miss(heights + 0.03, duties, (0.15, 0.31)) == pytest.approx(2.0)
+    assert hop_miss(heights, duties, (0.15, 0.35)) == pytest.approx(2.0)
+
+
+@pytest.mark.slow
+def test_the_design_finds_a_hop_the_model_can_do(config):
+    from biobiped_planning.hop_design import DESIGN_SPREAD, DESIGN_TOLERANCE, design_hop, model_hop
+
+    phase = np.radians(145.9)
+    config = config.replace(**{"identified.cable_wrap_friction": 0.1528, "identified.gearbox_backlash_deg": 1.016})
+    target = model_hop(config, 2.5, 0.7, 0.0, phase)           # a hop of the model, asked for from elsewhere
+    assert target.spread[0] <= DESIGN_SPREAD[0] and target.spread[1] <= DESIGN_SPREAD[1]
+    found = design_hop(config, target.height_m, 2.5, target.duty, phase)
+    assert abs(found.height_m - target.height_m) <= DESIGN_TOLERANCE[0]
+    assert abs(found.duty - target.duty) <= DESIGN_TOLERANCE[1]
+
+
+def test_the_hops_start_is_learnt_from_runs_of_the_robot_and_the_best_kept(config):
+    from biobiped_bringup.configs import controller_config
+    from biobiped_bringup.pipeline import InProcess
+    from biobiped_design.execute import hop_cycles, hop_miss, learn_start
+    from biobiped_planning.hop_design import hop_reference, model_hop
+
+    hop = model_hop(config, 2.5, 1.0, 0.0, np.radians(145.9), cycles=4)
+    reference = hop_reference(hop, "test hop")
+    reference.extra["asked"] = (hop.height_m, hop.duty)
+    runner = InProcess(config, config, PlanningConfig(), 2.5, 4,
+                       controllers={"model_based": controller_config(None, "feedforward_pd", [])})
+    best, log = learn_start(reference, config, PlanningConfig(), runner, trials=3)
+    assert len(log) == 3 and best.extra["asked"] == reference.extra["asked"]
+    assert log[1]["phase_deg"] == pytest.approx((np.degrees(hop.phase) + 60.0) % 360)   # the simplex's first step
+    misses = [entry["miss"] for entry in log]
+    heights, duties = np.array(log[0]["hop_height_per_cycle_m"]), np.array(log[0]["duty_factor_per_cycle"])
+    assert heights.size == 3 and misses[0] == pytest.approx(hop_miss(heights, duties, reference.extra["asked"]))
+    chosen = misses.index(min(misses))
+    run_again = runner.samples(f"start{chosen + 1}")
+    np.testing.assert_allclose(hop_cycles(run_again, 2.5)[0], log[chosen]["hop_height_per_cycle_m"])

@@ -267,8 +267,6 @@ def cmd_plan(args) -> int:
     from biobiped_model.geometry import LegGeometry  # noqa: PLC0415
     from biobiped_planning import designed, feasibility, remedies  # noqa: PLC0415
     from biobiped_planning.sources import SOURCES, joint_reference, yaml_source  # noqa: PLC0415
-    from biobiped_planning.steps import step2  # noqa: PLC0415
-
     reference_arg = args.reference
     path = pathlib.Path(reference_arg)
     source = args.source
@@ -294,19 +292,18 @@ def cmd_plan(args) -> int:
         both, node_overrides = split_overrides(args.set)
         plant_config = load_plant_config(args.config, both)
         planning = planning_config(args.config, node_overrides, args.frequency, args.cycles)
-        reference = joint_reference(source, "" if source == "sinusoid" else str(path), plant_config, planning)
-        if reference.torque is not None:
-            rigid, plan = reference, step2(reference, plant_config, planning)
-            report = feasibility.report(plan, plant_config)
-        else:
-            rigid, plan, report = remedies.plan_with_slides(reference, plant_config, planning)
+        reference = joint_reference(source, "" if source == "sinusoid" else str(path), plant_config, planning,
+                                    lambda text: print(f"  ... {text}", flush=True))
+        rigid, plan, report = remedies.plan_with_slides(reference, plant_config, planning)
+        if reference.torque is None:
             if args.hold_feet:
                 given = reference
                 reference = designed.hold_feet(reference, rigid, LegGeometry.from_config(plant_config))
                 print(f"the feet held: the joints moved by {designed.deviation_text(given, reference)}")
                 rigid, plan, report = remedies.plan_with_slides(reference, plant_config, planning)
             elif not report.feasible and args.remedies:
-                print(report.text(10) + "\nlooking for what would make it feasible ...", flush=True)
+                print(f"not feasible ({len(report.spans)} span(s)): looking for what would make it feasible, "
+                      "planning each change again ...", flush=True)
                 found = remedies.remedies(reference, report, plant_config, planning, rigid,
                                           lambda text: print(f"  ... {text}", flush=True))
     except ValueError as err:
@@ -314,7 +311,8 @@ def cmd_plan(args) -> int:
         return 2
     out = pathlib.Path(args.out) if args.out else repo_root() / "runs" / f"plan-{utc_stamp()}"
     out.mkdir(parents=True, exist_ok=True)
-    step1_text = "none (the recording's tau_e,J)" if reference.torque is not None else planning.step1.method
+    step1_text = ("none: the reference's own tau_e,J (a recording's, or the model run of a designed hop)"
+                  if reference.torque is not None else planning.step1.method)
     lines = [f"reference: {reference.source} ({reference.time.size} samples, {reference.duration:.3f} s)",
              f"Step 1: {step1_text}; Step 2: eqs. 4-11",
              f"peak |tau_m,d| per motor [N m]: {_per_motor(abs(plan.torque).max(axis=0))}",

@@ -196,8 +196,9 @@ def add_execute(sub) -> None:
                                         "reference: joints, feet, hop, energy, motors")
     ex.add_argument("reference", help="a designed motion or keyframes (.yaml) or a joint reference (.csv)")
     ex.add_argument("--source", help="how to read REFERENCE (default from its name and contents)")
-    ex.add_argument("--trials", type=int, default=1,
-                    help="runs on the robot; each after the first on the plan learned from the one before (default 1)")
+    ex.add_argument("--trials", type=int,
+                    help="runs on the robot: each after the first on the plan learned from the one before (default 1); "
+                         "a designed hop: at most this many to learn its start (default 40, HOP_TRIALS)")
     ex.add_argument("--hold-feet", action="store_true", help="plan the contact-consistent version of the reference")
     ex.add_argument("--identify", action="store_true",
                     help="first identify the robot's losses (biobiped identify) and plan with them")

@@ -5,7 +5,11 @@ with the feet's sliding; ``--hold-feet`` plans the contact-consistent version), 
 the simulated robot in closed loop under the study's default conditions (feedforward + PD, the
 robot's unmodelled physics, its sensors as chosen), each run a bag, then ``--trials`` - 1 more
 trials, each on the plan updated from the trial before by its measured motor angles
-(:func:`biobiped_planning.learning.update`, the controller's measured signals only). Each trial is
+(:func:`biobiped_planning.learning.update`, the controller's measured signals only). A designed
+hop (:mod:`biobiped_planning.hop_design`) learns instead how to start from standing
+(:func:`learn_start`: up to ``--trials`` runs, default :data:`HOP_TRIALS`, judged by the rig's
+height sensor and the feet's contact switches), and its best start is run again and recorded.
+Each trial is
 judged (:func:`judge`) by the simulator's record of the robot, which the planner and controller
 never read: the joints against the reference, how far each stance foot moves on the ground, the
 hop's per-cycle duty factor and height, the energy and what the motors delivered; the plan's
@@ -14,6 +18,7 @@ motor requirements beside it (:func:`biobiped_design.design.requirements`).
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import pathlib
@@ -105,13 +110,83 @@ def summary_line(k: int, figures: dict) -> str:
             "feet move " + " / ".join(f"{1e3 * f['excursion_max_m']:.2f}" for f in feet) + " mm at most per stance")
     if "duty_factor_per_cycle" in figures:
         duty, height = figures["duty_factor_per_cycle"], figures["hop_height_per_cycle_m"]
-        text += (f"; duty {min(duty):.3f}-{max(duty):.3f}, hop {min(height):.3f}-{max(height):.3f} m "
+        what = "hip travel" if min(duty) == 1.0 else "hop"
+        text += (f"; duty {min(duty):.3f}-{max(duty):.3f}, {what} {min(height):.3f}-{max(height):.3f} m "
                  "over the cycles after the first")
     return text + f"; {figures['electrical_energy_J']:.1f} J"
 
 
+HOP_TRIALS = 40           # runs a designed hop's start may take to learn
+HOP_TOLERANCE = (0.02, 0.02)   # what a designed hop is held to on the robot: every cycle after the first within
+                               # this of the designed height [m], the cycles' duty factors within this of each other
+                               # and of the designed one
+
+
+def hop_cycles(run, frequency: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per cycle after the first: the hip's highest minus lowest height (the rig's height sensor)
+    and the left foot's share of the cycle on the ground (its contact switch)."""
+    per = int(round(1.0 / frequency / run.period))
+    cycles = range(1, (run.height.size - 1) // per)
+    return (np.array([np.ptp(run.height[c * per:(c + 1) * per]) for c in cycles]),
+            np.array([run.in_contact[c * per:(c + 1) * per, 0].mean() for c in cycles]))
+
+
+def hop_miss(heights: np.ndarray, duties: np.ndarray, asked: tuple[float, float]) -> float:
+    """How far a run's hop is from the designed one, in :data:`HOP_TOLERANCE` (<= 1: within it)."""
+    return float(max(np.abs(heights - asked[0]).max() / HOP_TOLERANCE[0], np.ptp(duties) / HOP_TOLERANCE[1],
+                     abs(duties.mean() - asked[1]) / HOP_TOLERANCE[1]))
+
+
+def learn_start(reference, model, planning, runner, trials: int) -> tuple[object, list[dict]]:
+    """A designed hop's start from standing, learnt from trials on the robot: the excitation's phase
+    and the first two cycles' amplitude scales of the model's run (:func:`biobiped_planning.hop_design.model_hop`)
+    searched by Nelder-Mead over the robot's runs of their plans (Step 2 on each model run), each
+    judged by :func:`hop_miss`; stops within half the tolerance or after ``trials`` runs. Returns
+    (the best reference, every trial's figures)."""
+    from scipy.optimize import minimize  # noqa: PLC0415
+
+    from biobiped_planning.hop_design import hop_reference, model_hop  # noqa: PLC0415
+    from biobiped_planning.steps import step2  # noqa: PLC0415
+
+    hop, asked = reference.extra["design"], reference.extra["asked"]
+    cycles = int(round(reference.duration * hop.frequency))
+    log: list[dict] = []
+    best: list = [np.inf, reference]
+
+    class Done(Exception):
+        pass
+
+    def cost(x) -> float:
+        if len(log) >= trials:
+            raise Done
+        phase, start = np.radians(x[0]), (float(x[1]), float(x[2]))
+        candidate = hop_reference(model_hop(model, hop.frequency, hop.scale, hop.shift, phase, cycles, start),
+                                  reference.source)
+        candidate.extra["asked"] = asked
+        name = f"start{len(log) + 1}"
+        runner.run(name, step2(candidate, model, planning))
+        heights, duties = hop_cycles(runner.samples(name), hop.frequency)
+        miss = hop_miss(heights, duties, asked)
+        log.append({"phase_deg": float(x[0]) % 360, "start_scales": list(start), "miss": miss,
+                    "hop_height_per_cycle_m": heights.tolist(), "duty_factor_per_cycle": duties.tolist()})
+        say(f"  start {len(log)}: phase {float(x[0]) % 360:.1f} deg, first cycles x{start[0]:.3f} x{start[1]:.3f}: hop "
+            f"{heights.min():.3f}-{heights.max():.3f} m, duty {duties.min():.3f}-{duties.max():.3f} ({miss:.2f} of "
+            "the tolerance)")
+        if miss < best[0]:
+            best[:] = [miss, candidate]
+        if miss <= 0.5:
+            raise Done
+        return miss
+
+    x0 = np.array([np.degrees(hop.phase), hop.scale, hop.scale])
+    with contextlib.suppress(Done):             # within half the tolerance, or the trials spent
+        minimize(cost, x0, method="Nelder-Mead", options={"maxfev": trials, "initial_simplex": [
+            x0, x0 + (60.0, 0.0, 0.0), x0 + (0.0, 0.3, 0.0), x0 + (0.0, 0.0, 0.2)]})
+    return best[1], log
+
+
 def execute(reference_path: str, out: pathlib.Path, config: str | None = None, overrides=(), plant_overrides=(),
-            model_overrides=(), sensors: str = "ideal", trials: int = 1, hold_feet: bool = False,
+            model_overrides=(), sensors: str = "ideal", trials: int | None = None, hold_feet: bool = False,
             identify: bool = False, source: str | None = None) -> dict:
     """``biobiped execute`` (module doc): writes ``out``/execution.json, execution.png, the plan and
     the bags; returns the figures."""
@@ -125,7 +200,7 @@ def execute(reference_path: str, out: pathlib.Path, config: str | None = None, o
     from biobiped_planning.learning import update  # noqa: PLC0415
     from biobiped_planning.sources import joint_reference, yaml_source  # noqa: PLC0415
 
-    if trials < 1:
+    if trials is not None and trials < 1:
         raise ExecutionError(f"--trials must be at least 1, got {trials}")
     path = pathlib.Path(reference_path)
     if not path.is_file():
@@ -146,7 +221,9 @@ def execute(reference_path: str, out: pathlib.Path, config: str | None = None, o
         found, _ = run_identification(configs.robot, model, planning, pd, 6, 2.0, bags, say)
         model = params.override(model, found.model_overrides(), "identified:")
         identified = dataclasses.asdict(found)
-    reference = joint_reference(source, str(path), model, planning)
+    reference = joint_reference(source, str(path), model, planning, lambda text: say(f"  {text}"))
+    if trials is None:
+        trials = HOP_TRIALS if "design" in reference.extra else 1
     say(f"planning {reference.source} ({reference.duration:.2f} s): Steps 1-2 on the planner's model")
     rigid, plan, report = remedies.plan_with_slides(reference, model, planning)
     if hold_feet:
@@ -162,6 +239,15 @@ def execute(reference_path: str, out: pathlib.Path, config: str | None = None, o
                        controllers={"model_based": controller_config(config, "feedforward_pd", node_overrides)},
                        label=lambda name: name.replace("_", " "))
     done = []
+    learnt = None
+    if "design" in reference.extra:
+        say(f"learning the hop's start from standing on the robot (at most {trials} runs)")
+        trial_runner = InProcess(configs.robot, model, planning, frequency, cycles,
+                                 controllers={"model_based": controller_config(config, "feedforward_pd", node_overrides)})
+        reference, learnt = learn_start(reference, model, planning, trial_runner, trials)
+        rigid, plan, report = remedies.plan_with_slides(reference, model, planning)
+        plan.save(out / "plan.npz")
+        trials = 1
     for k in range(1, trials + 1):
         name = f"trial{k}"
         if k > 1:
@@ -171,11 +257,16 @@ def execute(reference_path: str, out: pathlib.Path, config: str | None = None, o
                                                                     ", the plan learned from the trial before"))
         runner.run(name, plan)
         figures = judge(plan, runner.samples(name), model, period)
+        if "asked" in reference.extra:
+            heights, duties = hop_cycles(runner.samples(name), frequency)
+            figures["designed"] = {"hop_height_m": reference.extra["asked"][0], "duty_factor": reference.extra["asked"][1]}
+            figures["miss_of_tolerance"] = hop_miss(heights, duties, reference.extra["asked"])
         figures["bag"] = str(bags / name)
         done.append(figures)
         say("  " + summary_line(k, figures))
     best = int(np.argmin([sum(t["joint_rms_deg"].values()) for t in done]))
     result = {"reference": reference.source, "path": str(path), "sensors": sensors, "identified": identified,
+              "start_learning": learnt,
               "feasibility": report.text(), "feasible": report.feasible, "period_s": period,
               "plan_requirements": planned, "trials": done, "best_trial": best + 1}
     if "height" in rigid.extra:

@@ -12,7 +12,8 @@ tendons cannot give. This module
   reference gives it (so the hip height in stance and the foot's posture are kept), the joint angles
   from the leg's inverse kinematics (:func:`solve_leg`);
 - builds motions from what a designer names: :func:`stance_motion` (a hip-height profile with the
-  feet held), read from a YAML file by :func:`from_designed_file`.
+  feet held) and a hop from its height, frequency and duty factor (found on the planner's model:
+  :mod:`biobiped_planning.hop_design`), read from a YAML file by :func:`from_designed_file`.
 
 Every function works on the planner's model (its geometry, its masses through MuJoCo's model of the
 rigid robot); none reads the simulated robot.
@@ -246,10 +247,11 @@ def stance_motion(plant_config: PlantConfig, times, rise, posture: str = "q_flex
 
 
 STANCE_KEYS = ("posture", "times", "rise_m", "pitch_deg", "periodic", "repeat")
-DESIGNED_KINDS = ("stance",)
+DESIGNED_KINDS = ("stance", "hop")
 
 
-def from_designed_file(path: str | pathlib.Path, plant_config: PlantConfig) -> JointReference:
+def from_designed_file(path: str | pathlib.Path, plant_config: PlantConfig, phase: float,
+                       progress=lambda text: None) -> JointReference:
     """A designed motion from a YAML file's ``designed`` section, one kind of motion in it::
 
         designed:
@@ -260,8 +262,16 @@ def from_designed_file(path: str | pathlib.Path, plant_config: PlantConfig) -> J
             pitch_deg: [...]           # optional: the feet's pitch q_H + q_K + q_A at those times
             periodic: true             # optional (true)
             repeat: 3                  # optional (1)
+          hop:                         # a hop found on the planner's model (biobiped_planning.hop_design)
+            height_m: 0.15             # the hip's highest minus lowest per cycle
+            frequency_hz: 2.5
+            duty: 0.31                 # the feet's share of the cycle on the ground
+            cycles: 10                 # optional (10)
+
+    ``phase``: the excitation's (``planning.excitation.phase``), from which the hop's model starts.
     """
     from biobiped_model.params import read_yaml  # noqa: PLC0415
+    from biobiped_planning.hop_design import HOP_KEYS, hop_motion  # noqa: PLC0415
 
     path = pathlib.Path(path)
     doc = read_yaml(path, InvalidReferenceError, "no such reference file")
@@ -269,7 +279,7 @@ def from_designed_file(path: str | pathlib.Path, plant_config: PlantConfig) -> J
     if not isinstance(spec, dict) or len(spec) != 1 or next(iter(spec)) not in DESIGNED_KINDS:
         raise InvalidReferenceError(f"{path}: expected 'designed:' with one of {', '.join(DESIGNED_KINDS)}")
     kind, values = next(iter(spec.items()))
-    keys = STANCE_KEYS
+    keys = STANCE_KEYS if kind == "stance" else HOP_KEYS
     if not isinstance(values, dict):
         raise InvalidReferenceError(f"{path}: designed: {kind}: expected a mapping with {', '.join(keys)}")
     unknown = sorted(set(values) - set(keys))
@@ -277,9 +287,12 @@ def from_designed_file(path: str | pathlib.Path, plant_config: PlantConfig) -> J
         raise InvalidReferenceError(f"{path}: designed: {kind}: unknown key {unknown[0]!r}; valid: {', '.join(keys)}")
     where = f"{path.name}: designed {kind}"
     try:
-        for key in ("times", "rise_m"):
+        required = ("times", "rise_m") if kind == "stance" else ("height_m", "frequency_hz", "duty")
+        for key in required:
             if key not in values:
-                raise InvalidReferenceError(f"{path}: designed: stance: missing {key!r}")
+                raise InvalidReferenceError(f"{path}: designed: {kind}: missing {key!r}")
+        if kind == "hop":
+            return hop_motion(plant_config, phase, where=where, progress=progress, **values)
         return stance_motion(plant_config, values["times"], values["rise_m"], str(values.get("posture", "q_flex")),
                              values.get("pitch_deg"), bool(values.get("periodic", True)),
                              int(values.get("repeat", 1)), where)

@@ -48,10 +48,12 @@ class Remedy:
 
 
 def plan_with_slides(reference: JointReference, plant_config: PlantConfig, planning: PlanningConfig):
-    """Steps 1-2 and the feasibility report with the feet's sliding: (rigid, plan, report)."""
+    """Steps 1-2 (Step 2 alone on a reference with torques: a recording's, a designed hop's model
+    run) and the feasibility report with the feet's sliding where the contacts are known: (rigid,
+    plan, report)."""
     from biobiped_planning.steps import run_step1, step2  # noqa: PLC0415
 
-    rigid = run_step1(reference, plant_config, planning)
+    rigid = reference if reference.torque is not None else run_step1(reference, plant_config, planning)
     plan = step2(rigid, plant_config, planning)
     slides = designed.sliding(rigid, LegGeometry.from_config(plant_config), reference.period) \
         if "contact" in rigid.extra else ()

@@ -33,8 +33,10 @@ SOURCES = ("excitation", "sinusoid", "csv", "keyframes", "designed", "bag", "pos
 NEEDS_PATH = ("csv", "keyframes", "designed", "bag", "positions", "mean_cycle", "file")
 
 
-def joint_reference(source: str, path: str, plant_config: PlantConfig, planning: PlanningConfig) -> JointReference:
-    """The joint reference of a source that has one (every source but ``excitation`` and ``file``)."""
+def joint_reference(source: str, path: str, plant_config: PlantConfig, planning: PlanningConfig,
+                    progress=lambda text: None) -> JointReference:
+    """The joint reference of a source that has one (every source but ``excitation`` and ``file``);
+    ``progress`` hears of long work (a designed hop's search)."""
     if source not in SOURCES:
         raise ConfigError(f"unknown reference source {source!r}; valid: {', '.join(SOURCES)}")
     if source in NEEDS_PATH and not path:
@@ -52,7 +54,7 @@ def joint_reference(source: str, path: str, plant_config: PlantConfig, planning:
     if source == "designed":
         from biobiped_planning.designed import from_designed_file  # noqa: PLC0415
 
-        return from_designed_file(path, plant_config)
+        return from_designed_file(path, plant_config, excitation.phase, progress)
     if source in ("bag", "positions", "mean_cycle"):
         recorded = from_bag(path)
         if source == "bag":
