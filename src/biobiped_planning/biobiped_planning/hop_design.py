@@ -3,7 +3,7 @@
 A hop is not a kinematic choice on this robot: its series elastic legs store the landing's energy,
 and a joint motion written down from a height profile (feet held, a ballistic flight, a smooth
 landing) asks the motors to wind the knee's cable within the stance — far beyond the drive (see
-docs/planning.md, "Designed hops"). So the hop is found where the robot's own dynamics put it: the
+docs/planning.md, "Designed motions"). So the hop is found where the robot's own dynamics put it: the
 planner's model (:func:`design_model`: the model the planner knows, without the robot's unmodelled
 physics, with its drive's current limit) is driven by the paper's excitation family, per motor
 
@@ -13,8 +13,8 @@ physics, with its drive's current limit) is driven by the paper's excitation fam
 by the drives' PD from standing, and (scale, shift) are searched (Nelder-Mead, :func:`design_hop`)
 until the model settles on a period-one hop of the asked height and duty factor — every contact,
 the feet's sliding and the ballistic flights are the model's own physics, so the motion is
-consistent with them by construction. The designed motion is
-the model's run of it from standing, as the robot starts: Step 1 is that simulation run of the
+consistent with them by construction. The designed motion is the model's run of it from
+standing, as the robot starts: Step 1 is that simulation run of the
 planner's model — its q and tau_e,J, the paper's "tau_e,J and q obtained from the above simulation
 run" — and Step 2 plans the motors from it (the rigid model's inverse on the same joint angles
 follows the trunk within millimetres but rings at every touchdown, where a spline through 1 kHz
