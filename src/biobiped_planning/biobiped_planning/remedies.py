@@ -48,12 +48,16 @@ class Remedy:
 
 
 def plan_with_slides(reference: JointReference, plant_config: PlantConfig, planning: PlanningConfig):
-    """Steps 1-2 (Step 2 alone on a reference with torques: a recording's, a designed hop's model
-    run) and the feasibility report with the feet's sliding where the contacts are known: (rigid,
-    plan, report)."""
+    """Steps 1-2 and the feasibility report with the feet's sliding as Step 1 finds it: (rigid,
+    plan, report). A reference with its own torques (a recording's, a designed hop's model run)
+    gets Step 2 alone, and its feet's slipping is its own physics, not a limit of the plan."""
     from biobiped_planning.steps import run_step1, step2  # noqa: PLC0415
 
-    rigid = reference if reference.torque is not None else run_step1(reference, plant_config, planning)
+    if reference.torque is not None:        # the motion's own torques: whatever its feet did is its physics
+        rigid = reference
+        plan = step2(rigid, plant_config, planning)
+        return rigid, plan, feasibility.report(plan, plant_config)
+    rigid = run_step1(reference, plant_config, planning)
     plan = step2(rigid, plant_config, planning)
     slides = designed.sliding(rigid, LegGeometry.from_config(plant_config), reference.period) \
         if "contact" in rigid.extra else ()
