@@ -264,7 +264,6 @@ def cmd_plan(args) -> int:
     from biobiped_bringup.configs import planning_config, split_overrides  # noqa: PLC0415
     from biobiped_model import params  # noqa: PLC0415
     from biobiped_model.config import load_plant_config  # noqa: PLC0415
-    from biobiped_model.geometry import LegGeometry  # noqa: PLC0415
     from biobiped_planning import designed, feasibility, remedies  # noqa: PLC0415
     from biobiped_planning.sources import SOURCES, joint_reference, yaml_source  # noqa: PLC0415
     reference_arg = args.reference
@@ -294,18 +293,16 @@ def cmd_plan(args) -> int:
         planning = planning_config(args.config, node_overrides, args.frequency, args.cycles)
         reference = joint_reference(source, "" if source == "sinusoid" else str(path), plant_config, planning,
                                     lambda text: print(f"  ... {text}", flush=True))
+        if args.hold_feet:
+            given = reference
+            reference = remedies.held(reference, plant_config, planning)
+            print(f"the feet held: the joints moved by {designed.deviation_text(given, reference)}")
         rigid, plan, report = remedies.plan_with_slides(reference, plant_config, planning)
-        if reference.torque is None:
-            if args.hold_feet:
-                given = reference
-                reference = designed.hold_feet(reference, rigid, LegGeometry.from_config(plant_config))
-                print(f"the feet held: the joints moved by {designed.deviation_text(given, reference)}")
-                rigid, plan, report = remedies.plan_with_slides(reference, plant_config, planning)
-            elif not report.feasible and args.remedies:
-                print(f"not feasible ({len(report.spans)} span(s)): looking for what would make it feasible, "
-                      "planning each change again ...", flush=True)
-                found = remedies.remedies(reference, report, plant_config, planning, rigid,
-                                          lambda text: print(f"  ... {text}", flush=True))
+        if reference.torque is None and not args.hold_feet and not report.feasible and args.remedies:
+            print(f"not feasible ({len(report.spans)} span(s)): looking for what would make it feasible, "
+                  "planning each change again ...", flush=True)
+            found = remedies.remedies(reference, report, plant_config, planning, rigid,
+                                      lambda text: print(f"  ... {text}", flush=True))
     except ValueError as err:
         print(f"biobiped plan: {err}", file=sys.stderr)
         return 2

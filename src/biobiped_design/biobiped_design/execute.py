@@ -97,9 +97,8 @@ def judge(plan, run, model, period: float | None) -> dict:
                                                       * model.motor.gear_ratio * 60 / (2 * np.pi))}
     out["motors"] = motors
     if per:
-        cycles = [slice(c * per, (c + 1) * per) for c in range(1, n // per)]
-        out["duty_factor_per_cycle"] = [float(run.in_contact[s, 0].mean()) for s in cycles]
-        out["hop_height_per_cycle_m"] = [float(np.ptp(run.height[s])) for s in cycles]
+        heights, duties = hop_cycles(run, 1.0 / period)
+        out["duty_factor_per_cycle"], out["hop_height_per_cycle_m"] = duties.tolist(), heights.tolist()
     return out
 
 
@@ -125,10 +124,10 @@ HOP_TOLERANCE = (0.02, 0.02)   # what a designed hop is held to on the robot: ev
 def hop_cycles(run, frequency: float) -> tuple[np.ndarray, np.ndarray]:
     """Per cycle after the first: the hip's highest minus lowest height (the rig's height sensor)
     and the left foot's share of the cycle on the ground (its contact switch)."""
-    per = int(round(1.0 / frequency / run.period))
-    cycles = range(1, (run.height.size - 1) // per)
-    return (np.array([np.ptp(run.height[c * per:(c + 1) * per]) for c in cycles]),
-            np.array([run.in_contact[c * per:(c + 1) * per, 0].mean() for c in cycles]))
+    from biobiped_bringup.metrics import cycle_slices  # noqa: PLC0415
+
+    cycles = cycle_slices(run, frequency)
+    return (np.array([np.ptp(run.height[s]) for s in cycles]), np.array([run.in_contact[s, 0].mean() for s in cycles]))
 
 
 def hop_miss(heights: np.ndarray, duties: np.ndarray, asked: tuple[float, float]) -> float:
@@ -195,8 +194,7 @@ def execute(reference_path: str, out: pathlib.Path, config: str | None = None, o
     from biobiped_bringup.pipeline import InProcess  # noqa: PLC0415
     from biobiped_design.design import requirements  # noqa: PLC0415
     from biobiped_model import params  # noqa: PLC0415
-    from biobiped_model.geometry import LegGeometry  # noqa: PLC0415
-    from biobiped_planning import designed, remedies  # noqa: PLC0415
+    from biobiped_planning import remedies  # noqa: PLC0415
     from biobiped_planning.learning import update  # noqa: PLC0415
     from biobiped_planning.sources import joint_reference, yaml_source  # noqa: PLC0415
 
@@ -224,41 +222,37 @@ def execute(reference_path: str, out: pathlib.Path, config: str | None = None, o
     reference = joint_reference(source, str(path), model, planning, lambda text: say(f"  {text}"))
     if trials is None:
         trials = HOP_TRIALS if "design" in reference.extra else 1
-    say(f"planning {reference.source} ({reference.duration:.2f} s): Steps 1-2 on the planner's model")
-    rigid, plan, report = remedies.plan_with_slides(reference, model, planning)
-    if hold_feet:
-        reference = designed.hold_feet(reference, rigid, LegGeometry.from_config(model))
-        rigid, plan, report = remedies.plan_with_slides(reference, model, planning)
-    say(report.text(6))
-    plan.save(out / "plan.npz")
-    planned = requirements(plan, model)
     period = reference.period
-    duration = plan.duration
-    frequency, cycles = (1.0 / period, int(round(duration / period))) if period else (1.0 / duration, 1)
-    runner = InProcess(configs.robot, model, planning, frequency, cycles, bags=bags,
-                       controllers={"model_based": controller_config(config, "feedforward_pd", node_overrides)},
-                       label=lambda name: name.replace("_", " "))
-    done = []
+    frequency, cycles = (1.0 / period, int(round(reference.duration / period))) if period else (1.0 / reference.duration, 1)
+    controllers = {"model_based": controller_config(config, "feedforward_pd", node_overrides)}
     learnt = None
     if "design" in reference.extra:
         say(f"learning the hop's start from standing on the robot (at most {trials} runs)")
-        trial_runner = InProcess(configs.robot, model, planning, frequency, cycles,
-                                 controllers={"model_based": controller_config(config, "feedforward_pd", node_overrides)})
-        reference, learnt = learn_start(reference, model, planning, trial_runner, trials)
-        rigid, plan, report = remedies.plan_with_slides(reference, model, planning)
-        plan.save(out / "plan.npz")
+        reference, learnt = learn_start(reference, model, planning,
+                                        InProcess(configs.robot, model, planning, frequency, cycles,
+                                                  controllers=controllers), trials)
         trials = 1
+    elif hold_feet:
+        reference = remedies.held(reference, model, planning)
+    say(f"planning {reference.source} ({reference.duration:.2f} s): Steps 1-2 on the planner's model")
+    rigid, plan, report = remedies.plan_with_slides(reference, model, planning)
+    say(report.text(6))
+    plan.save(out / "plan.npz")
+    planned = requirements(plan, model)
+    runner = InProcess(configs.robot, model, planning, frequency, cycles, bags=bags, controllers=controllers,
+                       label=lambda name: name.replace("_", " "))
+    done, runs = [], []
     for k in range(1, trials + 1):
         name = f"trial{k}"
         if k > 1:
-            previous = runner.samples(f"trial{k - 1}")
-            plan = update(plan, previous.measured_theta, previous.measured_theta_dot, model, planning.learning)
+            plan = update(plan, runs[-1].measured_theta, runs[-1].measured_theta_dot, model, planning.learning)
         say(f"trial {k}/{trials} on the robot: feedforward + PD" + (", the plan as planned" if k == 1 else
                                                                     ", the plan learned from the trial before"))
         runner.run(name, plan)
-        figures = judge(plan, runner.samples(name), model, period)
+        runs.append(runner.samples(name))                     # read from its bag once
+        figures = judge(plan, runs[-1], model, period)
         if "asked" in reference.extra:
-            heights, duties = hop_cycles(runner.samples(name), frequency)
+            heights, duties = hop_cycles(runs[-1], frequency)
             figures["designed"] = {"hop_height_m": reference.extra["asked"][0], "duty_factor": reference.extra["asked"][1]}
             figures["miss_of_tolerance"] = hop_miss(heights, duties, reference.extra["asked"])
         figures["bag"] = str(bags / name)
@@ -270,12 +264,11 @@ def execute(reference_path: str, out: pathlib.Path, config: str | None = None, o
               "feasibility": report.text(), "feasible": report.feasible, "period_s": period,
               "plan_requirements": planned, "trials": done, "best_trial": best + 1}
     if "height" in rigid.extra:
-        result["planned_hop_height_m"] = float(np.ptp(rigid.extra["height"][-int(round((period or duration)
-                                                                                   / plan.sample_period)):]))
-        contact = rigid.extra["contact"][:, :2].any(axis=1)
-        result["planned_duty_factor"] = float(contact[-int(round((period or duration) / plan.sample_period)):].mean())
+        last = -int(round((period or plan.duration) / plan.sample_period))       # the plan's last cycle
+        result["planned_hop_height_m"] = float(np.ptp(rigid.extra["height"][last:]))
+        result["planned_duty_factor"] = float(rigid.extra["contact"][last:, :2].any(axis=1).mean())
     (out / "execution.json").write_text(json.dumps(result, indent=2, default=float) + "\n")
-    plot(plan, runner.samples(f"trial{best + 1}"), rigid, out / "execution.png", f"trial {best + 1}")
+    plot(plan, runs[best], rigid, out / "execution.png", f"trial {best + 1}")
     say(f"best: trial {best + 1}; execution.json, execution.png, plan.npz, bags/ in {out}")
     return result
 

@@ -29,7 +29,7 @@ import numpy as np
 
 from biobiped_model.config import PlantConfig, joint_names
 from biobiped_model.geometry import LegGeometry
-from biobiped_planning.reference import InvalidReferenceError, JointReference, SplineForm
+from biobiped_planning.reference import InvalidReferenceError, JointReference, from_spline, periodic_cycle
 
 POINTS = ("heel", "toe")
 FEET = ("left_foot", "right_foot")
@@ -156,18 +156,16 @@ def hold_feet(reference: JointReference, rigid: JointReference, geometry: LegGeo
         p = point_positions(geometry, q)[:, leg, POINTS.index(point)]
         pitch = q[:, cols].sum(axis=1)
         q[:, cols] = solve_leg(geometry, point, np.full(p.shape[0], p[0, 0]), p[:, 1], pitch, where, reference.time)
-    if reference.period is not None:
+    t = reference.time
+    if reference.period is not None:             # one cycle's samples, periodic (the motion repeats it)
         per = int(round(reference.period / reference.sample_period))
-        t = reference.time[:per + 1] - reference.time[0]
         cycle = q[:per + 1].copy()
         cycle[-1] = cycle[0]
-        spline = CubicSpline(t, cycle, bc_type="periodic", extrapolate="periodic")
+        spline = CubicSpline(t[:per + 1], cycle, bc_type="periodic", extrapolate="periodic")
     else:
-        spline = CubicSpline(reference.time - reference.time[0], q, bc_type="not-a-knot")
-    smooth = SplineForm(spline)
+        spline = CubicSpline(t, q, bc_type="not-a-knot")
     held = ", ".join(f"{side} {p}" for side, p in zip(("left", "right"), points, strict=True) if p)
-    return JointReference(reference.time.copy(), smooth(reference.time - reference.time[0]), None,
-                          f"{reference.source}, the feet held ({held})", smooth, period=reference.period)
+    return from_spline(spline, t.copy(), f"{reference.source}, the feet held ({held})", reference.period)
 
 
 def joint_deviation_deg(a: JointReference, b: JointReference) -> np.ndarray:
@@ -187,19 +185,6 @@ def _posture(plant_config: PlantConfig, name: str) -> np.ndarray:
     if name not in ("q_flex", "q_ex"):
         raise InvalidReferenceError(f"designed motion: posture {name!r}: valid are q_flex, q_ex (the params file's)")
     return np.tile(np.asarray(getattr(postures, name).radians, float), 2)
-
-
-def _periodic_reference(cycle_t: np.ndarray, cycle_q: np.ndarray, period: float, repeat: int, dt: float,
-                        source: str) -> JointReference:
-    """A periodic reference from one cycle's samples (the last the first again): a periodic cubic
-    spline through them, sampled every ``dt`` over ``repeat`` periods."""
-    from scipy.interpolate import CubicSpline  # noqa: PLC0415
-
-    q = cycle_q.copy()
-    q[-1] = q[0]
-    smooth = SplineForm(CubicSpline(cycle_t, q, bc_type="periodic", extrapolate="periodic"))
-    t = np.arange(int(round(period * repeat / dt)) + 1) * dt
-    return JointReference(t, smooth(t), None, source, smooth, period=round(period, 9))
 
 
 def stance_motion(plant_config: PlantConfig, times, rise, posture: str = "q_flex", pitch_deg=None,
@@ -238,12 +223,11 @@ def stance_motion(plant_config: PlantConfig, times, rise, posture: str = "q_flex
     q = np.tile(leg, (1, 2))
     label = f"{source} ({point}s held, rise {rise.min():.3f}-{rise.max():.3f} m from {posture})"
     if periodic:
-        return _periodic_reference(fine, q, period, repeat, dt, label)
+        q[-1] = q[0]
+        return periodic_cycle(q, dt, repeat, label)
     if repeat != 1:
         raise InvalidReferenceError(f"{source}: repeat {repeat} needs a periodic motion")
-    spline = CubicSpline(fine, q, bc_type="clamped")
-    smooth = SplineForm(spline)
-    return JointReference(fine, smooth(fine), None, label, smooth)
+    return from_spline(CubicSpline(fine, q, bc_type="clamped"), fine, label)
 
 
 STANCE_KEYS = ("posture", "times", "rise_m", "pitch_deg", "periodic", "repeat")

@@ -22,6 +22,12 @@ from biobiped_model.trajectory import MotorTrajectory
 from biobiped_sim.plant import Plant
 
 
+def pattern(plant: Plant) -> tuple[np.ndarray, np.ndarray]:
+    """A and B of the excitation per motor (module doc), from a plant's standing poses."""
+    flex, ex = plant.standing["q_flex"], plant.standing["q_ex"]
+    return (ex.theta - flex.theta) / 2, (ex.theta + flex.theta) / 2
+
+
 def excitation(model: PlantConfig, frequency: float, cycles: int, phase: float = -np.pi / 2) -> MotorTrajectory:
     """The excitation motor trajectory for ``cycles`` periods at ``frequency`` [Hz] with phase
     ``phase`` [rad], sampled at the control period, from the standing poses of the planner's
@@ -32,8 +38,7 @@ def excitation(model: PlantConfig, frequency: float, cycles: int, phase: float =
     flex, ex = plant.standing["q_flex"], plant.standing["q_ex"]
     period = plant.control_period
     t = np.arange(int(round(cycles / frequency / period)) + 1) * period
-    amplitude = (ex.theta - flex.theta) / 2
-    offset = (ex.theta + flex.theta) / 2
+    amplitude, offset = pattern(plant)
     w = 2 * np.pi * frequency
     angle = w * t[:, None] + phase
     position = amplitude * np.sin(angle) + offset

@@ -123,11 +123,12 @@ def model_hop(model: PlantConfig, frequency: float, scale: float, shift: float, 
     """The planner's model (:func:`design_model`) from standing in q_flex, its motors on the
     excitation with ``scale`` and ``shift`` by the drives' PD, for ``cycles`` periods; the first
     cycles' amplitudes scaled by ``start`` instead (a start-up, :data:`ModelHop.start`)."""
+    from biobiped_planning.excitation import pattern  # noqa: PLC0415
     from biobiped_sim.plant import Plant  # noqa: PLC0415
 
     plant = Plant(design_model(model))
-    flex, ex = plant.standing["q_flex"], plant.standing["q_ex"]
-    amplitude, offset = (ex.theta - flex.theta) / 2, (ex.theta + flex.theta) / 2 + shift * (ex.theta - flex.theta) / 2
+    amplitude, offset = pattern(plant)
+    offset = offset + shift * amplitude
     kp, kd = plant.gains()
     names = plant.index.motor_names
     plant.reset("q_flex")

@@ -125,7 +125,7 @@ def keyframes(times: Sequence[float], postures_deg: Sequence[Sequence[float]], p
     spline = CubicSpline(t, q, bc_type="periodic" if periodic else "clamped", extrapolate="periodic" if periodic else False)
     total = t[-1] * repeat
     samples = np.arange(int(np.floor(total / period + 1e-9)) + 1) * period
-    return _from_spline(spline, samples, f"keyframes ({t.size}{', periodic' if periodic else ''})",
+    return from_spline(spline, samples, f"keyframes ({t.size}{', periodic' if periodic else ''})",
                         float(t[-1]) if periodic else None)
 
 
@@ -171,10 +171,20 @@ class SplineForm:
         return self.spline(np.asarray(at, float), nu)
 
 
-def _from_spline(spline, samples: np.ndarray, source: str, period: float | None = None) -> JointReference:
+def from_spline(spline, samples: np.ndarray, source: str, period: float | None = None) -> JointReference:
     """The reference sampled from a spline of q(t), which it keeps as its smooth form."""
     smooth = SplineForm(spline)
     return JointReference(samples, smooth(samples), None, source, smooth, period=period)
+
+
+def periodic_cycle(samples: np.ndarray, dt: float, cycles: int, source: str) -> JointReference:
+    """A periodic reference from one cycle's samples every ``dt`` [s] (its last row the first
+    again): a periodic cubic spline through them, sampled over ``cycles`` periods."""
+    from scipy.interpolate import CubicSpline  # noqa: PLC0415
+
+    per = samples.shape[0] - 1
+    spline = CubicSpline(np.arange(per + 1) * dt, samples, bc_type="periodic", extrapolate="periodic")
+    return from_spline(spline, np.arange(per * cycles + 1) * dt, source, round(per * dt, 9))
 
 
 SETTLED_DEG = 2.0   # a cycle within this RMS of the last one (every joint) is the same motion: the
@@ -209,8 +219,6 @@ def mean_cycle(reference: JointReference, frequency: float, cycles: int, skip: i
     a run's transient cycles with its settled ones smears its touch-downs: on the study's open loop
     (settled from its 6th cycle) the rigid model hopped 0.14 m on the mean of cycles 2-10 and the
     robot's 0.248 m on the mean of cycles 6-10 (docs/planning.md)."""
-    from scipy.interpolate import CubicSpline  # noqa: PLC0415
-
     dt = reference.sample_period
     per = int(round(1.0 / frequency / dt))
     whole = (reference.time.size - 1) // per
@@ -227,12 +235,8 @@ def mean_cycle(reference: JointReference, frequency: float, cycles: int, skip: i
     # flight, where the wrap falls in the study, tens of N m in Step 1's torques).
     miss = (2.0 * mean[-1] - mean[-2]) - mean[0]
     mean = mean - np.arange(per)[:, None] / per * miss
-    t = np.arange(per + 1) * dt
-    samples = np.vstack([mean, mean[:1]])
-    spline = CubicSpline(t, samples, bc_type="periodic", extrapolate="periodic")
-    period = round(per * dt, 9)
-    return _from_spline(spline, np.arange(per * cycles + 1) * dt,
-                        f"mean of cycles {skip + 1}-{whole} of {reference.source or 'a recording'} ({period:g} s)", period)
+    return periodic_cycle(np.vstack([mean, mean[:1]]), dt, cycles,
+                          f"mean of cycles {skip + 1}-{whole} of {reference.source or 'a recording'} ({per * dt:g} s)")
 
 
 def resample(reference: JointReference, period: float) -> JointReference:

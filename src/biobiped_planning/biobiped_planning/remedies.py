@@ -23,7 +23,7 @@ from biobiped_model.config import PlantConfig
 from biobiped_model.geometry import LegGeometry
 from biobiped_planning import designed, feasibility
 from biobiped_planning.config import PlanningConfig
-from biobiped_planning.reference import JointReference, SplineForm
+from biobiped_planning.reference import JointReference
 
 #: Stiffness factor of a stiffer antagonist, and how much slower a slower motion is.
 STIFFER = 2.0
@@ -64,6 +64,17 @@ def plan_with_slides(reference: JointReference, plant_config: PlantConfig, plann
     return rigid, plan, feasibility.report(plan, plant_config, slides)
 
 
+def held(reference: JointReference, plant_config: PlantConfig, planning: PlanningConfig) -> JointReference:
+    """The contact-consistent version of a joint reference (:func:`biobiped_planning.designed.hold_feet`)
+    from its Step 1 (what ``biobiped plan --hold-feet`` and ``biobiped execute --hold-feet`` plan)."""
+    from biobiped_planning.steps import run_step1  # noqa: PLC0415
+
+    if reference.torque is not None:
+        raise ValueError(f"{reference.source}: has its own torques (Step 2 alone): there are no feet to hold")
+    return designed.hold_feet(reference, run_step1(reference, plant_config, planning),
+                              LegGeometry.from_config(plant_config))
+
+
 def verdict(plan, report: feasibility.Feasibility) -> str:
     peak = np.abs(plan.feedforward_current).max(axis=0)[:3]
     worst = max(report.infeasible_time.items(), key=lambda kv: kv[1], default=None)
@@ -77,8 +88,7 @@ def slower(reference: JointReference, factor: float) -> JointReference:
     """The reference ``factor`` times slower (its smooth form stretched in time), sampled as before."""
     if reference.smooth is None:
         raise ValueError("only a reference with a smooth form (keyframes, a designed motion) can be stretched")
-    form = reference.smooth
-    stretched = SplineForm(_Stretched(form, factor))
+    stretched = _Stretched(reference.smooth, factor)
     dt = reference.sample_period
     t = np.arange(int(np.floor(reference.duration * factor / dt + 1e-9)) + 1) * dt
     return JointReference(t, stretched(t), None, f"{reference.source}, {factor:g}x slower", stretched,
