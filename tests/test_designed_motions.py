@@ -4,6 +4,8 @@ version, what would make an infeasible plan feasible, and a designed squat on th
 
 from __future__ import annotations
 
+import pathlib
+
 import numpy as np
 import pytest
 
@@ -139,6 +141,21 @@ def test_biobiped_plan_says_what_to_change_and_writes_the_consistent_plan(tmp_pa
     assert (tmp_path / "plan" / "consistent" / "plan.npz").stat().st_size > 0
     assert main(["plan", str(reference), "--hold-feet", "--out", str(tmp_path / "held")]) == 0
     assert "feasible: over its" in capsys.readouterr().out
+
+
+@pytest.mark.slow
+def test_the_readmes_squat_made_consistent_runs_on_the_robot_on_its_reference(tmp_path):
+    # the acceptance: config/references/squat.yaml (3 squats), the feet held, under the default conditions
+    from biobiped_design.execute import execute
+
+    squat = pathlib.Path(__file__).resolve().parents[1] / "config" / "references" / "squat.yaml"
+    result = execute(str(squat), tmp_path / "out", hold_feet=True)
+    assert result["feasible"], result["feasibility"]
+    assert max(result["plan_requirements"][f"{j}_current_peak_A"] for j in ("hip", "knee", "ankle")) < 15.0
+    trial = result["trials"][0]
+    assert max(trial["joint_rms_deg"].values()) < 1.0, trial["joint_rms_deg"]
+    for foot in trial["feet"] + trial["feet_whole_run"]:    # after the first squat, and from the start
+        assert foot["point"] == "toe" and foot["stances"] == 1 and foot["excursion_max_m"] < 1e-3, foot
 
 
 @pytest.mark.slow

@@ -86,6 +86,7 @@ def judge(plan, run, model, period: float | None) -> dict:
            "joint_rms_deg_by_the_encoders": dict(zip(JOINTS, map(float, np.degrees(np.sqrt(np.mean(
                measured[start:] ** 2, axis=0)))[:3]), strict=True)),
            "feet": foot_motion(run.q[start:n], run.in_contact[start:n], LegGeometry.from_config(model), per),
+           "feet_whole_run": foot_motion(run.q[:n], run.in_contact[:n], LegGeometry.from_config(model), per),
            "electrical_energy_J": float(np.sum(run.energy[-1] - run.energy[0]))}
     motors = {}
     for j, name in enumerate(motor_names()[:3]):
