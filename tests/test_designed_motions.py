@@ -145,7 +145,7 @@ def test_biobiped_plan_says_what_to_change_and_writes_the_consistent_plan(tmp_pa
 
 @pytest.mark.slow
 def test_the_readmes_squat_made_consistent_runs_on_the_robot_on_its_reference(tmp_path):
-    # the acceptance: config/references/squat.yaml (3 squats), the feet held, under the default conditions
+    # the README's worked example: config/references/squat.yaml (3 squats), the feet held, under the default conditions
     from biobiped_design.execute import execute
 
     squat = pathlib.Path(__file__).resolve().parents[1] / "config" / "references" / "squat.yaml"
@@ -206,11 +206,56 @@ def test_a_model_hop_is_its_runs_cycles_and_its_start_changes_only_the_start(con
     np.testing.assert_array_equal(reference.extra["contact"], hop.points)
 
 
+def test_a_launch_is_the_first_cycles_own_member(config):
+    from biobiped_planning.hop_design import Launch, design_launch, launch_miss, model_hop
+
+    phase, per = np.radians(145.9), 400
+    hop = model_hop(config, 2.5, 1.0, 0.0, phase, cycles=5)
+    same = model_hop(config, 2.5, 1.0, 0.0, phase, cycles=5, launch=Launch((1.0,) * 3, (0.0,) * 3, (0.0,) * 3))
+    np.testing.assert_array_equal(same.q, hop.q)                       # the hop's own member as its launch
+    other = model_hop(config, 2.5, 1.0, 0.0, phase, cycles=5, launch=Launch((1.2, 1.0, 0.9), (0.1, 0.0, -0.1),
+                                                                           (0.0, 0.2, -0.2)))
+    np.testing.assert_array_equal(other.q[0], hop.q[0])
+    assert not np.allclose(other.q[per // 2], hop.q[per // 2])          # a different first cycle
+    assert "launch scale (+1.200, +1.000, +0.900)" in other.text()
+    asked = (hop.height_m, hop.duty)
+    kept = design_launch(config, hop, *asked, evaluations=3)           # three runs: the best of them and the hop
+    assert launch_miss(kept, *asked) <= launch_miss(hop, *asked)
+    assert (kept.launch is None) == (kept is hop)
+
+
 def test_a_hop_beyond_the_model_is_refused_with_the_closest_and_the_bound(config):
     from biobiped_planning.hop_design import HopDesignError, design_hop
 
-    with pytest.raises(HopDesignError, match=r"the closest: scale .* g / \(8 f\^2\) = 0\.196 m"):
+    with pytest.raises(HopDesignError, match=r"the closest: scale .* g / \(8 f\^2\) = 0\.196 m.*\(9 mm\).*needs more than any "
+                       r"spring gives; the ground alone under the two toes is 16 kN/m.*on rigid legs the trunk would "
+                       r"travel 0\.1\d\d m.*acts as \d+\.\d kN/m"):
         design_hop(config, 0.30, 2.5, 0.3, np.radians(145.9), starts=((1.0, 0.0),), evaluations=4)
+
+
+def test_the_spring_hop_is_a_mass_bouncing_on_a_spring():
+    from scipy.integrate import solve_ivp
+
+    from biobiped_planning.hop_design import spring_for, spring_hop
+
+    mass, k, f, g = 10.0, 16e3, 2.5, 9.81
+    travel, duty = spring_hop(k, mass, f, g)
+    flight = (1 - duty) / f
+    top = g * flight**2 / 8                                      # the apex above touchdown (spring at rest: z = 0)
+
+    def motion(t, y):
+        return [y[1], -g + (k / mass) * max(0.0, -y[0])]
+
+    run = solve_ivp(motion, (0.0, 1 / f), [top, 0.0], t_eval=np.linspace(0.0, 1 / f, 40001), max_step=1e-4,
+                    rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(run.y[:, -1], [top, 0.0], atol=2e-4)          # period one: back at the apex
+    assert np.ptp(run.y[0]) == pytest.approx(travel, rel=1e-3)
+    assert np.mean(run.y[0] < 0.0) == pytest.approx(duty, abs=1e-3)
+    assert spring_for(mass, f, g, travel=travel) == pytest.approx(k, rel=1e-6)
+    assert spring_for(mass, f, g, duty=duty) == pytest.approx(k, rel=1e-6)
+    assert spring_hop(1e9, mass, f, g)[0] == pytest.approx(g / (8 * f**2), rel=2e-3)   # rigid: all flight
+    assert spring_hop(0.9 * mass * (2 * np.pi * f) ** 2, mass, f, g) is None             # too soft to hop at f
+    assert spring_for(mass, f, g, travel=g / (8 * f**2)) == np.inf
 
 
 def test_a_run_is_held_to_the_designed_hop_cycle_by_cycle():
@@ -233,6 +278,22 @@ def test_the_design_finds_a_hop_the_model_can_do(config):
     found = design_hop(config, target.height_m, 2.5, target.duty, phase)
     assert abs(found.height_m - target.height_m) <= DESIGN_TOLERANCE[0]
     assert abs(found.duty - target.duty) <= DESIGN_TOLERANCE[1]
+
+
+@pytest.mark.slow
+def test_the_launch_puts_the_models_hop_on_its_orbit_from_the_first_cycle_on(config):
+    from biobiped_design.execute import HOP_TOLERANCE
+    from biobiped_planning.hop_design import design_launch, launch_miss, model_hop
+
+    config = config.replace(**{"identified.cable_wrap_friction": 0.1528, "identified.gearbox_backlash_deg": 1.016})
+    hop = model_hop(config, 2.5, 1.0, 0.0, np.radians(145.9))    # period one once settled, not from standing
+    asked = (hop.height_m, hop.duty)
+    unlaunched = launch_miss(hop, *asked)
+    assert unlaunched > 2.0
+    launched = design_launch(config, hop, *asked, evaluations=45)   # here within 0.93 of its tolerance after 45
+    assert launched.launch is not None and launch_miss(launched, *asked) < unlaunched / 2
+    assert np.abs(launched.heights - asked[0]).max() <= HOP_TOLERANCE[0]        # within what the robot is held to
+    assert np.abs(launched.duties - asked[1]).max() <= HOP_TOLERANCE[1]
 
 
 def test_the_hops_start_is_learnt_from_runs_of_the_robot_and_the_best_kept(config):

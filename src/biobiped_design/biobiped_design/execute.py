@@ -137,9 +137,16 @@ def hop_miss(heights: np.ndarray, duties: np.ndarray, asked: tuple[float, float]
                      abs(duties.mean() - asked[1]) / HOP_TOLERANCE[1]))
 
 
+#: learn_start's first steps (phase [deg], the first and second cycles' amplitude factors): wide
+#: without a launch (the excitation from standing, its phase not yet known), local with one (the
+#: model's launch is refined, not replaced)
+START_STEPS = {False: (60.0, 0.3, 0.2), True: (20.0, 0.1, 0.1)}
+
+
 def learn_start(reference, model, planning, runner, trials: int) -> tuple[object, list[dict]]:
     """A designed hop's start from standing, learnt from trials on the robot: the excitation's phase
-    and the first two cycles' amplitude scales of the model's run (:func:`biobiped_planning.hop_design.model_hop`)
+    and factors on the first two cycles' amplitudes (the launch's, when the design has one, and
+    the hop's) of the model's run (:func:`biobiped_planning.hop_design.model_hop`)
     searched by Nelder-Mead over the robot's runs of their plans (Step 2 on each model run), each
     judged by :func:`hop_miss`; stops within half the tolerance or after ``trials`` runs. Returns
     (the best reference, every trial's figures)."""
@@ -160,8 +167,8 @@ def learn_start(reference, model, planning, runner, trials: int) -> tuple[object
         if len(log) >= trials:
             raise Done
         phase, start = np.radians(x[0]), (float(x[1]), float(x[2]))
-        candidate = hop_reference(model_hop(model, hop.frequency, hop.scale, hop.shift, phase, cycles, start),
-                                  reference.source)
+        candidate = hop_reference(model_hop(model, hop.frequency, hop.scale, hop.shift, phase, cycles, start,
+                                            hop.lag, hop.launch), reference.source)
         candidate.extra["asked"] = asked
         name = f"start{len(log) + 1}"
         runner.run(name, step2(candidate, model, planning))
@@ -178,10 +185,11 @@ def learn_start(reference, model, planning, runner, trials: int) -> tuple[object
             raise Done
         return miss
 
-    x0 = np.array([np.degrees(hop.phase), hop.scale, hop.scale])
+    x0 = np.array([np.degrees(hop.phase), 1.0, 1.0])
+    steps = START_STEPS[hop.launch is not None]
     with contextlib.suppress(Done):             # within half the tolerance, or the trials spent
         minimize(cost, x0, method="Nelder-Mead", options={"maxfev": trials, "initial_simplex": [
-            x0, x0 + (60.0, 0.0, 0.0), x0 + (0.0, 0.3, 0.0), x0 + (0.0, 0.0, 0.2)]})
+            x0, x0 + (steps[0], 0.0, 0.0), x0 + (0.0, steps[1], 0.0), x0 + (0.0, 0.0, steps[2])]})
     return best[1], log
 
 

@@ -13,24 +13,30 @@ physics, with its drive's current limit) is driven by the paper's excitation fam
 by the drives' PD from standing, and (scale, shift) are searched (Nelder-Mead, :func:`design_hop`)
 until the model settles on a period-one hop of the asked height and duty factor — every contact,
 the feet's sliding and the ballistic flights are the model's own physics, so the motion is
-consistent with them by construction. The designed motion is the model's run of it from
-standing, as the robot starts: Step 1 is that simulation run of the
-planner's model — its q and tau_e,J, the paper's "tau_e,J and q obtained from the above simulation
-run" — and Step 2 plans the motors from it (the rigid model's inverse on the same joint angles
-follows the trunk within millimetres but rings at every touchdown, where a spline through 1 kHz
-samples cannot carry the impact's accelerations). Nothing of the robot goes into it but what the
-model identified of it (:func:`design_model`). How it starts from standing — the excitation's phase
-and the first two cycles' amplitudes (``start``) — is learnt on the robot from trials
-(:mod:`biobiped_design.execute`): from standing, the model and the robot each take several cycles
-to settle, and not alike.
+consistent with them by construction. From standing, that member takes the model three to five
+cycles to settle, ringing between a high and a low hop; so the first cycle gets a member of its
+own, per joint a scale, a shift and a phase lag, with the excitation's phase (a launch,
+:func:`design_launch`), searched until every cycle after the first is on the hop. The designed
+motion is the model's run of it from standing, as the robot starts: Step 1 is that simulation run
+of the planner's model — its q and tau_e,J, the paper's "tau_e,J and q obtained from the above
+simulation run" — and Step 2 plans the motors from it (the rigid model's inverse on the same joint
+angles follows the trunk within millimetres but rings at every touchdown, where a spline through
+1 kHz samples cannot carry the impact's accelerations). Nothing of the robot goes into it but what
+the model identified of it (:func:`design_model`). The robot, which is not the model, then refines
+the start from trials (:mod:`biobiped_design.execute`: the phase and factors on the first two
+cycles' amplitudes, ``start``).
 
-A bound no design can pass: the centre of mass of a hop at f, never pulled down faster than g,
-travels at most g / (8 f^2) in a period (from its highest point it falls at most g t^2 / 2 in the
-half period either side); the trunk moves more than the centre of mass only by the legs' swing.
+Bounds, in the refusal (:func:`reach`): the centre of mass of a hop at f, never pulled down faster
+than g, travels at most g / (8 f^2) in a period (from its highest point it falls at most g t^2 / 2
+in the half period either side); the trunk moves more than the centre of mass only by the legs'
+swing (:func:`legs_swing`). A stance on springs (:func:`spring_hop`: the robot's mass on one
+lossless linear spring) comes near that bound only when it is very stiff: what the asked height
+needs, beside what the ground's contact law alone gives under the toes.
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 
 import numpy as np
@@ -54,12 +60,32 @@ class HopDesignError(PlanningError, ValueError):
     """The hop asked for cannot be designed on the model; the message says the closest and why."""
 
 
+def _words(value) -> str:
+    """A family member's scale, shift or lag in words: one figure, or one per joint."""
+    value = np.asarray(value, float)
+    return f"{float(value):+.3f}" if value.ndim == 0 else "(" + ", ".join(f"{v:+.3f}" for v in value) + ")"
+
+
+@dataclasses.dataclass(frozen=True)
+class Launch:
+    """The first cycle's own member of the family, per joint (hip, knee, ankle; both legs alike):
+    what takes the model from standing onto its hop (:func:`design_launch`)."""
+
+    scale: tuple[float, float, float]
+    shift: tuple[float, float, float]
+    lag: tuple[float, float, float]     # [rad] each motor's phase behind the hop's
+
+    def text(self) -> str:
+        return (f"launch scale {_words(self.scale)}, shift {_words(self.shift)}, lag "
+                f"{_words(np.degrees(self.lag))} deg")
+
+
 @dataclasses.dataclass(frozen=True)
 class ModelHop:
     """The planner's model driven by one member of the excitation family (module doc)."""
 
-    scale: float
-    shift: float
+    scale: float | np.ndarray
+    shift: float | np.ndarray
     frequency: float
     phase: float              # [rad]
     time: np.ndarray          # (N,) [s]
@@ -71,7 +97,9 @@ class ModelHop:
     contact: np.ndarray       # (N,) the left foot on the ground
     heights: np.ndarray       # per cycle after the first: highest minus lowest hip height [m]
     duties: np.ndarray        # per cycle after the first: the left foot's share of the cycle on the ground
-    start: tuple[float, ...] = ()   # the first cycles' amplitude scales (a start-up), then ``scale``
+    start: tuple[float, ...] = ()   # the first cycles' amplitudes times these (a start-up learnt on the robot)
+    launch: Launch | None = None    # the first cycle's own member
+    lag: float | np.ndarray = 0.0   # [rad] each motor's phase behind ``phase``
 
     @property
     def height_m(self) -> float:
@@ -91,9 +119,75 @@ class ModelHop:
         return (float(np.abs(self.heights - self.height_m).max()), float(np.abs(self.duties - self.duty).max()))
 
     def text(self) -> str:
-        return (f"scale {self.scale:.3f}, shift {self.shift:+.3f}: hop {self.height_m:.3f} m, duty {self.duty:.3f} "
-                f"(the last {JUDGED} cycles within {self.spread[0]:.3f} m, {self.spread[1]:.3f}; every cycle after "
-                f"the first within {self.transient[0]:.3f} m, {self.transient[1]:.3f} of them)")
+        return (f"scale {_words(self.scale)}, shift {_words(self.shift)}: hop {self.height_m:.3f} m, duty "
+                f"{self.duty:.3f} (the last {JUDGED} cycles within {self.spread[0]:.3f} m, {self.spread[1]:.3f}; every "
+                f"cycle after the first within {self.transient[0]:.3f} m, {self.transient[1]:.3f} of them)"
+                + (f"; {self.launch.text()}" if self.launch is not None else ""))
+
+
+def spring_hop(stiffness: float, mass: float, frequency: float, g: float) -> tuple[float, float] | None:
+    """The period-one hop of a mass on one massless linear spring of ``stiffness`` [N/m] (the legs
+    and the ground in series, no losses; it touches down and lifts off at the spring's rest length)
+    at ``frequency``: (how far its centre of mass travels per period [m], its duty factor), or None
+    when the spring is too soft to hop at that frequency (its stance alone lasts longer than a
+    period). Closed form: a stance from touchdown at speed v compresses the spring by
+    d(t) = g / w^2 (1 - cos w t) + v / w sin w t (w^2 = k / m), so it lasts
+    (pi + 2 atan(g / (w v))) / w and reaches g / w^2 + sqrt((g / w^2)^2 + (v / w)^2); the flight
+    of t_f = T - stance lands at v = g t_f / 2 and falls g t_f^2 / 8 from its top."""
+    from scipy.optimize import brentq  # noqa: PLC0415
+
+    w, period = np.sqrt(stiffness / mass), 1.0 / frequency
+
+    def stance(v: float) -> float:
+        return (np.pi + 2 * np.arctan2(g, w * v)) / w
+
+    def excess(flight: float) -> float:
+        return period - flight - stance(g * flight / 2)
+
+    if excess(0.0) <= 0.0:                      # the stance alone outlasts a period (it shortens as t_f grows)
+        return None
+    flight = brentq(excess, 0.0, period, xtol=1e-12)
+    a, b = g / w**2, g * flight / 2 / w
+    return float(g * flight**2 / 8 + a + np.hypot(a, b)), float((period - flight) / period)
+
+
+def spring_for(mass: float, frequency: float, g: float, travel: float | None = None,
+               duty: float | None = None) -> float:
+    """The stiffness [N/m] of :func:`spring_hop` whose hop travels ``travel`` [m] or has duty factor
+    ``duty`` at ``frequency``; inf when no spring does (``travel`` at or beyond g / (8 f^2))."""
+    from scipy.optimize import brentq  # noqa: PLC0415
+
+    low = mass * (2 * np.pi * frequency) ** 2 * 1.000001     # below it the stance outlasts the period
+    if travel is not None:
+        if travel >= g / (8 * frequency**2):
+            return float("inf")
+
+        def miss(k):
+            return spring_hop(k, mass, frequency, g)[0] - travel
+    else:
+        def miss(k):
+            return duty - spring_hop(k, mass, frequency, g)[1]
+    high = low
+    while miss(high) < 0.0:
+        high *= 2.0
+        if high > 1e12:
+            return float("inf")
+    return float(brentq(miss, low, high, rtol=1e-10)) if high > low else low
+
+
+def legs_swing(plant) -> float:
+    """How much further the hip sits above the centre of mass with the legs in q_ex than in q_flex
+    [m]: what the trunk's travel gains on the centre of mass's from the legs' swing."""
+    import mujoco  # noqa: PLC0415
+
+    offsets = []
+    for pose in ("q_flex", "q_ex"):
+        plant.reset(pose)
+        mujoco.mj_forward(plant.model, plant.data)
+        moving = plant.model.body_weldid != 0
+        mass = plant.model.body_mass[moving]
+        offsets.append(plant.base_height() - float(mass @ plant.data.xipos[moving][:, 2]) / float(mass.sum()))
+    return offsets[1] - offsets[0]
 
 
 #: The guide's wrap the design plant puts an identified mu phi on (only the product acts: the capstan law).
@@ -118,17 +212,29 @@ def design_model(model: PlantConfig) -> PlantConfig:
     return plant
 
 
-def model_hop(model: PlantConfig, frequency: float, scale: float, shift: float, phase: float,
-              cycles: int = DESIGN_CYCLES, start: tuple[float, ...] = ()) -> ModelHop:
+def model_hop(model: PlantConfig, frequency: float, scale, shift, phase: float, cycles: int = DESIGN_CYCLES,
+              start: tuple[float, ...] = (), lag=0.0, launch: Launch | None = None) -> ModelHop:
     """The planner's model (:func:`design_model`) from standing in q_flex, its motors on the
     excitation with ``scale`` and ``shift`` by the drives' PD, for ``cycles`` periods; the first
-    cycles' amplitudes scaled by ``start`` instead (a start-up, :data:`ModelHop.start`)."""
+    cycle on ``launch`` instead when given; the first cycles' amplitudes times ``start`` (a
+    start-up, :data:`ModelHop.start`). ``scale``, ``shift`` and ``lag`` (each motor's phase behind
+    ``phase`` [rad]) may be given per joint (hip, knee, ankle; both legs alike): a wider family
+    than the hop's own search."""
     from biobiped_planning.excitation import pattern  # noqa: PLC0415
     from biobiped_sim.plant import Plant  # noqa: PLC0415
 
     plant = Plant(design_model(model))
     amplitude, offset = pattern(plant)
-    offset = offset + shift * amplitude
+
+    def per_motor(value) -> np.ndarray:
+        return np.tile(np.broadcast_to(np.asarray(value, float), 3), 2)
+
+    def member(c: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Cycle c's amplitude, offset and lag per motor."""
+        spec = (launch.scale, launch.shift, launch.lag) if launch is not None and c == 0 else (scale, shift, lag)
+        times = start[c] if c < len(start) else 1.0
+        return times * per_motor(spec[0]) * amplitude, offset + per_motor(spec[1]) * amplitude, per_motor(spec[2])
+
     kp, kd = plant.gains()
     names = plant.index.motor_names
     plant.reset("q_flex")
@@ -138,6 +244,7 @@ def model_hop(model: PlantConfig, frequency: float, scale: float, shift: float, 
         raise HopDesignError(f"designed hop: 1 / {frequency:g} Hz is not a whole number of control periods")
     n = per * cycles
     w = 2 * np.pi * frequency
+    members = [member(c) for c in range(max(len(start), 1 if launch is not None else 0) + 1)]
     q, torque = np.empty((n + 1, 6)), np.empty((n + 1, 6))
     height, velocity, points = np.empty(n + 1), np.empty(n + 1), np.empty((n + 1, 4), np.int64)
     for k in range(n + 1):
@@ -147,17 +254,16 @@ def model_hop(model: PlantConfig, frequency: float, scale: float, shift: float, 
         points[k] = np.where(state.in_contact, np.where(state.sticking, 2, 1), 0)
         if k == n:
             break
-        angle = w * k * dt + phase
-        a = start[k // per] if k // per < len(start) else scale
-        plant.set_command(MotorCommand.impedance(names, offset + a * amplitude * np.sin(angle),
-                                                 a * amplitude * w * np.cos(angle), kp, kd, 0.0))
+        a, b, late = members[min(k // per, len(members) - 1)]
+        angle = w * k * dt + phase - late
+        plant.set_command(MotorCommand.impedance(names, b + a * np.sin(angle), a * w * np.cos(angle), kp, kd, 0.0))
         plant.advance(1)
     contact = points[:, :2].any(axis=1)                         # the left foot (heel, toe)
     after = range(1, cycles)
     heights = np.array([np.ptp(height[c * per:(c + 1) * per]) for c in after])
     duties = np.array([contact[c * per:(c + 1) * per].mean() for c in after])
     return ModelHop(scale, shift, frequency, phase, np.arange(n + 1) * dt, q, torque, points, height, velocity,
-                    contact, heights, duties, tuple(float(a) for a in start))
+                    contact, heights, duties, tuple(float(a) for a in start), launch, lag)
 
 
 def mismatch(hop: ModelHop, height: float, duty: float) -> float:
@@ -175,8 +281,6 @@ def design_hop(model: PlantConfig, height: float, frequency: float, duty: float,
     the closest hop found when none is."""
     from scipy.optimize import minimize  # noqa: PLC0415
 
-    g = model.simulation.gravity
-    bound = g / (8 * frequency ** 2)
     if not (0.0 < duty < 1.0):
         raise HopDesignError(f"designed hop: duty factor {duty} must lie between 0 and 1")
     if height <= 0.0:
@@ -215,8 +319,91 @@ def design_hop(model: PlantConfig, height: float, frequency: float, duty: float,
     raise HopDesignError(
         f"designed hop: no hop of {height:g} m with duty factor {duty:g} at {frequency:g} Hz on the model within "
         f"+-{DESIGN_TOLERANCE[0]:g} m, +-{DESIGN_TOLERANCE[1]:g} and period one ({len(seen)} candidates); the "
-        f"closest: {closest}. A hop at {frequency:g} Hz moves the centre of mass at most g / (8 f^2) = {bound:.3f} m "
-        "(the trunk more only by the legs' swing); a lower height, another duty factor or a lower frequency")
+        f"closest: {closest}. {reach(model, height, frequency, best)} A lower height, another duty factor or a lower "
+        "frequency")
+
+
+def reach(model: PlantConfig, height: float, frequency: float, closest: ModelHop | None = None) -> str:
+    """What bounds a hop of ``height`` [m] at ``frequency`` on the model, in words: g / (8 f^2) and
+    the legs' swing (:func:`legs_swing`), and on springs (:func:`spring_hop`) the stiffness it
+    needs beside the ground's own (the contact law's k_c on the two toes the robot hops on) and,
+    given the closest hop found, the stiffness its stance acts as."""
+    from biobiped_sim.plant import Plant  # noqa: PLC0415
+
+    g = model.simulation.gravity
+    plant = Plant(design_model(model))
+    mass, swing = plant.total_mass(), legs_swing(plant)
+    needed = spring_for(mass, frequency, g, travel=height - swing)
+    text = (f"A hop at {frequency:g} Hz moves the centre of mass at most g / (8 f^2) = {g / (8 * frequency**2):.3f} m "
+            f"per period, the trunk more only by the legs' swing ({1e3 * swing:.0f} mm). On springs (the "
+            f"{mass:.1f} kg robot on one lossless linear spring, hop_design.spring_hop) {height - swing:.3f} m of the "
+            "centre of mass needs " + ("more than any spring gives" if np.isinf(needed) else f"{needed / 1e3:.0f} kN/m")
+            + f"; the ground alone under the two toes is {2 * model.contact.stiffness / 1e3:.0f} kN/m (k_c per point), "
+            f"in series with the legs: on rigid legs the trunk would travel "
+            f"{spring_hop(2 * model.contact.stiffness, mass, frequency, g)[0] + swing:.3f} m")
+    if closest is not None:
+        stiffness = spring_for(mass, frequency, g, duty=closest.duty)
+        travel = spring_hop(stiffness, mass, frequency, g)[0]
+        text += (f"; the closest's stance (duty {closest.duty:.3f}) acts as {stiffness / 1e3:.1f} kN/m, which moves "
+                 f"the centre of mass {travel:.3f} m")
+    return text + "."
+
+
+#: What a launch aims at (:func:`design_launch`): every cycle after the first within this of the
+#: asked height [m] and duty factor — half what the robot is held to (biobiped_design.execute.HOP_TOLERANCE).
+LAUNCH_TOLERANCE = (0.01, 0.01)
+LAUNCH_EVALUATIONS = 150
+
+
+def launch_miss(hop: ModelHop, height: float, duty: float) -> float:
+    """How far a model hop's every cycle after the first is from the asked, in :data:`LAUNCH_TOLERANCE`."""
+    return float(max(np.abs(hop.heights - height).max() / LAUNCH_TOLERANCE[0],
+                     np.abs(hop.duties - duty).max() / LAUNCH_TOLERANCE[1]))
+
+
+def design_launch(model: PlantConfig, hop: ModelHop, height: float, duty: float, progress=lambda text: None,
+                  evaluations: int = LAUNCH_EVALUATIONS) -> ModelHop:
+    """A launch for a designed hop (``hop``, found by :func:`design_hop`): the first cycle's own
+    member of the family — per joint a scale, a shift and a phase lag — and the excitation's phase,
+    searched by Nelder-Mead over at most ``evaluations`` model runs from standing until every cycle
+    after the first is within :data:`LAUNCH_TOLERANCE` of the asked (:func:`launch_miss`; stops at
+    half of it). From standing, the hop's own member takes the model three to five cycles to settle
+    on its orbit, ringing between a high and a low hop; the launch is the push that lands on it.
+    Returns the best run (``hop`` itself, without a launch, when none is better)."""
+    from scipy.optimize import minimize  # noqa: PLC0415
+
+    best = [launch_miss(hop, height, duty), hop]
+
+    class Done(Exception):
+        pass
+
+    runs = [0]
+
+    def cost(x) -> float:
+        if runs[0] >= evaluations:
+            raise Done
+        runs[0] += 1
+        launch = Launch(tuple(x[1:4]), tuple(x[4:7]), (0.0, float(x[7]), float(x[8])))
+        try:
+            candidate = model_hop(model, hop.frequency, hop.scale, hop.shift, float(x[0]), launch=launch)
+        except PlanningError:
+            raise
+        except (ValueError, RuntimeError):          # a launch the model does not survive
+            return 1e6
+        miss = launch_miss(candidate, height, duty)
+        if miss < best[0]:
+            best[:] = [miss, candidate]
+            progress(f"launch {runs[0]}: {miss:.2f} of the launch's tolerance: {candidate.text()}")
+        if miss <= 0.5:
+            raise Done
+        return miss
+
+    x0 = np.r_[hop.phase, np.broadcast_to(hop.scale, 3), np.broadcast_to(hop.shift, 3), 0.0, 0.0]
+    steps = np.r_[np.radians(40.0), np.full(6, 0.3), 0.4, 0.4]
+    with contextlib.suppress(Done):
+        minimize(cost, x0, method="Nelder-Mead",
+                 options={"maxfev": evaluations, "initial_simplex": [x0] + [x0 + d for d in np.diag(steps)]})
+    return best[1]
 
 
 def hop_reference(hop: ModelHop, source: str) -> JointReference:
@@ -232,10 +419,12 @@ HOP_KEYS = ("height_m", "frequency_hz", "duty", "cycles")
 
 def hop_motion(plant_config: PlantConfig, phase: float, height_m: float, frequency_hz: float, duty: float,
                cycles: int = 10, where: str = "designed hop", progress=lambda text: None) -> JointReference:
-    """The designed hop (:func:`design_hop`) as a reference of ``cycles`` periods from standing
-    (:func:`hop_reference`)."""
+    """The designed hop (:func:`design_hop`) with its launch (:func:`design_launch`) as a reference
+    of ``cycles`` periods from standing (:func:`hop_reference`)."""
     hop = design_hop(plant_config, float(height_m), float(frequency_hz), float(duty), phase, progress)
-    hop = model_hop(plant_config, hop.frequency, hop.scale, hop.shift, hop.phase, int(cycles))
+    progress(f"designing its launch from standing (at most {LAUNCH_EVALUATIONS} model runs)")
+    hop = design_launch(plant_config, hop, float(height_m), float(duty), progress)
+    hop = model_hop(plant_config, hop.frequency, hop.scale, hop.shift, hop.phase, int(cycles), launch=hop.launch)
     reference = hop_reference(hop, f"{where} ({hop.height_m:.3f} m, duty {hop.duty:.3f} at {float(frequency_hz):g} Hz "
                                    "on the planner's model: its q and tau_e,J)")
     reference.extra["asked"] = (float(height_m), float(duty))
