@@ -4,6 +4,7 @@ version, what would make an infeasible plan feasible, and a designed squat on th
 
 from __future__ import annotations
 
+import json
 import pathlib
 
 import numpy as np
@@ -207,6 +208,7 @@ def test_a_model_hop_is_its_runs_cycles_and_its_start_changes_only_the_start(con
 
 
 def test_a_launch_is_the_first_cycles_own_member(config):
+    from biobiped_design.execute import design_record
     from biobiped_planning.hop_design import Launch, design_launch, launch_miss, model_hop
 
     phase, per = np.radians(145.9), 400
@@ -218,6 +220,9 @@ def test_a_launch_is_the_first_cycles_own_member(config):
     np.testing.assert_array_equal(other.q[0], hop.q[0])
     assert not np.allclose(other.q[per // 2], hop.q[per // 2])          # a different first cycle
     assert "launch scale (+1.200, +1.000, +0.900)" in other.text()
+    record = json.loads(json.dumps(design_record(other)))                 # what execution.json keeps of it
+    assert record["launch"]["lag_rad"] == [0.0, 0.2, -0.2] and record["phase_deg"] == pytest.approx(145.9)
+    assert design_record(hop)["launch"] is None
     asked = (hop.height_m, hop.duty)
     kept = design_launch(config, hop, *asked, evaluations=3)           # three runs: the best of them and the hop
     assert launch_miss(kept, *asked) <= launch_miss(hop, *asked)

@@ -103,6 +103,14 @@ def judge(plan, run, model, period: float | None) -> dict:
     return out
 
 
+def design_record(hop) -> dict:
+    """What execution.json keeps of a designed hop's model run: the member, its launch and its start."""
+    return {"text": hop.text(), "phase_deg": float(np.degrees(hop.phase)) % 360, "start_factors": list(hop.start),
+            "scale": np.asarray(hop.scale).tolist(), "shift": np.asarray(hop.shift).tolist(),
+            "launch": None if hop.launch is None else {"scale": list(hop.launch.scale), "shift": list(hop.launch.shift),
+                                                       "lag_rad": list(hop.launch.lag)}}
+
+
 def summary_line(k: int, figures: dict) -> str:
     rms = figures["joint_rms_deg"]
     feet = figures["feet"]
@@ -269,6 +277,7 @@ def execute(reference_path: str, out: pathlib.Path, config: str | None = None, o
         say("  " + summary_line(k, figures))
     best = int(np.argmin([sum(t["joint_rms_deg"].values()) for t in done]))
     result = {"reference": reference.source, "path": str(path), "sensors": sensors, "identified": identified,
+              "design": design_record(reference.extra["design"]) if "design" in reference.extra else None,
               "start_learning": learnt,
               "feasibility": report.text(), "feasible": report.feasible, "period_s": period,
               "plan_requirements": planned, "trials": done, "best_trial": best + 1}
