@@ -20,8 +20,7 @@ import numpy as np
 from tqdm import tqdm
 
 from biobiped_bringup.configs import controller_config, planning_config, robot_and_model
-from biobiped_bringup.learning import run_identification
-from biobiped_model import params
+from biobiped_bringup.learning import identified_model
 from biobiped_planning.hop_design import model_hop, reach
 
 PERIOD_ONE = (0.010, 0.02)      # the last four cycles' height range [m] and duty factor range of a period-one hop
@@ -39,9 +38,7 @@ def main() -> None:
     model = configs.model
     planning = planning_config(None, [], 2.0, 10)
     if not args.no_identify:
-        found, _ = run_identification(configs.robot, model, planning, controller_config(None, "pd", []), 6, 2.0, None,
-                                      print)
-        model = params.override(model, found.model_overrides(), "identified:")
+        model, _ = identified_model(configs.robot, model, planning, controller_config(None, "pd", []), 2.0, None, print)
     phase = np.radians(planning.excitation.phase_deg)
     rng = np.random.default_rng(args.seed)
     periodic = []

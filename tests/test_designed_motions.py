@@ -301,6 +301,28 @@ def test_the_launch_puts_the_models_hop_on_its_orbit_from_the_first_cycle_on(con
     assert np.abs(launched.duties - asked[1]).max() <= HOP_TOLERANCE[1]
 
 
+@pytest.mark.slow
+def test_a_designed_hop_hops_periodically_on_the_robot(tmp_path, capsys):
+    # the README's 0.15 m hop at 2.5 Hz (config/references/), end to end as a user runs it: identified on the hung
+    # robot, designed with its launch on the model, its start refined on the robot, judged by the rig's sensors
+    from biobiped_design.execute import HOP_TOLERANCE, execute
+
+    reference = pathlib.Path(__file__).resolve().parents[1] / "config" / "references" / "hop_0.15m_2.5Hz.yaml"
+    result = execute(str(reference), tmp_path / "out", identify=True)
+    assert result["design"]["launch"] is not None and 1 <= len(result["start_learning"]) <= 40
+    trial = result["trials"][0]
+    heights, duties = np.array(trial["hop_height_per_cycle_m"]), np.array(trial["duty_factor_per_cycle"])
+    assert heights.size == 9                                                 # every cycle after the first
+    assert np.abs(heights - 0.15).max() <= HOP_TOLERANCE[0], heights
+    assert np.ptp(duties) <= HOP_TOLERANCE[1] and abs(duties.mean() - 0.32) <= HOP_TOLERANCE[1], duties
+    assert trial["miss_of_tolerance"] <= 1.0
+    planned = result["plan_requirements"]                                    # energy and what the motors must deliver
+    assert planned["electrical_energy_J"] > 0 and trial["electrical_energy_J"] > 0
+    assert all(planned[f"{joint}_{what}"] > 0 for joint in ("hip", "knee", "ankle")
+               for what in ("torque_peak_Nm", "current_peak_A", "motor_speed_peak_rpm"))
+    assert all(m["current_peak_A"] > 0 for m in trial["motors"].values()) and len(trial["motors"]) == 3
+
+
 def test_the_hops_start_is_learnt_from_runs_of_the_robot_and_the_best_kept(config):
     from biobiped_bringup.configs import controller_config
     from biobiped_bringup.pipeline import InProcess

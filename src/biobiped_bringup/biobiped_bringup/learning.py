@@ -216,7 +216,6 @@ def run_learning(cycles: int = 10, frequency: float = 2.0, config: str | None = 
     over ROS 2 (sim, planning and controller nodes as processes, lockstep, a recorder's bag; the
     study's :class:`biobiped_bringup.study.OverRos`), the identification still in process."""
     from biobiped_bringup.pipeline import InProcess  # noqa: PLC0415
-    from biobiped_model import params  # noqa: PLC0415
 
     configs, planning, controllers, out = _setup(config, overrides, plant_overrides, model_overrides, ideal, sensors,
                                                  frequency, cycles, out, root, "learn")
@@ -226,9 +225,8 @@ def run_learning(cycles: int = 10, frequency: float = 2.0, config: str | None = 
     bags.mkdir(parents=True, exist_ok=True)
     model, identified = configs.model, None
     if identify:
-        found, _ = run_identification(configs.robot, configs.model, planning, controllers["open_loop"],
-                                      IDENTIFICATION_CYCLES, frequency, bags, say)
-        model = params.override(configs.model, found.model_overrides(), "identified:")
+        model, found = identified_model(configs.robot, configs.model, planning, controllers["open_loop"], frequency,
+                                        bags, say)
         identified = {"identified": dataclasses.asdict(found), "robot_truth": robot_truth(configs.robot)}
     count = planning.learning.trials if trials is None else trials
     if ros:
@@ -283,6 +281,16 @@ def run_identification(robot, model, planning, pd, cycles: int, frequency: float
         f"{found.bsea_damping:.4f} N m s/rad ({found.samples['usea']} u-SEA and {found.samples['hip']} hip samples, "
         f"residual {found.residual_rms:.3f} N m RMS)")
     return found, run
+
+
+def identified_model(robot, model, planning, pd, frequency: float, bags: pathlib.Path | None,
+                     say: Callable[[str], None] = lambda text: None):
+    """The planner's model with what the identification experiment (:func:`run_identification`,
+    :data:`IDENTIFICATION_CYCLES` at ``frequency``) measured on ``robot``: (the model, IdentifiedLosses)."""
+    from biobiped_model import params  # noqa: PLC0415
+
+    found, _ = run_identification(robot, model, planning, pd, IDENTIFICATION_CYCLES, frequency, bags, say)
+    return params.override(model, found.model_overrides(), "identified:"), found
 
 
 def robot_truth(robot) -> dict:

@@ -18,7 +18,6 @@ motor requirements beside it (:func:`biobiped_design.design.requirements`).
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import json
 import pathlib
@@ -158,9 +157,7 @@ def learn_start(reference, model, planning, runner, trials: int) -> tuple[object
     searched by Nelder-Mead over the robot's runs of their plans (Step 2 on each model run), each
     judged by :func:`hop_miss`; stops within half the tolerance or after ``trials`` runs. Returns
     (the best reference, every trial's figures)."""
-    from scipy.optimize import minimize  # noqa: PLC0415
-
-    from biobiped_planning.hop_design import hop_reference, model_hop  # noqa: PLC0415
+    from biobiped_planning.hop_design import budgeted_search, hop_reference, model_hop  # noqa: PLC0415
     from biobiped_planning.steps import step2  # noqa: PLC0415
 
     hop, asked = reference.extra["design"], reference.extra["asked"]
@@ -168,12 +165,7 @@ def learn_start(reference, model, planning, runner, trials: int) -> tuple[object
     log: list[dict] = []
     best: list = [np.inf, reference]
 
-    class Done(Exception):
-        pass
-
-    def cost(x) -> float:
-        if len(log) >= trials:
-            raise Done
+    def evaluate(x) -> float:
         phase, start = np.radians(x[0]), (float(x[1]), float(x[2]))
         candidate = hop_reference(model_hop(model, hop.frequency, hop.scale, hop.shift, phase, cycles, start,
                                             hop.lag, hop.launch), reference.source)
@@ -189,15 +181,10 @@ def learn_start(reference, model, planning, runner, trials: int) -> tuple[object
             "the tolerance)")
         if miss < best[0]:
             best[:] = [miss, candidate]
-        if miss <= 0.5:
-            raise Done
         return miss
 
     x0 = np.array([np.degrees(hop.phase), 1.0, 1.0])
-    steps = START_STEPS[hop.launch is not None]
-    with contextlib.suppress(Done):             # within half the tolerance, or the trials spent
-        minimize(cost, x0, method="Nelder-Mead", options={"maxfev": trials, "initial_simplex": [
-            x0, x0 + (steps[0], 0.0, 0.0), x0 + (0.0, steps[1], 0.0), x0 + (0.0, 0.0, steps[2])]})
+    budgeted_search(evaluate, x0, START_STEPS[hop.launch is not None], trials, 0.5)   # within half the tolerance
     return best[1], log
 
 
@@ -207,10 +194,9 @@ def execute(reference_path: str, out: pathlib.Path, config: str | None = None, o
     """``biobiped execute`` (module doc): writes ``out``/execution.json, execution.png, the plan and
     the bags; returns the figures."""
     from biobiped_bringup.configs import controller_config, planning_config, robot_and_model, split_overrides  # noqa: PLC0415
-    from biobiped_bringup.learning import run_identification  # noqa: PLC0415
+    from biobiped_bringup.learning import identified_model  # noqa: PLC0415
     from biobiped_bringup.pipeline import InProcess  # noqa: PLC0415
     from biobiped_design.design import requirements  # noqa: PLC0415
-    from biobiped_model import params  # noqa: PLC0415
     from biobiped_planning import remedies  # noqa: PLC0415
     from biobiped_planning.learning import update  # noqa: PLC0415
     from biobiped_planning.sources import joint_reference, yaml_source  # noqa: PLC0415
@@ -233,8 +219,7 @@ def execute(reference_path: str, out: pathlib.Path, config: str | None = None, o
     model = configs.model
     identified = None
     if identify:
-        found, _ = run_identification(configs.robot, model, planning, pd, 6, 2.0, bags, say)
-        model = params.override(model, found.model_overrides(), "identified:")
+        model, found = identified_model(configs.robot, model, planning, pd, 2.0, bags, say)
         identified = dataclasses.asdict(found)
     reference = joint_reference(source, str(path), model, planning, lambda text: say(f"  {text}"))
     if trials is None:

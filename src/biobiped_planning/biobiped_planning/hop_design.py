@@ -177,16 +177,12 @@ def spring_for(mass: float, frequency: float, g: float, travel: float | None = N
 
 def legs_swing(plant) -> float:
     """How much further the hip sits above the centre of mass with the legs in q_ex than in q_flex
-    [m]: what the trunk's travel gains on the centre of mass's from the legs' swing."""
-    import mujoco  # noqa: PLC0415
-
+    [m]: what the trunk's travel gains on the centre of mass's from the legs' swing (MuJoCo's centre
+    of mass of the trunk's subtree, the whole robot, as a reset leaves it)."""
     offsets = []
     for pose in ("q_flex", "q_ex"):
         plant.reset(pose)
-        mujoco.mj_forward(plant.model, plant.data)
-        moving = plant.model.body_weldid != 0
-        mass = plant.model.body_mass[moving]
-        offsets.append(plant.base_height() - float(mass @ plant.data.xipos[moving][:, 2]) / float(mass.sum()))
+        offsets.append(plant.base_height() - float(plant.data.subtree_com[plant.index.trunk_body][2]))
     return offsets[1] - offsets[0]
 
 
@@ -349,6 +345,33 @@ def reach(model: PlantConfig, height: float, frequency: float, closest: ModelHop
     return text + "."
 
 
+def budgeted_search(evaluate, x0, steps, evaluations: int, enough: float) -> None:
+    """Nelder-Mead on ``evaluate(x)`` (a miss; the caller keeps what it needs of each call) from
+    ``x0``, its first simplex ``x0`` and ``x0`` plus each of ``steps`` in turn, over at most
+    ``evaluations`` calls; stops at the first miss <= ``enough``. For searches whose every call is
+    a run (of the model, or of the robot)."""
+    from scipy.optimize import minimize  # noqa: PLC0415
+
+    class Enough(Exception):
+        pass
+
+    calls = [0]
+
+    def cost(x) -> float:
+        if calls[0] >= evaluations:
+            raise Enough
+        calls[0] += 1
+        miss = evaluate(x)
+        if miss <= enough:
+            raise Enough
+        return miss
+
+    x0 = np.asarray(x0, float)
+    with contextlib.suppress(Enough):
+        minimize(cost, x0, method="Nelder-Mead",
+                 options={"maxfev": evaluations, "initial_simplex": [x0] + [x0 + d for d in np.diag(steps)]})
+
+
 #: What a launch aims at (:func:`design_launch`): every cycle after the first within this of the
 #: asked height [m] and duty factor — half what the robot is held to (biobiped_design.execute.HOP_TOLERANCE).
 LAUNCH_TOLERANCE = (0.01, 0.01)
@@ -370,18 +393,10 @@ def design_launch(model: PlantConfig, hop: ModelHop, height: float, duty: float,
     half of it). From standing, the hop's own member takes the model three to five cycles to settle
     on its orbit, ringing between a high and a low hop; the launch is the push that lands on it.
     Returns the best run (``hop`` itself, without a launch, when none is better)."""
-    from scipy.optimize import minimize  # noqa: PLC0415
-
     best = [launch_miss(hop, height, duty), hop]
-
-    class Done(Exception):
-        pass
-
     runs = [0]
 
-    def cost(x) -> float:
-        if runs[0] >= evaluations:
-            raise Done
+    def evaluate(x) -> float:
         runs[0] += 1
         launch = Launch(tuple(x[1:4]), tuple(x[4:7]), (0.0, float(x[7]), float(x[8])))
         try:
@@ -394,15 +409,10 @@ def design_launch(model: PlantConfig, hop: ModelHop, height: float, duty: float,
         if miss < best[0]:
             best[:] = [miss, candidate]
             progress(f"launch {runs[0]}: {miss:.2f} of the launch's tolerance: {candidate.text()}")
-        if miss <= 0.5:
-            raise Done
         return miss
 
     x0 = np.r_[hop.phase, np.broadcast_to(hop.scale, 3), np.broadcast_to(hop.shift, 3), 0.0, 0.0]
-    steps = np.r_[np.radians(40.0), np.full(6, 0.3), 0.4, 0.4]
-    with contextlib.suppress(Done):
-        minimize(cost, x0, method="Nelder-Mead",
-                 options={"maxfev": evaluations, "initial_simplex": [x0] + [x0 + d for d in np.diag(steps)]})
+    budgeted_search(evaluate, x0, np.r_[np.radians(40.0), np.full(6, 0.3), 0.4, 0.4], evaluations, 0.5)
     return best[1]
 
 
