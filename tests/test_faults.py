@@ -406,6 +406,8 @@ class Proxy:
         self.drop, self.hold = drop, hold
         self.seen = self.dropped = 0
         self.held: list[bytes] = []
+        self.last_out: float | None = None     # wall time of the last command forwarded
+        self.max_gap = 0.0                      # the longest gap between forwarded commands since reset
         self.pub = self.node.create_publisher(MotorCommands, "/biobiped/motor_commands", qos.COMMAND_OUT)
         self.node.create_subscription(MotorCommands, "/proxy/motor_commands", self.on_command, qos.COMMAND_IN,
                                       raw=True)
@@ -419,13 +421,20 @@ class Proxy:
             self.held.append(data)
         else:
             self.release()
-            self.pub.publish(data)
+            self.forward(data)
 
     def release(self) -> None:
         if self.held and not self.hold():
             for data in self.held:
-                self.pub.publish(data)
+                self.forward(data)
             self.held = []
+
+    def forward(self, data: bytes) -> None:
+        now = time.monotonic()
+        if self.last_out is not None:
+            self.max_gap = max(self.max_gap, now - self.last_out)
+        self.last_out = now
+        self.pub.publish(data)
 
 
 def sim_values(watcher: Watcher, name: str, since: float = 0.0) -> dict[str, str]:
@@ -483,33 +492,56 @@ def stack_100ms(tmp_path, config):
 
 
 def test_realtime_trips_the_watchdog_only_when_the_commands_are_held_past_its_timeout(ros, stack_100ms):
-    """With a 100 ms watchdog, the proxy holds the command stream five times for 25 ms: no trip; once
-    for 400 ms: the sim trips (drives at 0 V, ERROR) and re-enables when the held commands arrive.
-    The timeout is well above the 20 ms default here: on this loaded 2-core machine the command
-    stream's own gaps come near 20 ms now and then (a fresh clone's CI tripped once during 5 ms holds
-    with the default), and what is tested is the hold against the timeout, not the machine's jitter."""
+    """With a 100 ms watchdog, the proxy holds the command stream for 25 ms in five windows the machine
+    kept clean: no trip; once for 400 ms: the sim trips (drives at 0 V, ERROR) and re-enables when the
+    held commands arrive. What is tested is the hold against the timeout, not the machine's jitter: on
+    this loaded 2-core machine a process stalls now and then (a fresh clone's CI tripped once during
+    five 25 ms holds), so each window measures the delay the machine added on top of the hold: the
+    proxy's longest gap between forwarded commands, less the hold. The controller answers each state,
+    so a stall of the sim (no state), of the controller or of this process all lengthen that gap. A
+    window where the machine added more than the hold's own length is not counted (its trips are
+    printed); at most 15 windows to find five clean ones."""
     from diagnostic_msgs.msg import DiagnosticStatus
 
+    hold = 0.025
     window = {"until": 0.0}
     proxy = Proxy(ros, hold=lambda: time.monotonic() < window["until"])
     watcher = Watcher(ros)
     start_hopping(ros, stack_100ms, watcher, remap="/biobiped/motor_commands:=/proxy/motor_commands")
 
-    def trips() -> int:
-        return int(sim_values(watcher, "biobiped_sim: drives").get("watchdog_trips", "0"))
+    def counted() -> int:
+        """The watchdog's trips, from a diagnostics message received after now."""
+        now = time.monotonic()
+        ros.spin_until(lambda: sim_values(watcher, "biobiped_sim: drives", now), timeout=5, what="the sim's diagnostics")
+        return int(sim_values(watcher, "biobiped_sim: drives", now).get("watchdog_trips", "0"))
 
     watcher.quiet()
     ros.spin_for(0.5)
-    before = trips()
-    for _ in range(5):
-        window["until"] = time.monotonic() + 0.025
+    clean, short, stalled = 0, 0, []
+    for _ in range(15):
+        trips0 = counted()
+        proxy.max_gap = 0.0
+        window["until"] = time.monotonic() + hold
         ros.spin_for(0.3)
-    short = trips() - before
+        trips1 = counted()
+        added = proxy.max_gap - hold
+        if added <= hold:
+            clean += 1
+            short += trips1 - trips0
+        else:
+            stalled.append(f"{added * 1e3:.0f} ms added, {trips1 - trips0} trip(s)")
+        if clean == 5:
+            break
+    def trips() -> int:
+        return int(sim_values(watcher, "biobiped_sim: drives").get("watchdog_trips", "0"))
+
+    before = counted()
     window["until"] = time.monotonic() + 0.4
     held = time.monotonic()
-    ros.spin_until(lambda: trips() > before + short, timeout=5, what="the watchdog to trip on a 400 ms hold")
+    ros.spin_until(lambda: trips() > before, timeout=5, what="the watchdog to trip on a 400 ms hold")
     ros.spin_until(lambda: watcher.status("biobiped_sim: drives", DiagnosticStatus.OK[0], held + 0.4), timeout=5,
                    what="the drives re-enabled once the commands come again")
-    print(f"watchdog trips: {short} over five 25 ms holds, {trips() - before - short} on the 400 ms hold; "
-          f"{proxy.seen} commands through the proxy")
+    print(f"watchdog trips: {short} over {clean} clean {hold * 1e3:g} ms holds (windows the machine stalled: {stalled or 'none'}), "
+          f"{trips() - before} on the 400 ms hold; {proxy.seen} commands through the proxy")
+    assert clean == 5, f"the machine stalled in {len(stalled)} of {len(stalled) + clean} windows: {stalled}"
     assert short == 0, "a hold shorter than the timeout does not trip"
