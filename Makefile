@@ -5,12 +5,13 @@ SHELL := /bin/bash
 .DEFAULT_GOAL := help
 PYTEST_ARGS ?=
 
-.PHONY: help bootstrap test test-fast hop bench clean
+.PHONY: help bootstrap test test-fast test-bits hop bench clean
 
 help:
 	@echo "make hop    run the paper's hopping study (bootstraps first)"
 	@echo "make test   run ruff and every test (bootstraps first)"
 	@echo "make test-fast   ruff and the tests marked neither slow nor process (tests/conftest.py)"
+	@echo "make test-bits   every test with numpy's sin, exp, ... moved BIOBIPED_ULPS (1) in the last bits (scripts/bits)"
 	@echo "make bench  run the benchmarks in bench/"
 
 bootstrap:
@@ -23,6 +24,10 @@ test: bootstrap
 test-fast: bootstrap
 	@bash scripts/lint.sh
 	@bash scripts/run.sh python -m pytest tests -m "not slow and not process" $(PYTEST_ARGS)
+
+# another CPU's last bits (scripts/bits/sitecustomize.py): does any test depend on them?
+test-bits: bootstrap
+	@PYTHONPATH=$(CURDIR)/scripts/bits$${PYTHONPATH:+:$$PYTHONPATH} bash scripts/run.sh python -m pytest tests $(PYTEST_ARGS)
 
 hop: bootstrap
 	@BIOBIPED_ROOT=$(CURDIR) bash scripts/run.sh biobiped hop $(HOP_ARGS)
