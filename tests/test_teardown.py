@@ -44,3 +44,45 @@ def test_a_teardown_that_returns_disarms_the_watchdog():
         "print('alive', retired())\n")
     assert done.returncode == 0, done.stderr[-2000:]
     assert done.stdout.split() == ["alive", "2"]
+
+
+def test_a_node_asked_for_its_stacks_prints_them_while_it_holds_the_gil_and_goes_on(tmp_path):
+    # what the study does when its nodes do not link: each prints where its threads stand (run_node
+    # registers the signal); a child blocked in C holding the GIL, as in a DDS call, prints them too
+    from biobiped_ros.processes import Supervisor
+
+    code = ("import ctypes\n"
+            "from biobiped_ros.executor import stacks_on_signal\n"
+            "stacks_on_signal()\n"
+            "print('ready', flush=True)\n"
+            "ctypes.PyDLL(None).sleep(5)\n"
+            "print('went on', flush=True)\n")
+    with Supervisor(tmp_path) as procs:
+        procs.start("blocked", [sys.executable, "-c", code])
+        procs.wait_for_output("blocked", "ready")
+        time.sleep(0.3)                                  # into the sleep
+        assert procs.dump_stacks(["blocked"], wait=0.5) == ["blocked"]
+        assert 'File "<string>", line 5' in procs.output("blocked"), procs.output("blocked")
+        assert procs.wait("blocked", timeout=10) == 0, procs.output("blocked")
+        assert "went on" in procs.output("blocked")
+        assert procs.dump_stacks(["blocked"]) == []     # not running: not signalled
+
+
+@pytest.mark.process
+def test_study_nodes_that_do_not_link_are_reported_with_every_nodes_stacks(tmp_path, monkeypatch):
+    # a run whose sim never starts: the study's link wait ends, each node prints its stacks into its
+    # log (the node executables handle the signal: they are not ended by it) and the error says so;
+    # the planning node runs through run_node, the controller through its own run()
+    from biobiped_bringup.configs import controller_config, planning_config, robot_and_model
+    from biobiped_bringup.study import RosRun, StudyError
+
+    monkeypatch.setattr(RosRun, "LINK_TIMEOUT", 10.0)
+    monkeypatch.setattr(RosRun, "NODES", tuple(node for node in RosRun.NODES if node[0] != "sim_node"))
+    run = RosRun(robot_and_model(None), planning_config(None, (), 2.0, 2), controller_config(None, "pd", ()), 100,
+                 tmp_path / "bag", "unlinked", tmp_path, "excitation")
+    with pytest.raises(StudyError, match=r"did not find each other within 10 s; every node's stacks") as raised:
+        run.run()
+    print(raised.value)
+    for name in ("planning_node", "controller_node"):
+        log = (tmp_path / "logs-unlinked" / f"{name}.log").read_text()
+        assert "Current thread 0x" in log and "(most recent call first)" in log, log[-2000:]

@@ -60,6 +60,7 @@ class RosRun:
 
     NODES = (("planning_node", "biobiped_planning"), ("controller_node", "biobiped_control"),
              ("sim_node", "biobiped_sim"))
+    LINK_TIMEOUT = 90.0     # s for the nodes to start, find each other and the controller to go active
 
     def __init__(self, configs: Configs, planning_cfg, controller_cfg, periods: int, bag: pathlib.Path, label: str,
                  work: pathlib.Path, source: str, source_path: str = "", plan_out: str = "", domain: int | None = None):
@@ -95,6 +96,14 @@ class RosRun:
             if (not names or name in names) and name not in started:
                 self.began = time.monotonic() if self.began is None else self.began
                 self.procs.start_node(package, name, *self.ros_args)
+
+    def silent(self) -> str:
+        """After the nodes did not link: asks each for its stacks (into its log) and says which had
+        printed nothing before (a node that hung before its first line: in DDS's start-up, say)."""
+        names = [c.name for c in self.procs.children]
+        quiet = [name for name in names if not self.procs.output(name).strip()]
+        self.procs.dump_stacks(names)
+        return f" ({', '.join(quiet)} had printed nothing)" if quiet else ""
 
     def stop(self) -> None:
         self.procs.stop_all()
@@ -149,12 +158,13 @@ class RosRun:
                 # start with the sim republishing its first state until one arrives (0.2-2.2 s here)
                 return latest["matched"] and active()
 
-            deadline = time.monotonic() + 90
+            deadline = time.monotonic() + self.LINK_TIMEOUT
             while not linked():
                 rclpy.spin_once(monitor, timeout_sec=0.05)
                 procs.check()
                 if time.monotonic() > deadline:
-                    raise StudyError(f"{label}: the nodes did not find each other within 90 s; logs in {self.logs}")
+                    raise StudyError(f"{label}: the nodes did not find each other within {self.LINK_TIMEOUT:g} s"
+                                     f"{self.silent()}; every node's stacks are at the end of its log, in {self.logs}")
             # The sim waits at t = 0 (lockstep) for a command stamped 0, and republishes its state until
             # one comes (a controller that still lost its first command would start the loop all the
             # same), and the sim's bag holds exactly what it published and received.

@@ -25,6 +25,7 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 from biobiped_ros import rclpy_compat
+from biobiped_ros.processes import STACKS_SIGNAL
 
 SIGNAL_CHECK_PERIOD = 0.05      # s: how soon a node executable notices SIGINT / SIGTERM
 # s: a node's DDS teardown (its entities, the context) takes 10-60 ms here; one still running after
@@ -51,6 +52,12 @@ def bounded_teardown(limit: float = TEARDOWN_LIMIT):
         faulthandler.cancel_dump_traceback_later()
 
 
+def stacks_on_signal() -> None:
+    """On :data:`STACKS_SIGNAL`, faulthandler (a C signal handler: it runs while a thread holds the
+    GIL in a DDS call) prints every thread's stack to stderr; the process goes on."""
+    faulthandler.register(STACKS_SIGNAL, all_threads=True, chain=False)
+
+
 def retire(*objects) -> None:
     """Keeps rclpy objects (nodes, executors, contexts) alive, undestroyed, until the process ends
     with ``os._exit`` (:func:`end_process`): for a process that goes on after a ROS run (a study
@@ -68,7 +75,9 @@ def retired() -> int:
 def stop_on_signals() -> threading.Event:
     """SIGINT and SIGTERM set the returned event, checked between spins. (rclpy's own handlers are
     to be off, ``SignalHandlerOptions.NO``: the context stays valid for a clean stop, and no
-    exception is raised from a signal inside rclpy's C++, where it would come out garbled.)"""
+    exception is raised from a signal inside rclpy's C++, where it would come out garbled.)
+    :data:`~biobiped_ros.processes.STACKS_SIGNAL` prints every thread's stack (:func:`stacks_on_signal`)."""
+    stacks_on_signal()
     stop = threading.Event()
     signal.signal(signal.SIGINT, lambda *_: stop.set())
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
@@ -337,7 +346,8 @@ def end_process(code: int) -> typing.NoReturn:
 def run_node(make: Callable[[], Node], program: str, args=None) -> int:
     """``main()`` of a node executable: spin until SIGINT or SIGTERM, then let the subscribers
     acknowledge what was published and stop; a bad parameter (any ValueError while the node is
-    made) is printed and exits with code 2."""
+    made) is printed and exits with code 2. :data:`STACKS_SIGNAL` prints every thread's stack."""
+    stacks_on_signal()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = stop_on_signals()
     node = None

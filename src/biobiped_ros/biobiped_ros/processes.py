@@ -20,6 +20,11 @@ from collections.abc import Sequence
 from biobiped_ros.errors import RosError
 from biobiped_ros.executables import resolve_executable
 
+#: a node executable prints every thread's stack to its stderr (its log) on this signal and goes on
+#: (:func:`biobiped_ros.executor.stacks_on_signal`): how a node that hangs before it says anything
+#: shows where (:meth:`Supervisor.dump_stacks`)
+STACKS_SIGNAL = signal.SIGUSR1
+
 
 class ProcessError(RosError, RuntimeError):
     """A supervised child did not do what it was started for; the message ends with its log."""
@@ -126,6 +131,20 @@ class Supervisor:
                 continue
             out[child.name] = times.user + times.system
         return out
+
+    def dump_stacks(self, names: Sequence[str], wait: float = 1.0) -> list[str]:
+        """Asks the running children ``names`` to print every thread's stack into their logs
+        (:data:`STACKS_SIGNAL`, which every node executable handles — sent to
+        a child that does not, it ends it); returns the names asked, after ``wait`` s for the output."""
+        asked = []
+        for name in names:
+            child = self.child(name)
+            if child.running():
+                child.proc.send_signal(STACKS_SIGNAL)
+                asked.append(name)
+        if asked:
+            time.sleep(wait)
+        return asked
 
     # -------------------------------------------------------------------------------------- stop
     def send(self, name: str, sig: int) -> None:
