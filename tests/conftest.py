@@ -69,13 +69,21 @@ def ros(_own_domain):
 # timeout has every thread's stack printed and ends the session (exit code 1) instead of hanging
 # until CI's limit. The session itself ends with os._exit once its results are written: the rclpy
 # objects the tests kept (rosutil.RosHarness.close) are not destroyed by the interpreter's teardown.
-_outcome: dict = {"status": None}
+# The stacks go to the session's own stderr (the terminal, CI's log), not to fd 2 as it is during a
+# test: pytest's capture has fd 2 in a temporary file then, which the watchdog's exit discards (a
+# fresh clone's suite once ended so, "Error 1" and not a line). Global capture is suspended while
+# pytest_configure runs: fd 2 is the session's stderr there.
+_outcome: dict = {"status": None, "stderr": None}
+
+
+def pytest_configure(config):
+    _outcome["stderr"] = os.fdopen(os.dup(2), "w")
 
 
 def _watchdog(item) -> None:
     marker = item.get_closest_marker("timeout")
     limit = float(marker.args[0]) if marker and marker.args else float(item.config.getini("timeout") or 300)
-    faulthandler.dump_traceback_later(limit + 60, exit=True)
+    faulthandler.dump_traceback_later(limit + 60, exit=True, file=_outcome["stderr"] or sys.stderr)
 
 
 def pytest_sessionfinish(session, exitstatus):
