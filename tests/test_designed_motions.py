@@ -302,7 +302,7 @@ def test_the_launch_puts_the_models_hop_on_its_orbit_from_the_first_cycle_on(con
 
 
 @pytest.mark.slow
-def test_a_designed_hop_hops_periodically_on_the_robot(tmp_path, capsys):
+def test_a_designed_hop_hops_periodically_on_the_robot(tmp_path):
     # the README's 0.15 m hop at 2.5 Hz (config/references/), end to end as a user runs it: identified on the hung
     # robot, designed with its launch on the model, its start refined on the robot, judged by the rig's sensors
     from biobiped_design.execute import HOP_TOLERANCE, execute

@@ -97,13 +97,13 @@ class RosRun:
                 self.began = time.monotonic() if self.began is None else self.began
                 self.procs.start_node(package, name, *self.ros_args)
 
-    def silent(self) -> str:
-        """After the nodes did not link: asks each for its stacks (into its log) and says which had
-        printed nothing before (a node that hung before its first line: in DDS's start-up, say)."""
+    def ask_for_stacks(self) -> list[str]:
+        """After the nodes did not link: asks each for its stacks (into its log); returns those that
+        had printed nothing before (a node that hung before its first line: in DDS's start-up, say)."""
         names = [c.name for c in self.procs.children]
         quiet = [name for name in names if not self.procs.output(name).strip()]
         self.procs.dump_stacks(names)
-        return f" ({', '.join(quiet)} had printed nothing)" if quiet else ""
+        return quiet
 
     def stop(self) -> None:
         self.procs.stop_all()
@@ -163,8 +163,10 @@ class RosRun:
                 rclpy.spin_once(monitor, timeout_sec=0.05)
                 procs.check()
                 if time.monotonic() > deadline:
+                    quiet = self.ask_for_stacks()
                     raise StudyError(f"{label}: the nodes did not find each other within {self.LINK_TIMEOUT:g} s"
-                                     f"{self.silent()}; every node's stacks are at the end of its log, in {self.logs}")
+                                     + (f" ({', '.join(quiet)} had printed nothing)" if quiet else "")
+                                     + f"; every node's stacks are at the end of its log, in {self.logs}")
             # The sim waits at t = 0 (lockstep) for a command stamped 0, and republishes its state until
             # one comes (a controller that still lost its first command would start the loop all the
             # same), and the sim's bag holds exactly what it published and received.

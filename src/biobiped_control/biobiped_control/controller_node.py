@@ -46,7 +46,7 @@ from biobiped_model.trajectory import MotorTrajectory
 from biobiped_msgs.msg import MotorCommands, MotorStates
 from biobiped_msgs.msg import MotorTrajectory as MotorTrajectoryMsg
 from biobiped_ros import qos
-from biobiped_ros.executor import bounded_teardown, end_process, spin_until, stacks_on_signal, stop_on_signals
+from biobiped_ros.executor import bounded_teardown, end_process, spin_until, stop_on_signals
 from biobiped_ros.messages import CommandEncoder, MessageError, StateDecoder, stamp
 from biobiped_ros.peers import PeerWatch
 from biobiped_ros.ros_params import declare_config
@@ -378,10 +378,9 @@ def run(args=None) -> int:
     SIGINT and SIGTERM stop it with a last safe command. rclpy's own handlers are off (so the
     context is still valid when that command goes out), and ours only set a flag that the spin
     loop checks: an exception raised from a signal inside rclpy's C++ would come out garbled.
-    SIGUSR1 prints every thread's stack, from the start on (biobiped_ros.processes.STACKS_SIGNAL)."""
-    stacks_on_signal()
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    SIGUSR1 prints every thread's stack, from before rclpy.init on (biobiped_ros.processes.STACKS_SIGNAL)."""
     stop = stop_on_signals()
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = ControllerNode()
     try:
         if node.trigger_configure() != TransitionCallbackReturn.SUCCESS:

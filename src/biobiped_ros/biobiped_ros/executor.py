@@ -346,10 +346,10 @@ def end_process(code: int) -> typing.NoReturn:
 def run_node(make: Callable[[], Node], program: str, args=None) -> int:
     """``main()`` of a node executable: spin until SIGINT or SIGTERM, then let the subscribers
     acknowledge what was published and stop; a bad parameter (any ValueError while the node is
-    made) is printed and exits with code 2. :data:`STACKS_SIGNAL` prints every thread's stack."""
-    stacks_on_signal()
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    made) is printed and exits with code 2. The signals are set before ``rclpy.init``, so that
+    :data:`STACKS_SIGNAL` shows a hang in DDS's start-up too."""
     stop = stop_on_signals()
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     signalled = acknowledged = None
     try:

@@ -21,7 +21,7 @@ from biobiped_ros.errors import RosError
 from biobiped_ros.executables import resolve_executable
 
 #: a node executable prints every thread's stack to its stderr (its log) on this signal and goes on
-#: (:func:`biobiped_ros.executor.stacks_on_signal`): how a node that hangs before it says anything
+#: (:func:`biobiped_ros.executor.stop_on_signals`): how a node that hangs before it says anything
 #: shows where (:meth:`Supervisor.dump_stacks`)
 STACKS_SIGNAL = signal.SIGUSR1
 
@@ -134,8 +134,8 @@ class Supervisor:
 
     def dump_stacks(self, names: Sequence[str], wait: float = 1.0) -> list[str]:
         """Asks the running children ``names`` to print every thread's stack into their logs
-        (:data:`STACKS_SIGNAL`, which every node executable handles — sent to
-        a child that does not, it ends it); returns the names asked, after ``wait`` s for the output."""
+        (:data:`STACKS_SIGNAL`, which every node executable handles — sent to a child that does not,
+        it ends it); returns the names asked, after ``wait`` s for the output."""
         asked = []
         for name in names:
             child = self.child(name)
