@@ -205,6 +205,10 @@ planning_node:
         keyframe: q_flex
       filtering:                   # zero-phase Butterworth (forward-backward), per pass
         order: 2
+        angles: data               # Step 1's input (a recording's joint angles, the positions route): data = per joint
+                                   #     the cutoff where the samples' spectrum falls to twice its white noise floor
+                                   #     (an encoder's grid and noise; filtering.noise_cutoffs), none for exact
+                                   #     samples; none = never filter
         input_cutoff: 0.0          # Hz  on q_hat and tau_hat; 0 = none. A bag of the simulator is noise-free: there
                                    #     a filter only smears each cable snap (at 300 Hz, with a 20 N slack
                                    #     threshold, the model-based run drew 0.9 % more energy than the open loop;
@@ -244,3 +248,5 @@ controller_node:
         ankle: {low_deg: -50.0, high_deg: 50.0}
         voltage: 24.0              # V
         current: 20.0              # A
+        plan_current_multiple: 100.0  # a plan asking more than this x the current limit anywhere is refused (two
+                                   #     orders of magnitude: only noise differentiated four times, or a wrong unit)

@@ -143,10 +143,26 @@ def test_slack_spans_are_bridged_smoothly_and_stay_slack():
     # where the cap does not bind, it is the cubic, close to the smooth motion across the span
     free = out[150:250, 0] < taut[150:250]
     assert free.mean() > 0.3 and np.abs(out[150:250, 0] - smooth[150:250])[free].max() < 0.05
-    # a span touching the record's end has nothing to bridge to: left as it is
-    edge = np.zeros((400, 1), dtype=bool)
-    edge[350:] = True
-    np.testing.assert_array_equal(bridge_slack(theta, edge, period), theta)
+    # a span touching the record's end has one taut neighbour: from it the motor comes to rest
+    # (the just-taut angles there: the taut neighbour's, then well above the motion: a leg swinging away)
+    away = {350: 0.25 * (1 - np.exp(-np.clip(t - 0.3495, 0, None) / 0.005)),
+            None: 0.25 * (1 - np.exp(-np.clip(0.0495 - t, 0, None) / 0.005))}
+    for edge_slack, inner in ((slice(350, None), slice(351, None)), (slice(None, 50), slice(None, 49))):
+        edge = np.zeros((400, 1), dtype=bool)
+        edge[edge_slack] = True
+        chasing = smooth + np.where(edge[:, 0], away[edge_slack.start] * (1 + np.sin(40 * np.pi * t) ** 2), 0.0)
+        held = bridge_slack(chasing[:, None], edge, period)[:, 0]
+        np.testing.assert_array_equal(held[~edge[:, 0]], chasing[~edge[:, 0]])
+        assert np.all(held[edge[:, 0]] <= chasing[edge[:, 0]] + 1e-15)               # stays slack
+        rate = np.diff(held) / period
+        taut_rate = rate[348] if edge_slack.start == 350 else rate[50]
+        first = rate[349] if edge_slack.start == 350 else rate[49]
+        assert abs(first - taut_rate) < 0.03 * abs(taut_rate)                        # leaves at the taut rate
+        last = rate[-1] if edge_slack.start == 350 else rate[0]
+        assert abs(last) < 0.03 * abs(taut_rate)                                      # and comes to rest
+        # no faster than the motion itself (the chase is many times faster)
+        assert np.abs(np.diff(held[inner])).max() <= 1.05 * np.abs(np.diff(smooth)).max()
+        assert np.abs(np.diff(chasing[inner])).max() > 4 * np.abs(np.diff(smooth)).max()
 
 
 def test_filter_has_no_phase_lag_where_a_causal_one_does():

@@ -232,6 +232,8 @@ def write_report(out: pathlib.Path, result: dict, runs: dict, frequency: float, 
         for name, s in slack.items():
             if name.startswith("left_") and s["events"]:
                 lines.append(f"| {run_name} | {name} | {s['events']} | {100 * s['slack_fraction']:.1f} % |")
+    if result.get("plan_notes"):
+        lines += ["", "## What planning chose", ""] + [f"- {v}" for v in result["plan_notes"]]
     if result["plan_violations"]:
         lines += ["", "## Where the plan was clamped", ""] + [f"- {v}" for v in result["plan_violations"][:30]]
     lines += ["", "## Definitions", "", m.__doc__.split("Definitions (also written into report.md):")[1].strip(), "",

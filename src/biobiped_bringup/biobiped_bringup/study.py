@@ -335,6 +335,8 @@ def run_study(cycles: int = 10, frequency: float = 2.0, config: str | None = Non
                          tuple(names.values()))
 
     def on_plan(plan) -> None:
+        for note in plan.notes:
+            say(f"  plan: {note}")
         for violation in plan.violations[:10]:
             say(f"  plan clamped: {violation}")
 
@@ -361,12 +363,14 @@ def run_study(cycles: int = 10, frequency: float = 2.0, config: str | None = Non
         "limits": {"supply_voltage_V": plant_config.motor.supply_voltage,
                    "current_limit_A": model_cfg.limits.current},
         "plan_violations": [str(v) for v in plan.violations],
+        "plan_notes": list(plan.notes),
         "plan_from": {"reference": references[0], "step1": _step1_text(references[0], planning_cfg)},
         "routes": {ref: {"bag": str(bags[names[ref]]), "plan": str(pipeline.plan_file(plan_path, names[ref])),
                          "step1": _step1_text(ref, planning_cfg),
                          **m.run_metrics(run, frequency, cycles),
                          "table2": m.table2(runs["open_loop"], run, frequency),
-                         "plan_violations": len(route_plan.violations)}
+                         "plan_violations": len(route_plan.violations),
+                         "plan_notes": list(route_plan.notes)}
                    for ref, (route_plan, run) in outcome.routes.items()},
         "execution": "in_process" if in_process else "ros",
         "conditions": {"physics": configs.physics, "sensors": configs.sensors, "text": conditions_text(configs),

@@ -16,7 +16,7 @@ from biobiped_control.config import ControllerConfig
 from biobiped_control.law import as_command, check_voltage_mode_stability, law_params
 from biobiped_model.config import PlantConfig, joint_names, motor_names
 from biobiped_model.motor import MotorCommand, MotorModel
-from biobiped_model.trajectory import MotorTrajectory
+from biobiped_model.trajectory import MotorTrajectory, demand_problem
 
 
 @dataclasses.dataclass
@@ -34,6 +34,9 @@ class Controller:
         self.motor = MotorModel(self.plant.motor)
         self.kp, self.kd = self.plant.gains.per_motor(self.names)
         limits = self.config.limits
+        problem = demand_problem(self.trajectory, limits.current, limits.plan_current_multiple)
+        if problem is not None:
+            raise ValueError(f"plan refused: {problem}")
         self.q_low = np.radians([getattr(limits, j.split("_")[1]).low_deg for j in self.joints])
         self.q_high = np.radians([getattr(limits, j.split("_")[1]).high_deg for j in self.joints])
         # Times in whole nanoseconds, as stamps and messages carry them: the same plan gives the same

@@ -137,7 +137,11 @@ class ControllerNode(LifecycleNode):
         if self.next_trajectory is not None:
             self.trajectory, self.next_trajectory = self.next_trajectory, None
         self.reset_state()
-        self.controller = Controller(self.cfg, self.plant_config, self.trajectory)
+        try:
+            self.controller = Controller(self.cfg, self.plant_config, self.trajectory)
+        except ValueError as err:
+            self.get_logger().error(f"activate refused: {err}")
+            return TransitionCallbackReturn.FAILURE
         self.staleness = Staleness(self.cfg.stale_periods / self.cfg.rate * 1e9, self.get_clock().now().nanoseconds)
         result = super().on_activate(state)          # enables the lifecycle publishers
         self.active = True

@@ -61,6 +61,7 @@ class MotorTrajectory:
     joint_position: np.ndarray         # q_hat it came from (N, 6) [rad]
     joint_torque: np.ndarray           # tau_hat_e,J it came from (N, 6) [N m]
     violations: tuple[Violation, ...] = ()
+    notes: tuple[str, ...] = ()        # what planning chose or changed on the way (the input filter, ...), in words
     motor_names: tuple[str, ...] = dataclasses.field(default_factory=motor_names)
     joint_names: tuple[str, ...] = dataclasses.field(default_factory=joint_names)
 
@@ -83,10 +84,18 @@ class MotorTrajectory:
     def duration(self) -> float:
         return float(self.time[-1] - self.time[0])
 
+    def peak_current(self) -> tuple[str, float, float]:
+        """The largest |feedforward current| the plan asks: (motor, |i| [A], time [s])."""
+        current = np.abs(self.feedforward_current)
+        k, j = np.unravel_index(int(np.argmax(current)), current.shape)
+        return self.motor_names[j], float(current[k, j]), float(self.time[k])
+
+
     def save(self, path: str | pathlib.Path) -> pathlib.Path:
         path = pathlib.Path(path)
         meta = {"kind": self.kind, "motor_names": list(self.motor_names), "joint_names": list(self.joint_names),
-                "violations": [dataclasses.asdict(v) for v in self.violations], "format": 1}
+                "violations": [dataclasses.asdict(v) for v in self.violations], "notes": list(self.notes),
+                "format": 1}
         with path.open("wb") as f:
             np.savez(f, meta=np.array(json.dumps(meta)), **{a: getattr(self, a) for a in ARRAYS})
         return path
@@ -103,4 +112,24 @@ class MotorTrajectory:
         except (KeyError, ValueError, OSError) as err:
             raise TrajectoryError(f"{path}: not a trajectory file ({err})") from None
         return cls(kind=meta["kind"], violations=tuple(Violation(**v) for v in meta["violations"]),
+                   notes=tuple(meta.get("notes", ())),
                    motor_names=tuple(meta["motor_names"]), joint_names=tuple(meta["joint_names"]), **arrays)
+
+
+#: A plan whose feedforward current anywhere exceeds this multiple of a current limit is refused by
+#: the controller and flagged by the feasibility report. Basis: two orders of magnitude, beyond any
+#: short demand a series-elastic drive can absorb by clipping (Step 2 on exact samples of the study's
+#: hop asks at most some tens of times the limit, at impacts); what only noise carried through four
+#: derivatives, or a wrong unit, asks.
+DEMAND_MULTIPLE = 100.0
+
+
+def demand_problem(trajectory: MotorTrajectory, limit: float, multiple: float = DEMAND_MULTIPLE) -> str | None:
+    """Why ``trajectory`` asks more than ``multiple`` x the current ``limit`` [A], or None."""
+    motor, peak, at = trajectory.peak_current()
+    if limit <= 0.0 or peak <= multiple * limit:
+        return None
+    return (f"the plan asks {motor} for {peak:.4g} A at {at:.3f} s, {peak / limit:.0f}x the {limit:g} A limit "
+            f"(refused above {multiple:g}x): a plan from noisy joint angles differentiated without a filter, or a "
+            "plan in the wrong units; plan it again with Step 1's input filter (planning.filtering.angles: data) "
+            "or a lower planning.filtering.input_cutoff")

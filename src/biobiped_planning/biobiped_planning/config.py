@@ -33,6 +33,9 @@ class Filtering:
     """Zero-phase (forward-backward Butterworth) low-pass filters of Step 2."""
 
     order: int = param(2, low=1, high=8, doc="per pass; forward-backward doubles it")
+    angles: str = param("data", choices=("data", "none"),
+                        doc="Step 1's input, a recording's joint angles: data = per joint the cutoff its own noise "
+                            "floor gives (biobiped_planning.filtering.noise_cutoffs; none for exact samples); none")
     input_cutoff: float = param(0.0, unit="Hz", low=0.0, high=1e4,
                                 doc="on q_hat and tau_hat before the inverse; 0 = no filter")
     output_cutoff: float = param(150.0, unit="Hz", low=0.0, high=1e4,

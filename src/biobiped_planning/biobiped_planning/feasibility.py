@@ -19,7 +19,7 @@ import numpy as np
 from biobiped_model.actuation import LegActuation
 from biobiped_model.config import PlantConfig, joint_names, motor_names
 from biobiped_model.geometry import USEAS
-from biobiped_model.trajectory import MotorTrajectory, Violation
+from biobiped_model.trajectory import MotorTrajectory, Violation, demand_problem
 
 REASONS = {
     "push": "the u-SEA would have to push (a cable only pulls): the motion asks the joint for a torque the "
@@ -37,15 +37,18 @@ class Feasibility:
     duration: float                      # of the plan [s]
     infeasible_time: dict[str, float]    # per joint / motor / foot name [s]
     slides: tuple = ()                   # FootSlide per foot (biobiped_planning.designed), where known
+    demand: str | None = None            # why the plan's peak current is beyond what a controller runs, or None
 
     @property
     def feasible(self) -> bool:
-        return not self.spans
+        return not self.spans and self.demand is None
 
     def text(self, limit: int = 40) -> str:
         if self.feasible:
             return f"feasible: over its {self.duration:.3f} s the plan asks nothing the actuation cannot give"
         lines = [f"NOT feasible as computed: {len(self.spans)} span(s) over {self.duration:.3f} s"]
+        if self.demand is not None:
+            lines.append(f"  beyond what a controller runs (it refuses such a plan): {self.demand}")
         for name, seconds in sorted(self.infeasible_time.items(), key=lambda kv: -kv[1]):
             kinds = sorted({v.kind for v in self.spans if v.name == name})
             slid = next((f for f in self.slides if f.foot == name), None)
@@ -87,7 +90,8 @@ def report(trajectory: MotorTrajectory, plant_config: PlantConfig, slides=()) ->
     time: dict[str, float] = {}
     for v in spans:
         time[v.name] = time.get(v.name, 0.0) + (v.end - v.start) + period
-    return Feasibility(tuple(spans), trajectory.duration, time, tuple(slides))
+    limit = float(plant_config.drive.current_limit)
+    return Feasibility(tuple(spans), trajectory.duration, time, tuple(slides), demand_problem(trajectory, limit))
 
 
 def structure_shares(trajectory: MotorTrajectory, plant_config: PlantConfig) -> dict[str, np.ndarray]:

@@ -23,6 +23,8 @@ run then lost the hop); the cubic is what a motor with inertia does between two 
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from biobiped_model.actuation import Actuation
@@ -32,7 +34,7 @@ from biobiped_model.trajectory import MotorTrajectory, Violation
 from biobiped_planning import prescribed
 from biobiped_planning.config import PlanningConfig
 from biobiped_planning.errors import PlanningError
-from biobiped_planning.filtering import derivative, lowpass
+from biobiped_planning.filtering import derivative, lowpass, lowpass_columns, noise_cutoffs
 from biobiped_planning.reference import InvalidReferenceError, JointReference, resample
 from biobiped_sim.plant import Plant
 
@@ -273,8 +275,12 @@ def bridge_slack(theta: np.ndarray, slack: np.ndarray, period: float, edge: int 
     """``theta`` (N, M) with each slack span of each column replaced by a cubic Hermite between
     its taut neighbours (angle, and rate as the one-sided difference over ``edge`` samples),
     capped at the span's just-taut angles (the values ``theta`` has there), so that the cable
-    stays slack. Spans that touch either end of the record keep the just-taut angles (nothing to
-    bridge to).
+    stays slack. A span that touches an end of the record has one taut neighbour only: from it the
+    motor comes to rest over the span (its rate falling linearly to zero: theta_a + rate_a span
+    (s - s^2 / 2)), capped likewise. (The just-taut angles themselves there made the motor chase
+    the swinging leg in the record's last flight: Step 2 on the ideal robot's own open loop asked
+    the knee for 64-79 A and the ankle for up to 321 A in its last 50 ms, where that run drew at
+    most 11 A, and nothing anywhere else beyond 15 A.)
 
     ``edge`` = 1, the rate at the taut sample itself: in flight a taut stretch between two slack
     spans is often shorter than a wider window, which then reaches into the previous bridge and
@@ -285,7 +291,10 @@ def bridge_slack(theta: np.ndarray, slack: np.ndarray, period: float, edge: int 
     for j in range(out.shape[1]):
         edges = np.diff(np.concatenate([[0], slack[:, j].astype(int), [0]]))
         for start, stop in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True):
+            if start == 0 and stop == n:
+                continue                               # slack throughout: nothing to hold to
             if start == 0 or stop == n:
+                out[start:stop, j] = np.minimum(_come_to_rest(out[:, j], start, stop, edge, period), out[start:stop, j])
                 continue
             a, b = start - 1, stop                     # the taut samples either side
             ka, kb = max(0, a - edge), min(n - 1, b + edge)
@@ -298,6 +307,23 @@ def bridge_slack(theta: np.ndarray, slack: np.ndarray, period: float, edge: int 
             cubic = h00 * out[a, j] + h10 * span * rate_a + h01 * out[b, j] + h11 * span * rate_b
             out[start:stop, j] = np.minimum(cubic, out[start:stop, j])
     return out
+
+
+def _come_to_rest(column: np.ndarray, start: int, stop: int, edge: int, period: float) -> np.ndarray:
+    """A slack span at an end of the record, from its one taut neighbour: the angle there, the
+    rate (the one-sided difference over ``edge`` samples) falling linearly to zero over the span."""
+    n = column.size
+    if stop == n:                                   # the neighbour before the span, time runs forward
+        a, k = start - 1, max(0, start - 1 - edge)
+        rate = (column[a] - column[k]) / ((a - k) * period) if a > k else 0.0
+        steps = stop - a                            # s = 1 one sample past the span's end
+        s = (np.arange(start, stop) - a) / steps
+    else:                                           # the neighbour after it: the same, time reversed
+        a, k = stop, min(n - 1, stop + edge)
+        rate = -(column[k] - column[a]) / ((k - a) * period) if k > a else 0.0
+        steps = a - start + 1
+        s = (a - np.arange(start, stop)) / steps
+    return column[a] + rate * steps * period * (s - s**2 / 2)
 
 
 def motor_feedforward(theta: np.ndarray, q: np.ndarray, period: float, plant_config: PlantConfig,
@@ -358,8 +384,38 @@ def run_step1(reference: JointReference, plant_config: PlantConfig, planning: Pl
     raise PlanningError(f"planning.step1.method {planning.step1.method!r}: valid are prescribed, pd")
 
 
+def filter_recording(reference: JointReference, plant_config: PlantConfig,
+                     planning: PlanningConfig) -> tuple[JointReference, str | None]:
+    """Step 1's input filter: a reference of samples only (a recording's joint angles, no smooth
+    form) low-passed per joint at the cutoff its own noise floor gives
+    (:func:`biobiped_planning.filtering.noise_cutoffs`; ``planning.filtering.angles`` ``data``),
+    with a sentence saying what was chosen; unchanged (and no sentence) for a designed reference,
+    or with ``angles`` ``none``. Exact samples have no floor and stay unfiltered."""
+    if reference.smooth is not None or planning.filtering.angles == "none":
+        return reference, None
+    period = plant_config.simulation.control_period
+    reference = _uniform(reference, period)
+    estimate = noise_cutoffs(reference.position, period)
+    text = f"Step 1's {estimate.text(joint_names())}"
+    if not estimate.white.any():
+        return reference, text
+    try:
+        position = lowpass_columns(reference.position, estimate.cutoff, period, planning.filtering.order,
+                                   f"{reference.source}: joint positions")
+    except ValueError as err:
+        raise InvalidReferenceError(str(err)) from None
+    filtered = JointReference(reference.time.copy(), position, None, f"{reference.source} (filtered)",
+                              period=reference.period, extra={"input_filter": estimate})
+    return filtered, text
+
+
 def plan(reference: JointReference, plant_config: PlantConfig, planning: PlanningConfig) -> MotorTrajectory:
-    """Steps 1 and 2; a reference that carries tau_e,J (a recorded bag) skips Step 1."""
+    """Steps 1 and 2; a reference that carries tau_e,J (a recorded bag) skips Step 1, one of joint
+    angles alone is first filtered by what its own noise asks (:func:`filter_recording`)."""
+    notes = []
     if reference.torque is None:
+        reference, note = filter_recording(reference, plant_config, planning)
+        notes += [note] if note else []
         reference = run_step1(reference, plant_config, planning)
-    return step2(reference, plant_config, planning)
+    trajectory = step2(reference, plant_config, planning)
+    return dataclasses.replace(trajectory, notes=(*trajectory.notes, *notes)) if notes else trajectory
