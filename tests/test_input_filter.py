@@ -141,3 +141,37 @@ def test_a_plan_from_a_recording_with_encoder_noise_is_filtered_by_its_floor_and
     truth = runner.truth("open_loop")
     exact = pipeline.make_plan(truth, config, planning, "positions")
     assert any("exact samples" in n for n in exact.notes)
+
+
+def test_a_refused_route_is_named_and_the_others_still_run(config, monkeypatch):
+    """The study's routes on one open loop: a route whose plan the controller would refuse is not
+    run and says why; a refused first route (the study's own) is an error."""
+    from biobiped_bringup import pipeline
+    from biobiped_bringup.configs import planning_config
+    from biobiped_design.robustness import summarize
+    from biobiped_model.trajectory import DEMAND_MULTIPLE
+
+    planning = planning_config(None, [], 2.0, 2)
+    runner = pipeline.InProcess(config, config, planning, 2.0, 2)
+    make_plan = pipeline.make_plan
+
+    def spiked(recorded, model, planning, reference="paper"):
+        plan = make_plan(recorded, model, planning, reference)
+        if reference != "positions":
+            return plan
+        current = plan.feedforward_current.copy()
+        current[100, 1] = 2 * DEMAND_MULTIPLE * runner.controllers["model_based"].limits.current
+        return dataclasses.replace(plan, feedforward_current=current)
+
+    monkeypatch.setattr(pipeline, "make_plan", spiked)
+    said = []
+    outcome = pipeline.hop(runner, config, planning, ("paper", "positions"), say=said.append)
+    assert set(outcome.routes) == {"paper"} and set(outcome.refused) == {"positions"}
+    assert "left_knee_motor" in outcome.refused["positions"] and any("refused" in s for s in said)
+    row = pipeline.hop_figures(outcome, 2.0, 2)
+    assert row["positions:refused"].startswith("plan refused") and row["positions:model_based_hops"] is False
+    summary = summarize([{"status": "ok", "sample": 0, **row}], ("paper", "positions"))
+    assert summary["routes"]["positions"]["refused"] == [0] and "median_sigma_q_deg" not in summary["routes"]["positions"]
+    assert "median_sigma_q_deg" in summary["routes"]["paper"]
+    with pytest.raises(pipeline.PipelineError, match="the positions route's plan: plan refused"):
+        pipeline.hop(runner, config, planning, ("positions",))

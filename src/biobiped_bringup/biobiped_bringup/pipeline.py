@@ -51,6 +51,8 @@ class PipelineError(BringupError, RuntimeError):
 class Runner(Protocol):
     """Executes the study's runs on one robot and reads back what they left."""
 
+    controllers: dict        # the controller config per run name ("model_based" for any other model-based run)
+
     def run(self, name: str, trajectory) -> None:
         """Runs ``name`` (one of :data:`RUNS`): the excitation when ``trajectory`` is None, else that plan."""
 
@@ -78,6 +80,7 @@ class Hop:
     plan: object                 # biobiped_model.trajectory.MotorTrajectory
     model_based: object          # biobiped_data.runs.Run
     routes: dict = dataclasses.field(default_factory=dict)
+    refused: dict = dataclasses.field(default_factory=dict)   # {route: why the controller refused its plan}
 
 
 def plan_source(reference: str) -> str:
@@ -113,7 +116,7 @@ def hop(runner: Runner, model: PlantConfig, planning, references: str | tuple[st
     total = 1 + len(references)
     say(f"run 1/{total}: open-loop excitation (PD tracking of sinusoidal motor positions)")
     runner.run("open_loop", None)
-    routes, sources = {}, {}         # run 1's truth and recording, each read once
+    routes, sources, refused = {}, {}, {}    # run 1's truth and recording, each read once
     for k, reference in enumerate(references):
         if reference == "replay":
             say("Step 2 on run 1's /joint_states (measured angles, the driver's tau_e,J estimate from the measured "
@@ -132,11 +135,28 @@ def hop(runner: Runner, model: PlantConfig, planning, references: str | tuple[st
             raise PipelineError(f"planning on {runner.where('open_loop')}: {err}") from None
         on_plan(plan)
         name = run_name(reference, k == 0)
+        problem = refusal(runner, name, plan)
+        if problem is not None:
+            if k == 0:
+                raise PipelineError(f"the {reference} route's plan: {problem}")
+            say(f"run {k + 2}/{total}: the {reference} route's plan is refused by the controller: {problem}")
+            refused[reference] = problem
+            continue
         say(f"run {k + 2}/{total}: model-based feedforward + PD ({reference} route)")
         runner.run(name, plan)
         routes[reference] = (plan, runner.samples(name))
     first = routes[references[0]]
-    return Hop(runner.samples("open_loop"), first[0], first[1], routes)
+    return Hop(runner.samples("open_loop"), first[0], first[1], routes, refused)
+
+
+def refusal(runner: Runner, name: str, plan) -> str | None:
+    """Why run ``name``'s controller will refuse ``plan`` (:class:`biobiped_control.controller.PlanRefused`,
+    checked here so that a run over ROS is not started to be refused), or None."""
+    from biobiped_model.trajectory import demand_problem  # noqa: PLC0415
+
+    limits = runner.controllers.get(name, runner.controllers["model_based"]).limits
+    problem = demand_problem(plan, limits.current, limits.plan_current_multiple)
+    return None if problem is None else f"plan refused: {problem}"
 
 
 def plan_file(first: pathlib.Path, name: str) -> pathlib.Path:
@@ -351,9 +371,12 @@ def hop_figures(result: Hop, frequency: float, cycles: int, min_flight: float = 
 
     row = {**of("open_loop", result.open_loop), **of("model_based", result.model_based), **compared(result.model_based)}
     row["energy_ratio"] = row["model_based_energy_J"] / row["open_loop_energy_J"]
-    if len(result.routes) > 1:
+    row["plan_peak_current_A"] = result.plan.peak_current()[1]
+    for reference, why in result.refused.items():
+        row.update({f"{reference}:refused": why, f"{reference}:model_based_hops": False})
+    if len(result.routes) + len(result.refused) > 1:
         for reference, (_, r) in result.routes.items():
-            extra = {**of("model_based", r), **compared(r)}
+            extra = {**of("model_based", r), **compared(r), "plan_peak_current_A": result.routes[reference][0].peak_current()[1]}
             extra["energy_ratio"] = extra["model_based_energy_J"] / row["open_loop_energy_J"]
             row.update({f"{reference}:{k}": v for k, v in extra.items()})
     return row

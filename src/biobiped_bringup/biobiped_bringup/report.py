@@ -118,7 +118,7 @@ def _differences(result: dict) -> list[str]:
 def _routes(result: dict) -> list[str]:
     """The plan routes' model-based runs side by side."""
     routes = result.get("routes", {})
-    if len(routes) < 2:
+    if len(routes) + len(result.get("refused_routes", {})) < 2:
         return []
     e_open = result["runs"]["open_loop"]["electrical_energy_J"]
     lines = ["## The plan routes side by side", "",
@@ -133,6 +133,8 @@ def _routes(result: dict) -> list[str]:
         lines.append(f"| `{ref}` | {ROUTES[ref]} | {route['duty_factor']:.3f} | {route['hop_height_m']:.3f} | "
                      + " | ".join(cells) + f" | {route['electrical_energy_J']:.1f} | "
                      f"{route['electrical_energy_J'] / e_open:.3f}× |")
+    for ref, why in result.get("refused_routes", {}).items():
+        lines.append(f"| `{ref}` | {ROUTES[ref]} | not run: {why} | | | | | | | |")
     p = result["paper_table2"]["sigma_q_deg"]
     lines += ["", f"The paper's Table 2: σ_q {p['hip']:.2f} / {p['knee']:.2f} / {p['ankle']:.2f}°. Bags: "
               + ", ".join(f"`{route['bag']}`" for route in routes.values()) + ".", ""]

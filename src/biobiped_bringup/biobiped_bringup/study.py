@@ -230,6 +230,7 @@ class OverRos(pipeline.RecordedRuns):
     def __init__(self, configs: Configs, planning_cfg, controllers: dict, periods: int, bags: pathlib.Path,
                  work: pathlib.Path, plan_path: pathlib.Path, model_based: tuple[str, ...] = ("model_based",)):
         self.bags, self.periods, self.period = bags, periods, configs.model.simulation.control_period
+        self.controllers = controllers
         self.plan_path, self.first = plan_path, model_based[0]
         # a private domain, not the workspace's, where a user's nodes may run (biobiped_ros.domains)
         domain = private_domain()
@@ -372,6 +373,7 @@ def run_study(cycles: int = 10, frequency: float = 2.0, config: str | None = Non
                          "plan_violations": len(route_plan.violations),
                          "plan_notes": list(route_plan.notes)}
                    for ref, (route_plan, run) in outcome.routes.items()},
+        "refused_routes": dict(outcome.refused),
         "execution": "in_process" if in_process else "ros",
         "conditions": {"physics": configs.physics, "sensors": configs.sensors, "text": conditions_text(configs),
                        "metrics_from": runs["open_loop"].source},
@@ -418,6 +420,8 @@ def print_summary(result: dict, out_dir: pathlib.Path) -> None:
             lines.append(f"  {ref:10s} duty {route['duty_factor']:.3f}  hop {route['hop_height_m']:.3f} m  sigma_q "
                          f"{q['hip']:.3f} / {q['knee']:.3f} / {q['ankle']:.3f}  energy "
                          f"{route['electrical_energy_J'] / e_open:.3f}x")
+    for ref, why in result.get("refused_routes", {}).items():
+        lines.append(f"  {ref:10s} not run: {why}")
     lines += ["", f"report: {out_dir / 'report.md'} (one page with the plots and videos: {out_dir / 'report.html'})",
               f"metrics: {out_dir / 'metrics.json'}",
               f"bags: {result['runs']['open_loop']['bag']}, {result['runs']['model_based']['bag']}"]

@@ -19,6 +19,11 @@ from biobiped_model.motor import MotorCommand, MotorModel
 from biobiped_model.trajectory import MotorTrajectory, demand_problem
 
 
+class PlanRefused(ValueError):
+    """The controller will not run this plan: it asks the drive for more than
+    ``limits.plan_current_multiple`` x the current limit (:func:`biobiped_model.trajectory.demand_problem`)."""
+
+
 @dataclasses.dataclass
 class Controller:
     """Follows one trajectory; the first state it sees starts it."""
@@ -36,7 +41,7 @@ class Controller:
         limits = self.config.limits
         problem = demand_problem(self.trajectory, limits.current, limits.plan_current_multiple)
         if problem is not None:
-            raise ValueError(f"plan refused: {problem}")
+            raise PlanRefused(f"plan refused: {problem}")
         self.q_low = np.radians([getattr(limits, j.split("_")[1]).low_deg for j in self.joints])
         self.q_high = np.radians([getattr(limits, j.split("_")[1]).high_deg for j in self.joints])
         # Times in whole nanoseconds, as stamps and messages carry them: the same plan gives the same

@@ -48,6 +48,7 @@ from biobiped_model.config import PlantConfig
 from biobiped_model.params import ConfigError
 
 SPEC_KEYS = ("samples", "seed", "sensors", "routes", "vary", "trials")
+FOLDED_DEG = 20.0      # a route's run whose knee is this far (sigma_q) from the open loop's has folded the robot
 FLIGHT_SHARE = 0.5    # a sample hops when every cycle flies at least this share of the nominal open loop's flight
 
 
@@ -222,10 +223,17 @@ def summarize(rows: list[dict], routes: tuple[str, ...] = ("paper",)) -> dict:
     out["paper_sigma_q_deg"] = PAPER_TABLE2["sigma_q_deg"]
 
     def of(prefix: str) -> dict:
-        ratio = [r[f"{prefix}energy_ratio"] for r in ok]
-        return {"model_based_hops": float(np.mean([bool(r[f"{prefix}model_based_hops"]) for r in ok])),
-                "median_sigma_q_deg": {j: float(np.median([r[f"{prefix}sigma_q_{j}_deg"] for r in ok])) for j in JOINTS},
-                "median_energy_ratio": float(np.median(ratio)), "energy_ratio_p90": float(np.percentile(ratio, 90))}
+        """Hops over every sample that ran (a refused plan hops not); the medians over the runs made."""
+        ran = [r for r in ok if not r.get(f"{prefix}refused")]
+        out = {"model_based_hops": float(np.mean([bool(r[f"{prefix}model_based_hops"]) for r in ok])),
+               "refused": [int(r["sample"]) for r in ok if r.get(f"{prefix}refused")]}
+        if ran:
+            ratio = [r[f"{prefix}energy_ratio"] for r in ran]
+            out.update({"median_sigma_q_deg": {j: float(np.median([r[f"{prefix}sigma_q_{j}_deg"] for r in ran]))
+                                               for j in JOINTS},
+                        "median_energy_ratio": float(np.median(ratio)),
+                        "energy_ratio_p90": float(np.percentile(ratio, 90))})
+        return out
 
     out.update(of(""))
     out["routes"] = {ref: of(f"{ref}:" if len(routes) > 1 else "") for ref in routes}
@@ -265,8 +273,12 @@ def write_report(rows, spec: Spec, summary: dict, out: pathlib.Path, elapsed: fl
                   "| route | hop kept, model based | median σ_q hip / knee / ankle [°] | median energy vs open loop "
                   "(90th percentile) |", "|---|---|---|---|"]
         for ref, f in s["routes"].items():
+            refused = f" ({len(f['refused'])} plans refused)" if f["refused"] else ""
+            if "median_sigma_q_deg" not in f:
+                lines.append(f"| `{ref}` | {100 * f['model_based_hops']:.1f} %{refused} | every plan refused | |")
+                continue
             q = f["median_sigma_q_deg"]
-            lines.append(f"| `{ref}` | {100 * f['model_based_hops']:.1f} % | {q['hip']:.3f} / {q['knee']:.3f} / "
+            lines.append(f"| `{ref}` | {100 * f['model_based_hops']:.1f} %{refused} | {q['hip']:.3f} / {q['knee']:.3f} / "
                          f"{q['ankle']:.3f} | {f['median_energy_ratio']:.4f} ({f['energy_ratio_p90']:.4f}) |")
         lines += [f"| the paper's Table 2 | | {paper['hip']:.3f} / {paper['knee']:.3f} / {paper['ankle']:.3f} | |", ""]
         if "learned" in s:
@@ -300,5 +312,14 @@ def write_report(rows, spec: Spec, summary: dict, out: pathlib.Path, elapsed: fl
     for r in rows:
         if r["status"] != "ok":
             lines.append(f"- {r['key']} failed: {r['reason']}")
+        for ref in spec.routes:
+            if r.get(f"{ref}:refused"):
+                lines.append(f"- {r['key']}, `{ref}` route not run: {r[f'{ref}:refused']}")
+    folded = [(r, ref) for r in ok for ref in spec.routes
+              if not r.get(f"{ref}:refused") and r.get(f"{ref}:sigma_q_knee_deg", 0.0) > FOLDED_DEG]
+    for r, ref in folded:
+        lines.append(f"- sample {r['sample']}, `{ref}` route: the robot folded (σ_q knee "
+                     f"{r[f'{ref}:sigma_q_knee_deg']:.1f}° > {FOLDED_DEG:g}°); its plan asked up to "
+                     f"{r.get(f'{ref}:plan_peak_current_A', float('nan')):.0f} A")
     (out / "report.md").write_text("\n".join(lines) + "\n")
     write_html(out / "report.md")

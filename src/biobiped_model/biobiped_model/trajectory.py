@@ -130,6 +130,8 @@ def demand_problem(trajectory: MotorTrajectory, limit: float, multiple: float = 
     if limit <= 0.0 or peak <= multiple * limit:
         return None
     return (f"the plan asks {motor} for {peak:.4g} A at {at:.3f} s, {peak / limit:.0f}x the {limit:g} A limit "
-            f"(refused above {multiple:g}x): a plan from noisy joint angles differentiated without a filter, or a "
-            "plan in the wrong units; plan it again with Step 1's input filter (planning.filtering.angles: data) "
-            "or a lower planning.filtering.input_cutoff")
+            f"(refused above {multiple:g}x). Such a demand comes from noise differentiated four times (plan joint "
+            "angles with Step 1's input filter, planning.filtering.angles: data, or a lower "
+            "planning.filtering.input_cutoff), from Step 1's joint torques where its rigid model met the ground "
+            "otherwise than the robot did (a torque spike at a touchdown: see the plan's tau_hat there), or from "
+            "wrong units")
