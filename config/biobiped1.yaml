@@ -157,6 +157,13 @@
       cable_wrap_friction: 0.0     # rad       mu phi of a u-SEA cable's guide
       cable_slide_velocity: 0.02   # m/s       numerical, as the robot's unmodelled.cable_slide_velocity
       gearbox_backlash_deg: 0.0    # deg       the gearheads' play
+      gearbox_friction: 0.0        # N m       the gearheads' Coulomb friction at no load, output side
+      hip_friction: 0.0            # N m       the hip transmission's, on top of its gearhead's
+      gearbox_load_friction: 0.0   # -         Coulomb friction per N m of motor torque (1 - the gearheads' efficiency)
+      hip_damping: 0.0             # N m s/rad the hip transmission's viscous friction
+      gearbox_slide_velocity: 0.05 # rad/s     numerical: over +-this the feedforward's friction goes from holding the
+                                   #           load at rest (the least current that does) to sliding (1/200 of the
+                                   #           motors' 10 rad/s peaks)
     drive:                         # the motor drive's current loop, at the physics rate (the supply clamps u)
       limit_current: true
       current_limit: 15.0          # A         estimate: peak current of a 24 V servo amplifier for a motor of this class
@@ -214,6 +221,10 @@ planning_node:
                                    #     threshold, the model-based run drew 0.9 % more energy than the open loop;
                                    #     at 25 Hz it lost the hop); set one (e.g. 100 Hz) for encoder data
         output_cutoff: 150.0       # Hz  on theta_d before differentiating (it is differentiated twice); 0 = none
+        drive_fit: true            #     per motor, the output cutoff lowered rung by rung (x 1/sqrt 2, down to 13 Hz)
+                                   #     to the highest at which its plan is within the drive's current limit
+                                   #     (drive.current_limit) and the supply: "irrelevant peaks" (paper §4) are
+                                   #     those the drive cannot give; a motor beyond them at every rung keeps 150 Hz
       excitation:
         frequency: 2.0             # Hz  f0 (paper §4)
         cycles: 10

@@ -215,3 +215,29 @@ def test_a_drive_commanded_zero_volts_delivers_no_energy_to_its_motor(config, pl
     rises = np.diff(np.array(energy), axis=0)[1:]
     assert rises.max() <= 1e-9, f"a drive delivered {rises.max():.3g} J in a period after the trip"
     assert braked > 0, "no current loop braked: the case the check is for did not happen"
+
+
+def test_the_geared_feedforward_inverts_the_gearheads_friction():
+    """MotorModel.geared_torque against the law it inverts, tau_m - sign(v) (f0 + c |tau_m|) = net
+    while sliding, and |tau_m - net| <= f0 + c |tau_m| (the friction holds) at rest, with the
+    least |tau_m| that does."""
+    from biobiped_model.motor import MotorModel
+
+    f0, c, vs = 0.3, 0.3, 0.05
+    net = np.linspace(-30.0, 30.0, 121)
+    for v in (2.0, -2.0):                         # sliding fast: tanh(v / vs) = 1 to 1e-17
+        tau = MotorModel.geared_torque(net, np.full_like(net, v), f0, c, vs)
+        np.testing.assert_allclose(tau - np.sign(v) * (f0 + c * np.abs(tau)), net, atol=1e-9)
+    # driving needs (|net| + f0) / (1 - c): 30 N m through a 70 % gearhead asks 43.3 N m
+    assert MotorModel.geared_torque(np.array([30.0]), np.array([2.0]), f0, c, vs)[0] == pytest.approx(30.3 / 0.7)
+    # braking (the load drives the rotor back) needs less: (|net| - f0) / (1 + c)
+    assert MotorModel.geared_torque(np.array([-30.0]), np.array([2.0]), f0, c, vs)[0] == pytest.approx(-29.7 / 1.3)
+    rest = MotorModel.geared_torque(net, np.zeros_like(net), f0, c, vs)
+    assert np.all(np.abs(rest - net) <= f0 + c * np.abs(rest) + 1e-12)      # the friction holds the rest
+    assert np.all(rest[np.abs(net) <= f0] == 0.0)
+    # any smaller |tau| would not hold: 1e-6 less slips
+    smaller = rest - 1e-6 * np.sign(rest)
+    moving = np.abs(net) > f0
+    assert np.all(np.abs(smaller - net)[moving] > (f0 + c * np.abs(smaller))[moving])
+    # none: the paper's motor, net unchanged
+    np.testing.assert_array_equal(MotorModel.geared_torque(net, np.ones_like(net), 0.0, 0.0, vs), net)

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import re
 
+import pytest
+
 import numpy as np
 
 from biobiped_bringup.cli import main
@@ -75,3 +77,35 @@ def test_biobiped_plan_refuses_what_it_cannot_read(tmp_path, capsys):
     bad.write_text("keyframes:\n  times: [0, 1]\n  posture: [[1, 2, 3]]\n")
     assert main(["plan", str(bad)]) == 2
     assert "unknown key 'posture'" in capsys.readouterr().err
+
+
+def test_the_output_filter_is_fitted_to_the_drive_per_motor(config):
+    """Step 2 on the nominal robot's own open loop (the paper route) with the paper's inverse: at
+    150 Hz the knee's and ankle's plans ask several times the drive's 15 A (the guides' friction and
+    the play the inverse neglects, differentiated twice); fitted, each such motor's theta_d is
+    low-passed at the highest rung within the limit, the hips (beyond it at every rung: a stance
+    demand, not a peak) keep 150 Hz, and the plan says so."""
+    import dataclasses
+
+    from biobiped_bringup import pipeline
+    from biobiped_bringup.configs import planning_config
+    from biobiped_model.config import motor_names
+    from biobiped_planning.steps import DRIVE_FIT_RUNGS
+
+    planning = planning_config(None, [], 2.0, 4)
+    runner = pipeline.InProcess(config, config, planning, 2.0, 4)
+    runner.run("open_loop", None)
+    truth = runner.truth("open_loop")
+    unfitted = pipeline.make_plan(truth, config, dataclasses.replace(
+        planning, filtering=dataclasses.replace(planning.filtering, drive_fit=False)), "paper")
+    fitted = pipeline.make_plan(truth, config, planning, "paper")
+    limit = config.drive.current_limit
+    before, after = (np.abs(p.feedforward_current).max(axis=0) for p in (unfitted, fitted))
+    lowered = [j for j, name in enumerate(motor_names()) if f"{name} " in fitted.notes[0].split(";")[0]]
+    assert lowered and all(before[j] > limit >= after[j] for j in lowered), (before, after, fitted.notes)
+    for j, name in enumerate(motor_names()):
+        if j not in lowered:           # kept at 150 Hz: the same angles as unfitted
+            np.testing.assert_allclose(fitted.position[:, j], unfitted.position[:, j], atol=1e-12)
+            assert before[j] <= limit or f"{name} (" in fitted.notes[0].split(";")[1]
+    lowest = 150.0 * 2.0 ** (-(DRIVE_FIT_RUNGS - 1) / 2.0)
+    assert lowest == pytest.approx(13.26, abs=0.01)

@@ -64,9 +64,11 @@ def test_the_sliding_speed_is_the_rate_of_the_cables_length(config):
 
 
 SETTINGS = {"as configured": [],
-            "half": ["unmodelled.cable_guide_friction=0.06", "unmodelled.gearbox_backlash_deg=0.5"],
+            "half": ["unmodelled.cable_guide_friction=0.06", "unmodelled.gearbox_backlash_deg=0.5",
+                     "unmodelled.gearbox_efficiency=0.85", "unmodelled.gearbox_friction=0.1"],
             "double play, more friction": ["unmodelled.cable_guide_friction=0.2", "unmodelled.gearbox_backlash_deg=2.0",
-                                           "unmodelled.bsea_damping=0.4"]}
+                                           "unmodelled.bsea_damping=0.4", "unmodelled.gearbox_efficiency=0.55",
+                                           "unmodelled.hip_friction=0.2"]}
 
 
 @pytest.mark.parametrize("setting", list(SETTINGS))
@@ -77,11 +79,26 @@ def test_the_identification_finds_the_robots_losses_within_ten_percent(config, s
 
     robot = params.override(config, SETTINGS[setting], "test:")
     planning = planning_config(None, [], 2.0, 6)
-    found, _ = run_identification(robot, config, planning, controller_config(None, "pd", []), 6, 2.0, None)
+    found, run = run_identification(robot, config, planning, controller_config(None, "pd", []), 6, 2.0, None)
     truth = robot_truth(robot)
     print(setting, found, truth)
     for key in ("cable_wrap_friction", "gearbox_backlash_deg", "bsea_damping"):
         assert getattr(found, key) == pytest.approx(truth[key], rel=0.10), key
+    assert_gearheads(found.gearheads, truth, run)
+
+
+def assert_gearheads(found, truth, run):
+    """The gearheads' friction from the motor currents: the load-dependent part (1 - efficiency, 30 %
+    of the torque under load: what the feedforward lacked) within 10 %, the no-load Coulomb parts
+    (0.2-0.4 N m, a few per cent of the loaded torques) within 25 % — the hip's with its viscous
+    part at the hip motors' mean speed while moving, which its Coulomb fit takes in."""
+    from biobiped_planning.identification import MOVING
+
+    speed = np.abs(run.theta_dot[:, [0, 3]])
+    hip_total = truth["gearbox_friction"] + truth["hip_friction"] + truth["hip_damping"] * speed[speed > MOVING].mean()
+    assert found.gearbox_load_friction == pytest.approx(truth["gearbox_load_friction"], rel=0.10)
+    assert found.gearbox_friction == pytest.approx(truth["gearbox_friction"], rel=0.25)
+    assert found.gearbox_friction + found.hip_friction == pytest.approx(hip_total, rel=0.25)
 
 
 @pytest.mark.parametrize("case", ["the robot's encoders", "another motion (1.3 Hz)"])
@@ -93,11 +110,12 @@ def test_the_identification_holds_with_the_robots_encoders_and_on_another_motion
     from biobiped_model.config import ROBOT_SENSORS
 
     robot, frequency, cycles = (config.replace(**ROBOT_SENSORS), 2.0, 6) if "encoders" in case else (config, 1.3, 4)
-    found, _ = run_identification(robot, config, planning_config(None, [], frequency, cycles),
-                                  controller_config(None, "pd", []), cycles, frequency, None)
+    found, run = run_identification(robot, config, planning_config(None, [], frequency, cycles),
+                                    controller_config(None, "pd", []), cycles, frequency, None)
     truth = robot_truth(robot)
     for key in ("cable_wrap_friction", "gearbox_backlash_deg", "bsea_damping"):
         assert getattr(found, key) == pytest.approx(truth[key], rel=0.10), key
+    assert_gearheads(found.gearheads, truth, run)
 
 
 def test_too_short_a_recording_is_refused(config):

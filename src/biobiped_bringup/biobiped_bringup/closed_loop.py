@@ -93,4 +93,5 @@ def run_from_readouts(plant: Plant, rows: np.ndarray, feedforward: np.ndarray, p
                tendon_force=take("tendon_force"), slack=take("tendon_slack") != 0.0, feedforward=feedforward,
                measured_q=take("joint_position", measured), measured_effort=take("joint_effort", measured),
                measured_theta=take("motor_position", measured), measured_theta_dot=take("motor_velocity", measured),
+               measured_current=take("motor_current", measured),
                source="ground_truth")

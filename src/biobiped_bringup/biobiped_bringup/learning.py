@@ -273,13 +273,18 @@ def run_identification(robot, model, planning, pd, cycles: int, frequency: float
     runner.run("identification", None)
     run = runner.samples("identification")
     try:
-        found = identify(run.time, run.measured_q, run.measured_theta, model)
+        found = identify(run.time, run.measured_q, run.measured_theta, model, run.measured_current)
     except ValueError as err:
         raise LearningError(f"identification on {runner.where('identification')}: {err}") from None
     say(f"  identified: guide friction mu phi {found.cable_wrap_friction:.4f} rad, gearhead play "
         f"{found.gearbox_backlash_deg:.3f} deg, joint damping {found.joint_damping:.4f} N m s/rad, b-SEA damping "
         f"{found.bsea_damping:.4f} N m s/rad ({found.samples['usea']} u-SEA and {found.samples['hip']} hip samples, "
         f"residual {found.residual_rms:.3f} N m RMS)")
+    g = found.gearheads
+    say(f"  from the motor currents: the gearheads' friction {g.gearbox_friction:.3f} N m + "
+        f"{g.gearbox_load_friction:.3f} |tau_m| (efficiency {1 - g.gearbox_load_friction:.3f}), the hip's "
+        f"{g.hip_friction:.3f} N m more ({g.samples} samples, residual "
+        f"{g.residual_rms:.3f} N m RMS)")
     return found, run
 
 
@@ -299,7 +304,9 @@ def robot_truth(robot) -> dict:
     u = robot.unmodelled
     return {"cable_wrap_friction": float(u.cable_guide_friction * np.radians(u.cable_wrap_deg)),
             "gearbox_backlash_deg": float(u.gearbox_backlash_deg), "joint_damping": float(u.joint_damping),
-            "bsea_damping": float(u.bsea_damping)}
+            "bsea_damping": float(u.bsea_damping), "gearbox_friction": float(u.gearbox_friction),
+            "hip_friction": float(u.hip_friction), "gearbox_load_friction": float(1.0 - u.gearbox_efficiency),
+            "hip_damping": float(u.hip_damping)}
 
 
 def run_identify_command(cycles: int = IDENTIFICATION_CYCLES, frequency: float = 2.0, config: str | None = None, overrides=(),
@@ -327,7 +334,8 @@ def run_identify_command(cycles: int = IDENTIFICATION_CYCLES, frequency: float =
                                          + "\n" + yaml.safe_dump(section, sort_keys=False))
     width = max(map(len, truth))
     lines = ["", f"{'':{width}s}  {'identified':>12s}  {'robot (truth)':>14s}"]
-    lines += [f"{k:{width}s}  {getattr(found, k):12.4f}  {v:14.4f}" for k, v in truth.items()]
+    values = {**dataclasses.asdict(found), **(found.gearheads.section() if found.gearheads else {})}
+    lines += [f"{k:{width}s}  {values[k]:12.4f}  {v:14.4f}" for k, v in truth.items() if k in values]
     lines += ["", "for a study: " + " ".join(f"--model-set {o}" for o in found.model_overrides()),
               f"written: {out / 'identification.json'}, {out / 'identified.yaml'}"]
     print("\n".join(lines), flush=True)

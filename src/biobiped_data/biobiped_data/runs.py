@@ -36,6 +36,7 @@ class Run:
     measured_effort: np.ndarray  # (N, 6) the driver's tau_e,J estimate from measured angles (/joint_states) [N m]
     measured_theta: np.ndarray  # (N, 6) what the motor encoders delivered (/biobiped/motor_states) [rad]
     measured_theta_dot: np.ndarray  # (N, 6) its speed (/biobiped/motor_states) [rad/s]
+    measured_current: np.ndarray  # (N, 6) the current the drives reported (/biobiped/motor_states) [A]
     source: str = "ground_truth"  # where q, theta, voltage, current, energy came from: "ground_truth" or "measured"
 
     @property
@@ -137,6 +138,7 @@ def _from_columns(bag, tables: dict, ground_truth: bool, duration: float | None)
         measured_effort=ordered("/joint_states", "effort", joints),
         measured_theta=ordered("/biobiped/motor_states", "position", motors),
         measured_theta_dot=ordered("/biobiped/motor_states", "velocity", motors),
+        measured_current=ordered("/biobiped/motor_states", "current", motors),
         source="ground_truth" if ground_truth else "measured",
     )
 
@@ -205,5 +207,6 @@ def load_run_messages(bag: str | pathlib.Path, duration: float | None = None) ->
         measured_effort=np.array([ordered(m, joints, "effort") for m in measured]),
         measured_theta=np.array([ordered(m, motors, "position") for m in measured_motors]),
         measured_theta_dot=np.array([ordered(m, motors, "velocity") for m in measured_motors]),
+        measured_current=np.array([ordered(m, motors, "current") for m in measured_motors]),
         source="ground_truth" if ground_truth else "measured",
     )

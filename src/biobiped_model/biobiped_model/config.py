@@ -257,6 +257,23 @@ class Identified:
                                         doc="v_s over which the guide friction changes direction (numerical, as the robot's)")
     gearbox_backlash_deg: float = param(0.0, unit="deg", low=0.0, high=10.0,
                                         doc="the gearheads' play: the rotor leads the loaded output by half of it")
+    gearbox_friction: float = param(0.0, unit="N m", low=0.0, high=100.0,
+                                    doc="the gearheads' Coulomb friction at no load, output side (every motor)")
+    hip_friction: float = param(0.0, unit="N m", low=0.0, high=100.0,
+                                doc="the hip transmission's Coulomb friction, on top of its gearhead's")
+    gearbox_load_friction: float = param(0.0, low=0.0, high=0.95,
+                                         doc="the gearheads' Coulomb friction per N m of motor torque, 1 - efficiency")
+    hip_damping: float = param(0.0, unit="N m s/rad", low=0.0, high=100.0,
+                               doc="the hip transmission's viscous friction, output side")
+    gearbox_slide_velocity: float = param(0.05, unit="rad/s", low=1e-4, high=10.0,
+                                          doc="output speed over which the feedforward's friction goes from holding "
+                                              "(at rest) to sliding (numerical)")
+
+    def gearhead(self, motor_joints) -> tuple[np.ndarray, np.ndarray]:
+        """Per motor (``motor_joints``: hip, knee or ankle of each): the no-load Coulomb friction [N m]
+        and the viscous friction [N m s/rad] beyond the motor's own."""
+        hip = np.array([j == "hip" for j in motor_joints])
+        return (self.gearbox_friction + np.where(hip, self.hip_friction, 0.0), np.where(hip, self.hip_damping, 0.0))
 
 
 @dataclasses.dataclass(frozen=True)

@@ -69,6 +69,30 @@ class MotorModel:
         return (self.motor.reflected_inertia * np.asarray(acceleration)
                 + self.motor.reflected_damping * np.asarray(velocity) + np.asarray(load))
 
+    @staticmethod
+    def geared_torque(net: np.ndarray, velocity: np.ndarray, friction, load_friction: float,
+                      slide_velocity: float) -> np.ndarray:
+        """The motor torque (output side) that gives the rotor ``net`` = I theta_ddot + d theta_dot +
+        tau_e,M [N m] through a gearhead whose Coulomb friction is ``friction`` + ``load_friction``
+        |tau_m| (the simulated robot's law: biobiped_sim.kernel, the motor dof's friction loss).
+
+        Sliding (speed v): tau_m = net + sign(v) (f0 + c |tau_m|), in closed form: driving,
+        |tau_m| = (sign(v) net + f0) / (1 - c); braking (the load drives the rotor back),
+        (-sign(v) net - f0) / (1 + c). At rest the friction holds what the motor does not: the least
+        |tau_m| that keeps the rotor still, max(0, (|net| - f0) / (1 + c)). Between them a blend by
+        tanh(|v| / ``slide_velocity``)."""
+        net, velocity = np.asarray(net, float), np.asarray(velocity, float)
+        f0, c = np.asarray(friction, float), float(load_friction)
+        if not (np.any(f0 != 0.0) or c != 0.0):
+            return net.copy()
+        s = np.where(velocity >= 0.0, 1.0, -1.0)
+        driving = s * net + f0 > 0.0
+        size = np.where(driving, (s * net + f0) / (1.0 - c), (-s * net - f0) / (1.0 + c))
+        sliding = np.where(driving, s, -s) * size
+        rest = np.sign(net) * np.maximum(0.0, (np.abs(net) - f0) / (1.0 + c))
+        w = np.tanh(np.abs(velocity) / slide_velocity)
+        return w * sliding + (1.0 - w) * rest
+
     def no_load_speed(self, voltage: float) -> float:
         """Steady output speed with no load, viscous damping included [rad/s]."""
         g = self.torque_per_amp / self.motor.armature_resistance

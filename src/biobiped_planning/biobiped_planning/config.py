@@ -40,6 +40,10 @@ class Filtering:
                                 doc="on q_hat and tau_hat before the inverse; 0 = no filter")
     output_cutoff: float = param(150.0, unit="Hz", low=0.0, high=1e4,
                                  doc="on theta_d before it is differentiated; 0 = no filter")
+    drive_fit: bool = param(True, doc="lower a motor's output cutoff rung by rung (x 1/sqrt(2), at most "
+                                      "steps.DRIVE_FIT_RUNGS - 1 times) to the highest at which its plan is within "
+                                      "the drive's current limit and the supply; a motor beyond them at every rung "
+                                      "keeps output_cutoff")
 
 
 @dataclasses.dataclass(frozen=True)

@@ -38,6 +38,21 @@ EDGE_S = 0.25        # the samples this close to the recording's ends are left o
 
 
 @dataclasses.dataclass(frozen=True)
+class GearheadFriction:
+    """The gearheads' friction found from the motor currents (:func:`identify_gearheads`)."""
+
+    gearbox_friction: float         # f0 [N m], no-load Coulomb, output side (knee and ankle)
+    hip_friction: float             # [N m] the hip's on top of it
+    gearbox_load_friction: float    # c: Coulomb per N m of motor torque, 1 - efficiency
+    samples: int
+    residual_rms: float             # [N m]
+
+    def section(self) -> dict:
+        return {"gearbox_friction": self.gearbox_friction, "hip_friction": self.hip_friction,
+                "gearbox_load_friction": self.gearbox_load_friction}
+
+
+@dataclasses.dataclass(frozen=True)
 class IdentifiedLosses:
     """What the fit found, with how many samples of each kind it used and its residual."""
 
@@ -48,10 +63,14 @@ class IdentifiedLosses:
     samples: dict                   # {"usea": n, "hip": n}
     residual_rms: float             # [N m]
 
+    gearheads: GearheadFriction | None = None   # from the motor currents, where they were given
+
     def section(self) -> dict:
         """The planner's model's section ``identified`` with these values (6 significant digits)."""
-        return {"cable_wrap_friction": float(f"{self.cable_wrap_friction:.6g}"),
-                "gearbox_backlash_deg": float(f"{self.gearbox_backlash_deg:.6g}")}
+        values = {"cable_wrap_friction": self.cable_wrap_friction, "gearbox_backlash_deg": self.gearbox_backlash_deg}
+        if self.gearheads is not None:
+            values.update(self.gearheads.section())
+        return {key: float(f"{value:.6g}") for key, value in values.items()}
 
     def model_overrides(self) -> list[str]:
         """The ``--model-set`` overrides that give the planner's model these values (:meth:`section`)."""
@@ -81,9 +100,77 @@ def rigid_torques(model: PlantConfig, q: np.ndarray, q_dot: np.ndarray, q_ddot: 
     return out
 
 
-def identify(time: np.ndarray, q: np.ndarray, theta: np.ndarray, model: PlantConfig) -> IdentifiedLosses:
+MOVING = 0.15        # rad/s: a motor sample enters the gearheads' fit above this output speed (3 x the feedforward's
+                     # gearbox_slide_velocity: the friction's direction is the speed's)
+
+
+def identify_gearheads(time: np.ndarray, q: np.ndarray, theta: np.ndarray, current: np.ndarray, model: PlantConfig,
+                       play_deg: float, bsea_damping: float) -> GearheadFriction:
+    """The gearheads' friction from the motor side's balance on a hung recording (module doc):
+    n_g k_t i - I theta_ddot - d theta_dot - tau_e,M = sign(theta_dot) (f0 + c |n_g k_t i|),
+    linear in f0 (knee, ankle), f0 + f_hip (hip) and c (the hip transmission's viscous part is not
+    fitted apart: at the hip's nearly steady speeds it is not told from its Coulomb part, which takes it);
+    tau_e,M the structures' pull on the motor (the spring's, across half the identified play; the
+    b-SEA's damping ``bsea_damping``), from the measured angles with the planner's ``model``;
+    ``current`` (N, 6) what the drives report [A]. Fitted by least squares (soft-L1) on the samples
+    moving faster than :data:`MOVING`, away from the recording's ends.
+
+    Raises:
+        ValueError: too few moving samples of a joint kind.
+    """
+    from biobiped_model.motor import MotorModel  # noqa: PLC0415
+
+    period = float(np.median(np.diff(time)))
+    smooth = lowpass(q, CUTOFF_HZ, period, 2, "joint angles")
+    q_dot = derivative(smooth, period)
+    th = lowpass(theta, CUTOFF_HZ, period, 2, "motor angles")
+    th_dot = derivative(th, period)
+    th_ddot = derivative(th_dot, period)
+    amps = lowpass(np.asarray(current, float), CUTOFF_HZ, period, 2, "motor currents")
+    keep = (time - time[0] >= EDGE_S) & (time[-1] - time >= EDGE_S)
+    motor = MotorModel(model.motor)
+    leg = Actuation(model.unidentified()).leg
+    half = np.radians(play_deg) / 2
+    torque = motor.torque_per_amp * amps
+    load = np.zeros_like(torque)
+    for side in (0, 3):
+        ql, tl = smooth[:, side:side + 3], th[:, side:side + 3]
+        spring = leg.hip_stiffness * (tl[:, 0] - ql[:, 0])
+        load[:, side] = (spring - leg.hip_stiffness * half * np.sign(spring)
+                         + bsea_damping * (th_dot[:, side] - q_dot[:, side]))
+        for joint, name in ((1, "vas"), (2, "sol")):
+            path = leg.paths[name]
+            tension = path.stiffness * (leg.length(name, ql) - path.rest_length + leg.spool_radius * tl[:, joint])
+            load[:, side + joint] = leg.spool_radius * np.maximum(tension - path.stiffness * leg.spool_radius * half, 0.0)
+    target = (torque - motor.motor.reflected_inertia * th_ddot - motor.motor.reflected_damping * th_dot - load)
+    moving = keep[:, None] & (np.abs(th_dot) > MOVING)
+    hip = np.zeros(6, bool)
+    hip[[0, 3]] = True
+    rows, y = [], []
+    for j in range(6):
+        use = moving[:, j]
+        sign = np.sign(th_dot[use, j])
+        columns = np.zeros((int(use.sum()), 3))             # f0 (all), f_hip, c
+        columns[:, 0] = sign
+        columns[:, 1] = sign if hip[j] else 0.0
+        columns[:, 2] = sign * np.abs(torque[use, j])
+        rows.append(columns)
+        y.append(target[use, j])
+    a, b = np.concatenate(rows), np.concatenate(y)
+    for kind, motors in (("hip", [0, 3]), ("knee or ankle", [1, 2, 4, 5])):
+        if sum(int(moving[:, j].sum()) for j in motors) < 200:
+            raise ValueError(f"too few moving samples of the {kind} motors for the gearheads' fit (200 needed)")
+    fit = least_squares(lambda p: a @ p - b, np.array([0.1, 0.05, 0.1]), loss="soft_l1", f_scale=0.5,
+                        bounds=([0.0, 0.0, 0.0], [100.0, 100.0, 0.95]))
+    f0, f_hip, c = (float(v) for v in fit.x)
+    return GearheadFriction(f0, f_hip, c, int(b.size), float(np.sqrt(np.mean((a @ fit.x - b) ** 2))))
+
+
+def identify(time: np.ndarray, q: np.ndarray, theta: np.ndarray, model: PlantConfig,
+             current: np.ndarray | None = None) -> IdentifiedLosses:
     """Fits mu phi, b, d and c (module doc) to a hung recording: its time [s], measured joint and
-    motor angles (N, 6) [rad], with the planner's ``model`` (geometry, stiffnesses, masses).
+    motor angles (N, 6) [rad], with the planner's ``model`` (geometry, stiffnesses, masses); with
+    the drives' ``current`` (N, 6) [A], also the gearheads' friction (:func:`identify_gearheads`).
 
     Raises:
         ValueError: too few usable samples (the motion did not load and slide the cables).
@@ -140,5 +227,7 @@ def identify(time: np.ndarray, q: np.ndarray, theta: np.ndarray, model: PlantCon
                         x_scale=np.array([0.1, np.radians(1.0), 0.1, 0.1]),
                         bounds=([0.0, 0.0, 0.0, 0.0], [2.0, np.radians(10.0), 10.0, 100.0]))
     mu_phi, play, damping, bsea = fit.x
+    gearheads = None if current is None else identify_gearheads(time, q, theta, current, model,
+                                                                float(np.degrees(play)), float(bsea))
     return IdentifiedLosses(float(mu_phi), float(np.degrees(play)), float(damping), float(bsea),
-                            {"usea": usea_n, "hip": hip_n}, float(np.sqrt(np.mean(residual(fit.x) ** 2))))
+                            {"usea": usea_n, "hip": hip_n}, float(np.sqrt(np.mean(residual(fit.x) ** 2))), gearheads)

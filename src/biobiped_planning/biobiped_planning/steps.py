@@ -276,8 +276,8 @@ def bridge_slack(theta: np.ndarray, slack: np.ndarray, period: float, edge: int 
     its taut neighbours (angle, and rate as the one-sided difference over ``edge`` samples),
     capped at the span's just-taut angles (the values ``theta`` has there), so that the cable
     stays slack. A span that touches an end of the record has one taut neighbour only: from it the
-    motor comes to rest over the span (its rate falling linearly to zero: theta_a + rate_a span
-    (s - s^2 / 2)), capped likewise. (The just-taut angles themselves there made the motor chase
+    motor comes to rest (its rate falling linearly to zero within :data:`END_REST`, then held),
+    capped likewise. (The just-taut angles themselves there made the motor chase
     the swinging leg in the record's last flight: Step 2 on the ideal robot's own open loop asked
     the knee for 64-79 A and the ankle for up to 321 A in its last 50 ms, where that run drew at
     most 11 A, and nothing anywhere else beyond 15 A.)
@@ -309,34 +309,43 @@ def bridge_slack(theta: np.ndarray, slack: np.ndarray, period: float, edge: int 
     return out
 
 
+END_REST = 0.02     # s: a slack span at an end of the record brings the motor to rest within this long (from the
+                    # plans' <= 15 rad/s, under half the drive's 1700 rad/s^2 at 15 A) and holds it there
+
+
 def _come_to_rest(column: np.ndarray, start: int, stop: int, edge: int, period: float) -> np.ndarray:
     """A slack span at an end of the record, from its one taut neighbour: the angle there, the
-    rate (the one-sided difference over ``edge`` samples) falling linearly to zero over the span."""
+    rate (the one-sided difference over ``edge`` samples) falling linearly to zero over
+    :data:`END_REST` (or the span, when shorter), then held."""
     n = column.size
     if stop == n:                                   # the neighbour before the span, time runs forward
         a, k = start - 1, max(0, start - 1 - edge)
         rate = (column[a] - column[k]) / ((a - k) * period) if a > k else 0.0
-        steps = stop - a                            # s = 1 one sample past the span's end
-        s = (np.arange(start, stop) - a) / steps
+        elapsed = (np.arange(start, stop) - a) * period
     else:                                           # the neighbour after it: the same, time reversed
         a, k = stop, min(n - 1, stop + edge)
         rate = -(column[k] - column[a]) / ((k - a) * period) if k > a else 0.0
-        steps = a - start + 1
-        s = (a - np.arange(start, stop)) / steps
-    return column[a] + rate * steps * period * (s - s**2 / 2)
+        elapsed = (a - np.arange(start, stop)) * period
+    rest = min(END_REST, (stop - start + 1) * period)
+    e = np.minimum(elapsed, rest)
+    return column[a] + rate * (e - e**2 / (2 * rest))
 
 
 def motor_feedforward(theta: np.ndarray, q: np.ndarray, period: float, plant_config: PlantConfig,
                       actuation: Actuation | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The feedforward of motor angles theta (N, 6) at joint angles q, sampled every ``period``:
     theta_dot, theta_ddot (differentiated), tau_m,d (eq. 4 with the transmission torques of
-    eq. 11) and u_ff (the motor model; not yet limited to the supply)."""
+    eq. 11, through the gearheads' identified friction: :meth:`MotorModel.geared_torque`; none by
+    default, the paper's) and u_ff (the motor model; not yet limited to the supply)."""
     actuation = actuation or Actuation(plant_config)
     theta_dot = derivative(theta, period)
     theta_ddot = derivative(theta_dot, period)
     load = actuation.motor_load_torques(q, theta)
     motor = MotorModel(plant_config.motor)
-    torque = motor.required_torque(theta_ddot, theta_dot, load)
+    known = plant_config.identified
+    friction, damping = known.gearhead([name.split("_")[1] for name in motor_names()])
+    net = motor.required_torque(theta_ddot, theta_dot, load) + damping * theta_dot
+    torque = motor.geared_torque(net, theta_dot, friction, known.gearbox_load_friction, known.gearbox_slide_velocity)
     return theta_dot, theta_ddot, torque, motor.voltage_for_torque(torque, theta_dot)
 
 
@@ -356,7 +365,7 @@ def step2(reference: JointReference, plant_config: PlantConfig, planning: Planni
     inverse = actuation.inverse(q, tau, derivative(q, period))
     theta = bridge_slack(inverse.theta, np.nan_to_num(inverse.tension, nan=np.inf) < planning.slack_tension, period)
     try:
-        theta = lowpass(theta, f.output_cutoff, period, f.order, f"{reference.source}: motor angles")
+        theta, fitted = drive_fit(theta, q, period, plant_config, f, actuation, f"{reference.source}: motor angles")
     except ValueError as err:
         raise InvalidReferenceError(str(err)) from None
     theta_dot, theta_ddot, torque, voltage = motor_feedforward(theta, q, period, plant_config, actuation)
@@ -372,7 +381,50 @@ def step2(reference: JointReference, plant_config: PlantConfig, planning: Planni
     voltage = np.clip(voltage, -supply, supply)
     current = motor.current(voltage, theta_dot)
     return MotorTrajectory("model_based", time.copy(), theta, theta_dot, theta_ddot, torque, voltage,
-                           current, q, tau, tuple(violations))
+                           current, q, tau, tuple(violations), notes=(fitted,) if fitted else ())
+
+
+DRIVE_FIT_RUNGS = 8     # the output cutoff and seven rungs below it, each 1/sqrt(2) of the last (half the power
+                        # bandwidth per two rungs): 150 Hz down to 13 Hz, a 2 Hz hop's first six harmonics kept
+
+
+def drive_fit(theta: np.ndarray, q: np.ndarray, period: float, plant_config: PlantConfig, filtering,
+              actuation: Actuation, what: str) -> tuple[np.ndarray, str | None]:
+    """theta (N, 6) low-passed per motor: at ``filtering.output_cutoff``, or, with
+    ``filtering.drive_fit``, at the highest of :data:`DRIVE_FIT_RUNGS` rungs below it at which that
+    motor's plan (its feedforward current, :func:`motor_feedforward`) is within the drive's current
+    limit (``drive.current_limit``, where the drive limits) — the paper's "irrelevant peaks" (§4)
+    taken as those the drive cannot give. A motor beyond the limit at every rung keeps the output
+    cutoff (its demand is not in the peaks a filter removes). The supply is not a criterion: a
+    voltage beyond it comes from speed (back-EMF), which no filter of the peaks lowers. Returns
+    the angles and a sentence saying what was chosen (None when nothing was lowered)."""
+    base = filtering.output_cutoff
+    if not filtering.drive_fit or base <= 0.0:
+        return lowpass(theta, base, period, filtering.order, what), None
+    motor = MotorModel(plant_config.motor)
+    limit = plant_config.drive.current_limit if plant_config.drive.limit_current else np.inf
+    rungs = [base * 2.0 ** (-k / 2.0) for k in range(DRIVE_FIT_RUNGS)]
+    candidates, within, peaks = [], [], []
+    for cut in rungs:
+        filtered = lowpass(theta, cut, period, filtering.order, what)
+        torque = motor_feedforward(filtered, q, period, plant_config, actuation)[2]
+        current = np.abs(motor.current_for_torque(torque))
+        candidates.append(filtered)
+        peaks.append(current.max(axis=0))
+        within.append(current.max(axis=0) <= limit)
+    chosen = [next((k for k in range(len(rungs)) if within[k][j]), 0) for j in range(theta.shape[1])]
+    out = np.column_stack([candidates[k][:, j] for j, k in enumerate(chosen)])
+    if not any(chosen) and all(within[0]):
+        return out, None
+    names = motor_names()
+    parts = [f"{names[j]} {rungs[k]:.0f} Hz (at {base:g} Hz {peaks[0][j]:.0f} A)" for j, k in enumerate(chosen) if k]
+    beyond = [f"{names[j]} ({peaks[-1][j]:.0f} A at {rungs[-1]:.0f} Hz)" for j in range(len(names))
+              if not within[chosen[j]][j]]
+    text = "Step 2's output filter fitted to the drive's current limit" + (" (" + ", ".join(parts) + ")" if parts else "")
+    if beyond:
+        text += (f"; beyond the drive's {limit:g} A at every cutoff, kept at {base:g} Hz: "
+                 + ", ".join(beyond))
+    return out, text
 
 
 def run_step1(reference: JointReference, plant_config: PlantConfig, planning: PlanningConfig) -> JointReference:
