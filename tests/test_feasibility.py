@@ -5,9 +5,8 @@ from __future__ import annotations
 
 import re
 
-import pytest
-
 import numpy as np
+import pytest
 
 from biobiped_bringup.cli import main
 from biobiped_model.config import load_plant_config
