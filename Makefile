@@ -5,13 +5,14 @@ SHELL := /bin/bash
 .DEFAULT_GOAL := help
 PYTEST_ARGS ?=
 
-.PHONY: help bootstrap test test-fast test-bits hop bench clean
+.PHONY: help bootstrap test test-fast test-bits hop results bench clean
 
 help:
 	@echo "make hop    run the paper's hopping study (bootstraps first)"
 	@echo "make test   run ruff and every test (bootstraps first)"
 	@echo "make test-fast   ruff and the tests marked neither slow nor process (tests/conftest.py)"
 	@echo "make test-bits   every test with numpy's sin, exp, ... moved BIOBIPED_ULPS (1) in the last bits (scripts/bits)"
+	@echo "make results   the robots x routes table, measured, into docs/results.md (scripts/results.py)"
 	@echo "make bench  run the benchmarks in bench/"
 
 bootstrap:
@@ -31,6 +32,9 @@ test-bits: bootstrap
 
 hop: bootstrap
 	@BIOBIPED_ROOT=$(CURDIR) bash scripts/run.sh biobiped hop $(HOP_ARGS)
+
+results: bootstrap
+	@bash scripts/run.sh python scripts/results.py
 
 bench: bootstrap
 	@bash scripts/run.sh python bench/plant.py

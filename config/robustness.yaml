@@ -6,6 +6,7 @@
 robustness:
   samples: 200
   seed: 1
+  robot: hardware        # the named robot (config/robots.yaml) the samples are drawn around
   sensors: robot
   routes: [paper, positions, replay]
   vary:

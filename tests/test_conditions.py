@@ -43,7 +43,7 @@ def robot_sensors(tmp_path_factory):
 
 def test_paper_conditions_hop_like_the_paper_and_every_route_is_run(paper):
     r = paper["runs"]
-    assert paper["conditions"]["physics"] == "paper" and paper["conditions"]["sensors"] == "ideal"
+    assert paper["conditions"]["robot"] == "hardware" and paper["conditions"]["sensors"] == "ideal"
     assert paper["conditions"]["metrics_from"] == "ground_truth"
     assert r["open_loop"]["duty_factor"] == pytest.approx(PAPER_DUTY, abs=0.03)
     assert r["open_loop"]["hop_height_m"] == pytest.approx(PAPER_HOP, abs=0.03)
@@ -67,7 +67,8 @@ def test_paper_conditions_hop_like_the_paper_and_every_route_is_run(paper):
 def test_with_the_robots_sensors_the_replay_is_within_twice_the_papers_sigma_and_2_percent(robot_sensors):
     r = robot_sensors["runs"]
     assert robot_sensors["conditions"]["sensors"] == "robot" and robot_sensors["plan_from"]["reference"] == "replay"
-    assert set(robot_sensors["robot_differs_from_model"]) >= {"sensors.joint_counts", "sensors.latency"}
+    assert set(robot_sensors["robot_only"]) >= {"sensors.joint_counts", "sensors.latency"}
+    assert robot_sensors["robot_differs_from_model"] == {}, "sensors are the robot's own, not a parameter error"
     for joint, limit in PAPER_SIGMA_Q.items():
         assert robot_sensors["table2"]["sigma_q_deg"][joint] <= 2 * limit, robot_sensors["table2"]["sigma_q_deg"]
     assert r["model_based"]["electrical_energy_J"] <= 1.02 * r["open_loop"]["electrical_energy_J"]
@@ -76,7 +77,7 @@ def test_with_the_robots_sensors_the_replay_is_within_twice_the_papers_sigma_and
 def test_the_ideal_robot_at_the_previous_calibration_reproduces_the_previous_figures(tmp_path_factory):
     result = study(tmp_path_factory, overrides=PREVIOUS_POINT, ideal=True, reference="replay")
     r = result["runs"]
-    assert result["conditions"]["physics"] == "ideal"
+    assert result["conditions"]["robot"] == "ideal"
     for run in ("open_loop", "model_based"):
         assert r[run]["duty_factor"] == pytest.approx(0.271, abs=5e-4)
         assert r[run]["hop_height_m"] == pytest.approx(0.256, abs=5e-4)
@@ -94,6 +95,6 @@ def test_the_report_names_its_conditions(robot_sensors):
 
     report = pathlib.Path(robot_sensors["runs"]["open_loop"]["bag"]).parents[1] / "report.md"
     text = report.read_text()
-    assert "**Conditions**: the robot's unmodelled physics on" in text and "the robot's encoders" in text
+    assert "**Conditions**: the hardware robot: joint damping" in text and "the robot's encoders" in text
     assert "| `sensors.joint_counts` | 16384 |" in text and "| `unmodelled.gearbox_efficiency` | 0.7 |" in text
     assert "are the same" not in text

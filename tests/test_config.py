@@ -90,3 +90,52 @@ def test_flatten_and_rebuild_round_trip(config):
     assert params.build(PlantConfig, params.unflatten(flat)) == config
     assert config.replace(**{"motor.supply_voltage": 36.0}).motor.supply_voltage == 36.0
     assert params.field_meta(PlantConfig, "structures.vas.stiffness")["unit"] == "N/m"
+
+
+def test_the_named_robots_are_what_their_names_say(config):
+    """config/robots.yaml: hardware is the params file's robot; ideal is PlantConfig.ideal() but for
+    the sensors (--sensors sets those); paper keeps exactly the dampings and the hip transmission's
+    friction the paper's forward model has, and nothing of what it does not name."""
+    from biobiped_bringup.configs import robot_and_model
+    from biobiped_model import params
+    from biobiped_model.config import IDEAL_ROBOT, named_robot, named_robots
+
+    robots = named_robots()
+    assert set(robots) >= {"hardware", "paper", "ideal"}
+    assert named_robot(config, "hardware") == config
+    assert robots["ideal"] == {k: v for k, v in IDEAL_ROBOT.items() if not k.startswith("sensors.")}
+    assert named_robot(config, "ideal") == config.ideal()
+    paper = params.flatten(named_robot(config, "paper"))
+    base = params.flatten(config)
+    for kept in ("joint_damping", "cable_damping", "bsea_damping", "hip_friction", "hip_damping"):
+        assert paper[f"unmodelled.{kept}"] == base[f"unmodelled.{kept}"] > 0.0, kept
+    assert paper["unmodelled.gearbox_efficiency"] == 1.0 and paper["unmodelled.gearbox_backlash_deg"] == 0.0
+    assert paper["unmodelled.cable_guide_friction"] == 0.0 and paper["unmodelled.gearbox_friction"] == 0.0
+    assert paper["drive.limit_current"] is False and paper["drive.inductance"] == 0.0
+    # what a study says of its robot: only what it has
+    configs = robot_and_model(None, robot="paper")
+    assert configs.physics == "paper" and configs.differences() == {}
+    assert "unmodelled.gearbox_efficiency" not in configs.robot_only()
+    assert "unmodelled.cable_wrap_deg" not in configs.robot_only(), "a wrap without friction is no loss"
+    with pytest.raises(params.ConfigError, match="--robot 'nope': valid are hardware, paper, ideal"):
+        robot_and_model(None, robot="nope")
+    with pytest.raises(params.ConfigError, match="say one"):
+        robot_and_model(None, robot="paper", ideal=True)
+    # a plant-set run says what the robot has, not the model's copy of the section
+    off = robot_and_model(None, robot_only=["unmodelled.gearbox_efficiency=1.0"])
+    assert off.differences() == {} and "unmodelled.gearbox_efficiency" not in off.robot_only()
+
+
+def test_a_malformed_robots_file_is_refused_with_its_place(tmp_path):
+    from biobiped_model import params
+    from biobiped_model.config import named_robots
+
+    bad = tmp_path / "robots.yaml"
+    bad.write_text("robots:\n  mine:\n    motor.gear_ratio: 50\n")
+    with pytest.raises(params.ConfigError, match="robot 'mine': motor.gear_ratio is not the simulated robot's own"):
+        named_robots(bad)
+    bad.write_text("robots: [1, 2]\n")
+    with pytest.raises(params.ConfigError, match="expected a mapping"):
+        named_robots(bad)
+    with pytest.raises(params.ConfigError, match="cannot read"):
+        named_robots(tmp_path / "missing.yaml")

@@ -213,7 +213,7 @@ def cmd_hop(args) -> int:
         run_study(cycles=args.cycles, frequency=args.frequency, config=args.config, overrides=args.set,
                   out=args.out, in_process=args.in_process, root=repo_root(), plant_overrides=args.plant_set,
                   model_overrides=args.model_set, ideal=args.ideal, sensors=args.sensors,
-                  reference=args.reference)
+                  reference=args.reference, robot=args.robot)
     except StudyError as err:
         print(f"biobiped hop: {err}", file=sys.stderr)
         return 2
@@ -232,7 +232,7 @@ def cmd_learn(args) -> int:
     try:
         run_learning(cycles=args.cycles, frequency=args.frequency, config=args.config, overrides=args.set,
                      plant_overrides=args.plant_set, model_overrides=args.model_set, ideal=args.ideal,
-                     sensors=args.sensors, reference=args.reference, trials=args.trials,
+                     sensors=args.sensors, reference=args.reference, trials=args.trials, robot=args.robot,
                      out=pathlib.Path(args.out) if args.out else None, root=repo_root(), identify=args.identify,
                      ros=args.ros)
     except (LearningError, StudyError, BagError, ProcessError, ExecutableNotFound) as err:
@@ -247,7 +247,7 @@ def cmd_identify(args) -> int:
     try:
         run_identify_command(cycles=args.cycles, frequency=args.frequency, config=args.config, overrides=args.set,
                              plant_overrides=args.plant_set, model_overrides=args.model_set, sensors=args.sensors,
-                             out=pathlib.Path(args.out) if args.out else None, root=repo_root())
+                             out=pathlib.Path(args.out) if args.out else None, root=repo_root(), robot=args.robot)
     except LearningError as err:
         print(f"biobiped identify: {err}", file=sys.stderr)
         return 2
@@ -362,6 +362,12 @@ def _robot_options(parser, cycles: int, cycles_help: str) -> None:
     parser.add_argument("--plant-set", action="append", default=[], metavar="KEY=VALUE", help="on the robot only")
     parser.add_argument("--model-set", action="append", default=[], metavar="KEY=VALUE", help="on the model only")
     parser.add_argument("--sensors", choices=("ideal", "robot"), default="ideal")
+    parser.add_argument("--robot", default=None, metavar="NAME", help=ROBOT_HELP)
+
+
+ROBOT_HELP = ("the simulated robot, by name (config/robots.yaml): hardware (the default: every loss of its "
+              "datasheets, the winding's inductance, the 15 A drive), paper (what the paper's forward model has: "
+              "the dampings and the hip transmission's friction) or ideal (the model itself)")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -381,8 +387,8 @@ def main(argv: list[str] | None = None) -> int:
     hop.add_argument("--sensors", choices=("ideal", "robot"), default="ideal",
                      help="ideal: exact sensors (default, as the paper's simulation); robot: the robot's encoders "
                           "(grid, noise, one period of latency)")
-    hop.add_argument("--ideal", action="store_true",
-                     help="the robot is the model: no unmodelled physics, no drive current limit")
+    hop.add_argument("--ideal", action="store_true", help="the same as --robot ideal")
+    hop.add_argument("--robot", default=None, metavar="NAME", help=ROBOT_HELP)
     from biobiped_bringup.pipeline import REFERENCES  # noqa: PLC0415  (light: its imports are the configs')
 
     hop.add_argument("--reference", choices=(*REFERENCES, "all"), default="all",
@@ -398,7 +404,7 @@ def main(argv: list[str] | None = None) -> int:
     _robot_options(learn, cycles=10, cycles_help="of the excitation and of each trial")
     learn.add_argument("--trials", type=int, help="model-based trials in all (default: planning.learning.trials)")
     learn.add_argument("--reference", choices=REFERENCES, default="paper", help="the route of the first plan")
-    learn.add_argument("--ideal", action="store_true", help="the robot is the model")
+    learn.add_argument("--ideal", action="store_true", help="the same as --robot ideal")
     learn.add_argument("--out", help="output folder (default: runs/learn-<UTC>/, its bags in OUT/bags/)")
     learn.add_argument("--ros", action="store_true",
                        help="every run over ROS 2 (sim, planner and controller processes, lockstep, a recorder's bag)")

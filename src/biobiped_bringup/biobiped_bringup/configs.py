@@ -15,7 +15,15 @@ import pathlib
 import yaml
 
 from biobiped_model import params
-from biobiped_model.config import ROBOT_ONLY, ROBOT_SENSORS, PlantConfig, default_config_path, load_plant_config
+from biobiped_model.config import (
+    DEFAULT_ROBOT,
+    ROBOT_ONLY,
+    ROBOT_SENSORS,
+    PlantConfig,
+    default_config_path,
+    load_plant_config,
+    named_robot,
+)
 
 
 def split_overrides(overrides) -> tuple[list[str], list[str]]:
@@ -30,31 +38,40 @@ class Configs:
 
     robot: PlantConfig
     model: PlantConfig
-    physics: str          # "paper": the robot's unmodelled physics on; "ideal": the robot is the model
+    physics: str          # the named robot (config/robots.yaml: hardware, paper, ideal, ...)
     sensors: str          # "ideal": exact; "robot": the robot's encoders (ROBOT_SENSORS)
 
     def robot_only(self) -> dict[str, object]:
         """What the simulated robot has and the model does not know (sections unmodelled, drive,
         sensors): every such key whose value is not the ideal robot's, {key: value}."""
         robot, ideal = params.flatten(self.robot), params.flatten(self.robot.ideal())
-        return {k: v for k, v in robot.items() if k.split(".")[0] in ROBOT_ONLY
+        inert = {"unmodelled.cable_wrap_deg"} if robot["unmodelled.cable_guide_friction"] == 0.0 else set()
+        return {k: v for k, v in robot.items() if k.split(".")[0] in ROBOT_ONLY and k not in inert
                 and (v != ideal[k] or (k == "drive.current_limit" and robot["drive.limit_current"]))}
 
     def differences(self) -> dict[str, dict]:
-        """Every dotted key where the robot differs from the model: {key: {robot, model}}."""
+        """Every dotted key of a parameter both have where the robot differs from the model:
+        {key: {robot, model}}. The sections only the robot has (unmodelled, drive, sensors: the
+        model's copies are never read) are :meth:`robot_only`'s, not here."""
         robot, model = params.flatten(self.robot), params.flatten(self.model)
-        return {k: {"robot": robot[k], "model": model[k]} for k in robot if robot[k] != model[k]}
+        return {k: {"robot": robot[k], "model": model[k]} for k in robot
+                if robot[k] != model[k] and k.split(".")[0] not in ROBOT_ONLY}
 
 
 def robot_and_model(config: str | None, both=(), robot_only=(), model_only=(), ideal: bool = False,
-                    sensors: str = "ideal") -> Configs:
+                    sensors: str = "ideal", robot: str | None = None) -> Configs:
     """The robot and the model from the params file (section ``/**``), ``--set`` on both,
-    ``--plant-set`` on the robot only and ``--model-set`` on the model only; ``ideal``: the robot
-    without unmodelled physics or current limit; ``sensors`` ``robot``: the robot's encoders.
+    ``--plant-set`` on the robot only and ``--model-set`` on the model only; ``robot``: the named
+    robot (config/robots.yaml: ``hardware``, the default, ``paper`` or ``ideal``; ``ideal=True`` is
+    ``robot="ideal"``); ``sensors`` ``robot``: the robot's encoders.
 
     Raises:
-        ConfigError: a bad key or value, or a robot-only key (unmodelled, drive, sensors) given to the model.
+        ConfigError: a bad key or value, an unknown robot, or a robot-only key (unmodelled, drive,
+        sensors) given to the model.
     """
+    if ideal and robot not in (None, "ideal"):
+        raise params.ConfigError(f"--ideal and --robot {robot}: say one")
+    name = "ideal" if ideal else (robot or DEFAULT_ROBOT)
     if sensors not in ("ideal", "robot"):
         raise params.ConfigError(f"--sensors {sensors!r}; valid: ideal, robot")
     for text in model_only:
@@ -64,23 +81,31 @@ def robot_and_model(config: str | None, both=(), robot_only=(), model_only=(), i
                                      f"{key.split('.')[0]}); use --plant-set")
     base = load_plant_config(config, both)
     model = params.override(base, model_only, "--model-set:")
-    robot = base.ideal() if ideal else base
+    simulated = base.ideal() if name == "ideal" else named_robot(base, name)
     if sensors == "robot":
-        robot = robot.replace(**ROBOT_SENSORS)
-    robot = params.override(robot, robot_only, "--plant-set:")
-    return Configs(robot, model, "ideal" if ideal else "paper", sensors)
+        simulated = simulated.replace(**ROBOT_SENSORS)
+    simulated = params.override(simulated, robot_only, "--plant-set:")
+    return Configs(simulated, model, name, sensors)
+
+
+#: What each loss of the simulated robot is called in the conditions' line.
+LOSS_WORDS = {"joint_damping": "joint damping", "cable_damping": "cable damping",
+              "cable_guide_friction": "the cables' guide friction", "bsea_damping": "the b-SEA's damping",
+              "gearbox_friction": "the gearheads' friction", "gearbox_backlash_deg": "the gearheads' play",
+              "gearbox_efficiency": "the gearheads' efficiency", "hip_friction": "the hip transmission's friction",
+              "hip_damping": "the hip transmission's damping", "inductance": "the winding's inductance",
+              "current_limit": "the drive's current limit"}
 
 
 def conditions_text(configs: Configs) -> str:
-    """One line naming the conditions a study ran under."""
-    physics = {"paper": "the robot's unmodelled physics on (joint and cable damping, the gearheads' friction, "
-                        "efficiency and play, the cables' guide friction, the hip transmission's friction, the winding's "
-                        "inductance, the drive's current limit), which the planner's inverse neglects",
-               "ideal": "the robot is the model (no unmodelled physics, no drive current limit)"}.get(
-        configs.physics, configs.physics)
+    """One line naming the conditions a study ran under: the named robot and what of the robot's own
+    physics is on (from the robot itself, :meth:`Configs.robot_only`), its sensors, parameter errors."""
+    on = [LOSS_WORDS[k.split(".")[1]] for k in configs.robot_only() if k.split(".")[1] in LOSS_WORDS]
+    physics = (f"the {configs.physics} robot: " + (", ".join(on) + " on, which the planner's inverse neglects"
+                                                   " unless identified" if on else "the model itself, no unmodelled physics"))
     sensors = {"ideal": "exact sensors", "robot": "the robot's encoders (grid, noise, latency)"}.get(
         configs.sensors, configs.sensors)
-    other = [k for k in configs.differences() if k.split(".")[0] not in ROBOT_ONLY]
+    other = list(configs.differences())
     errors = f"; parameter errors in {', '.join(other)}" if other else ""
     return f"{physics}; {sensors}{errors}"
 

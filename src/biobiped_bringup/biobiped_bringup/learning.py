@@ -185,7 +185,7 @@ def plot(summary_: dict, path: pathlib.Path) -> None:
 
 
 def _setup(config, overrides, plant_overrides, model_overrides, ideal: bool, sensors: str, frequency: float,
-           cycles: int, out, root, kind: str):
+           cycles: int, out, root, kind: str, robot: str | None = None):
     """The configs of a learning or identification run ((robot, model), planning, the open loop's and
     the model-based runs' controllers) and its output folder (default runs/<kind>-<UTC>/)."""
     from biobiped_bringup.configs import controller_config, planning_config, robot_and_model, split_overrides  # noqa: PLC0415
@@ -194,7 +194,7 @@ def _setup(config, overrides, plant_overrides, model_overrides, ideal: bool, sen
         raise LearningError("--cycles must be at least 2 (the first cycle is a transient and is not evaluated)")
     both, node_overrides = split_overrides(overrides)
     try:
-        configs = robot_and_model(config, both, plant_overrides, model_overrides, ideal, sensors)
+        configs = robot_and_model(config, both, plant_overrides, model_overrides, ideal, sensors, robot)
         planning = planning_config(config, node_overrides, frequency, cycles)
         controllers = {"open_loop": controller_config(config, "pd", node_overrides),
                        "model_based": controller_config(config, "feedforward_pd", node_overrides)}
@@ -208,7 +208,8 @@ def _setup(config, overrides, plant_overrides, model_overrides, ideal: bool, sen
 def run_learning(cycles: int = 10, frequency: float = 2.0, config: str | None = None, overrides=(),
                  plant_overrides=(), model_overrides=(), ideal: bool = False, sensors: str = "ideal",
                  reference: str = "paper", trials: int | None = None, out: pathlib.Path | None = None,
-                 root: pathlib.Path | None = None, identify: bool = False, ros: bool = False) -> dict:
+                 root: pathlib.Path | None = None, identify: bool = False, ros: bool = False,
+                 robot: str | None = None) -> dict:
     """``biobiped learn``: in process, every run a bag under ``out``/bags; ``learning.json`` and
     ``learning.png`` in ``out`` (default runs/learn-<UTC>/). ``identify``: first the identification
     experiment (:func:`run_identification`), its values then the planner's model's (section
@@ -218,11 +219,14 @@ def run_learning(cycles: int = 10, frequency: float = 2.0, config: str | None = 
     from biobiped_bringup.pipeline import InProcess  # noqa: PLC0415
 
     configs, planning, controllers, out = _setup(config, overrides, plant_overrides, model_overrides, ideal, sensors,
-                                                 frequency, cycles, out, root, "learn")
+                                                 frequency, cycles, out, root, "learn", robot)
     bags = out / "bags"
     if bags.exists() and any(bags.iterdir()):
         raise LearningError(f"{bags} holds bags already; choose another --out")
     bags.mkdir(parents=True, exist_ok=True)
+    from biobiped_bringup.configs import conditions_text  # noqa: PLC0415
+
+    say(f"conditions: {conditions_text(configs)}")
     model, identified = configs.model, None
     if identify:
         model, found = identified_model(configs.robot, configs.model, planning, controllers["open_loop"], frequency,
@@ -247,7 +251,8 @@ def run_learning(cycles: int = 10, frequency: float = 2.0, config: str | None = 
     figures = summary(result, frequency, cycles)
     figures["identification"] = identified
     figures.update(reference=reference, cycles=cycles, frequency_Hz=frequency, bags=str(bags),
-                   learning=dataclasses.asdict(planning.learning))
+                   learning=dataclasses.asdict(planning.learning), robot=configs.physics,
+                   conditions=conditions_text(configs))
     apart = figures["plan_theta_vs_open_loop_deg"]
     say(f"the first plan's theta_d vs the open loop's measured motor angles (a diagnostic, not an input): "
         f"{apart['hip']:.3f} / {apart['knee']:.3f} / {apart['ankle']:.3f} deg RMS")
@@ -311,14 +316,15 @@ def robot_truth(robot) -> dict:
 
 def run_identify_command(cycles: int = IDENTIFICATION_CYCLES, frequency: float = 2.0, config: str | None = None, overrides=(),
                          plant_overrides=(), model_overrides=(), sensors: str = "ideal",
-                         out: pathlib.Path | None = None, root: pathlib.Path | None = None) -> dict:
+                         out: pathlib.Path | None = None, root: pathlib.Path | None = None,
+                         robot: str | None = None) -> dict:
     """``biobiped identify``: the identification experiment alone; ``identification.json`` (the
     values, the samples and residual, and the simulated robot's own values beside them),
     ``identified.yaml`` (the model's section ``identified``) and the experiment's bag in ``out``."""
     import yaml  # noqa: PLC0415
 
     configs, planning, controllers, out = _setup(config, overrides, plant_overrides, model_overrides, False, sensors,
-                                                 frequency, cycles, out, root, "identify")
+                                                 frequency, cycles, out, root, "identify", robot)
     pd = controllers["open_loop"]
     if (out / "identification").exists():
         raise LearningError(f"{out / 'identification'} exists already; choose another --out")

@@ -270,7 +270,7 @@ AFTER_THE_RUNS = ("biobiped_bringup.metrics", "biobiped_bringup.report", "biobip
 def run_study(cycles: int = 10, frequency: float = 2.0, config: str | None = None, overrides=(),
               out: str | None = None, in_process: bool = False, root: pathlib.Path | None = None,
               plant_overrides=(), model_overrides=(), ideal: bool = False, sensors: str = "ideal",
-              reference: str = "all") -> dict:
+              reference: str = "all", robot: str | None = None) -> dict:
     """The study. ``overrides`` (``--set``) change the robot and the model, ``plant_overrides``
     (``--plant-set``) the simulated robot only, ``model_overrides`` (``--model-set``) the planner's
     and controller's model only; ``ideal``: the robot is the model (no unmodelled physics, no drive
@@ -298,7 +298,7 @@ def run_study(cycles: int = 10, frequency: float = 2.0, config: str | None = Non
             nodes = [o for o in given if o.startswith(("planning.", "controller."))]
             if nodes:
                 raise params.ConfigError(f"{flag} {nodes[0]}: planning.* and controller.* keys go with --set")
-        configs = robot_and_model(config, both, plant_overrides, model_overrides, ideal, sensors)
+        configs = robot_and_model(config, both, plant_overrides, model_overrides, ideal, sensors, robot)
         plant_config = configs.model
         planning_cfg = planning_config(config, node_overrides, frequency, cycles)
         open_cfg = controller_config(config, "pd", node_overrides)
@@ -375,7 +375,8 @@ def run_study(cycles: int = 10, frequency: float = 2.0, config: str | None = Non
                    for ref, (route_plan, run) in outcome.routes.items()},
         "refused_routes": dict(outcome.refused),
         "execution": "in_process" if in_process else "ros",
-        "conditions": {"physics": configs.physics, "sensors": configs.sensors, "text": conditions_text(configs),
+        "conditions": {"physics": configs.physics, "robot": configs.physics, "sensors": configs.sensors,
+                       "text": conditions_text(configs),
                        "metrics_from": runs["open_loop"].source},
         "robot_differs_from_model": configs.differences(),
         "robot_only": configs.robot_only(),

@@ -93,7 +93,7 @@ def cmd_robustness(args) -> int:
     out = pathlib.Path(args.out) if args.out else repo_root() / "runs" / f"robustness-{utc_stamp()}"
     try:
         rows = run_robustness(spec, out, args.config, args.samples, args.seed, args.workers, args.dask,
-                              args.frequency, args.cycles, args.trials)
+                              args.frequency, args.cycles, args.trials, args.robot)
     except RobustnessError as err:
         print(f"biobiped robustness: {err}", file=sys.stderr)
         return 2
@@ -173,6 +173,8 @@ def add_robustness(sub) -> None:
     rob.add_argument("--trials", type=int, help="> 1: each sample also learns from this many trials on the first "
                                                "route (biobiped learn; default: the spec's trials, 1)")
     rob.add_argument("--config", help="ROS params file (default: config/biobiped1.yaml)")
+    rob.add_argument("--robot", metavar="NAME", help="the named robot the samples are drawn around "
+                                                      "(config/robots.yaml; default: the spec's robot, hardware)")
     rob.add_argument("--out", help="output folder (default: runs/robustness-<UTC>/); an existing one resumes")
     rob.set_defaults(handler=cmd_robustness)
 
@@ -183,7 +185,7 @@ def cmd_execute(args) -> int:
     out = pathlib.Path(args.out) if args.out else repo_root() / "runs" / f"execute-{utc_stamp()}"
     try:
         execute(args.reference, out, args.config, args.set, args.plant_set, args.model_set, args.sensors,
-                args.trials, args.hold_feet, args.identify, args.source)
+                args.trials, args.hold_feet, args.identify, args.source, args.robot)
     except (ExecutionError, ValueError, OSError) as err:
         print(f"biobiped execute: {err}", file=sys.stderr)
         return 2
@@ -207,5 +209,6 @@ def add_execute(sub) -> None:
     ex.add_argument("--plant-set", action="append", default=[], metavar="KEY=VALUE", help="on the robot only")
     ex.add_argument("--model-set", action="append", default=[], metavar="KEY=VALUE", help="on the model only")
     ex.add_argument("--sensors", choices=("ideal", "robot"), default="ideal")
+    ex.add_argument("--robot", metavar="NAME", help="the simulated robot by name (config/robots.yaml; default hardware)")
     ex.add_argument("--out", help="output folder (default: runs/execute-<UTC>/)")
     ex.set_defaults(handler=cmd_execute)

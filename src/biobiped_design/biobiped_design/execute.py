@@ -190,7 +190,7 @@ def learn_start(reference, model, planning, runner, trials: int) -> tuple[object
 
 def execute(reference_path: str, out: pathlib.Path, config: str | None = None, overrides=(), plant_overrides=(),
             model_overrides=(), sensors: str = "ideal", trials: int | None = None, hold_feet: bool = False,
-            identify: bool = False, source: str | None = None) -> dict:
+            identify: bool = False, source: str | None = None, robot: str | None = None) -> dict:
     """``biobiped execute`` (module doc): writes ``out``/execution.json, execution.png, the plan and
     the bags; returns the figures."""
     from biobiped_bringup.configs import controller_config, planning_config, robot_and_model, split_overrides  # noqa: PLC0415
@@ -213,7 +213,7 @@ def execute(reference_path: str, out: pathlib.Path, config: str | None = None, o
         raise ExecutionError(f"{bags} holds bags already; choose another --out")
     bags.mkdir(parents=True, exist_ok=True)
     both, node_overrides = split_overrides(overrides)
-    configs = robot_and_model(config, both, plant_overrides, model_overrides, False, sensors)
+    configs = robot_and_model(config, both, plant_overrides, model_overrides, False, sensors, robot)
     planning = planning_config(config, node_overrides, 2.0, 10)
     pd = controller_config(config, "pd", node_overrides)
     model = configs.model
@@ -261,7 +261,8 @@ def execute(reference_path: str, out: pathlib.Path, config: str | None = None, o
         done.append(figures)
         say("  " + summary_line(k, figures))
     best = int(np.argmin([sum(t["joint_rms_deg"].values()) for t in done]))
-    result = {"reference": reference.source, "path": str(path), "sensors": sensors, "identified": identified,
+    result = {"reference": reference.source, "path": str(path), "robot": configs.physics, "sensors": sensors,
+              "identified": identified,
               "design": design_record(reference.extra["design"]) if "design" in reference.extra else None,
               "start_learning": learnt,
               "feasibility": report.text(), "feasible": report.feasible, "period_s": period,

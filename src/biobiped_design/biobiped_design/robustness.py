@@ -47,7 +47,7 @@ from biobiped_model import params
 from biobiped_model.config import PlantConfig
 from biobiped_model.params import ConfigError
 
-SPEC_KEYS = ("samples", "seed", "sensors", "routes", "vary", "trials")
+SPEC_KEYS = ("samples", "seed", "sensors", "routes", "vary", "trials", "robot")
 FOLDED_DEG = 20.0      # a route's run whose knee is this far (sigma_q) from the open loop's has folded the robot
 FLIGHT_SHARE = 0.5    # a sample hops when every cycle flies at least this share of the nominal open loop's flight
 
@@ -64,6 +64,7 @@ class Spec:
     vary: dict          # key -> ("relative", r) | ("factor", lo, hi)
     routes: tuple[str, ...] = REFERENCES
     trials: int = 1     # > 1: learning from this many trials on the first route, per sample
+    robot: str = "hardware"   # the named robot (config/robots.yaml) the samples are drawn around
 
 
 def load_spec(path: str | pathlib.Path) -> Spec:
@@ -75,6 +76,7 @@ def load_spec(path: str | pathlib.Path) -> Spec:
         raise ConfigError(f"{path}: samples, seed and trials must be integers") from None
     if trials < 1:
         raise ConfigError(f"{path}: trials must be >= 1")
+    robot = str(spec.get("robot", "hardware"))
     sensors = spec.get("sensors", "robot")
     if sensors not in ("robot", "ideal"):
         raise ConfigError(f"{path}: sensors {sensors!r}; valid: robot, ideal")
@@ -101,7 +103,7 @@ def load_spec(path: str | pathlib.Path) -> Spec:
                     and 0 < value[0] <= value[1]):
                 raise ConfigError(f"{path}: vary {key}: factor {value!r} must be [lo, hi] with 0 < lo <= hi")
             vary[key] = ("factor", float(value[0]), float(value[1]))
-    return Spec(samples, seed, sensors, vary, tuple(routes), trials)
+    return Spec(samples, seed, sensors, vary, tuple(routes), trials, robot)
 
 
 def draw(spec: Spec, nominal: PlantConfig, k: int) -> dict:
@@ -175,16 +177,17 @@ def nominal_flight(configs, planning, frequency: float, cycles: int) -> float:
 
 def run_robustness(spec_path: str, out: pathlib.Path, config: str | None = None, samples: int | None = None,
                    seed: int | None = None, workers: int | None = None, dask: str | None = None,
-                   frequency: float = 2.0, cycles: int = 10, trials: int | None = None) -> list[dict]:
+                   frequency: float = 2.0, cycles: int = 10, trials: int | None = None,
+                   robot: str | None = None) -> list[dict]:
     from biobiped_bringup.configs import planning_config, robot_and_model  # noqa: PLC0415
 
     try:
         spec = load_spec(spec_path)
         spec = dataclasses.replace(spec, samples=samples or spec.samples, seed=spec.seed if seed is None else seed,
-                                   trials=spec.trials if trials is None else trials)
+                                   trials=spec.trials if trials is None else trials, robot=robot or spec.robot)
         if spec.trials < 1:
             raise ConfigError(f"--trials {spec.trials}: must be >= 1")
-        configs = robot_and_model(config, sensors=spec.sensors)
+        configs = robot_and_model(config, sensors=spec.sensors, robot=spec.robot)
         planning = planning_config(config, [], frequency, cycles)
         tasks = sample_tasks(spec, configs, planning, frequency, cycles)      # every robot valid before any run
     except ValueError as err:
@@ -256,7 +259,8 @@ def write_report(rows, spec: Spec, summary: dict, out: pathlib.Path, elapsed: fl
 
     ok = [r for r in rows if r["status"] == "ok"]
     lines = [f"# Robustness: {len(rows)} robots that differ from the model", "",
-             f"Seed {spec.seed}; sensors: {spec.sensors}; {elapsed:.0f} s. The model (planner, controller) is the "
+             f"Robot: {spec.robot} (config/robots.yaml); seed {spec.seed}; sensors: {spec.sensors}; {elapsed:.0f} s. "
+             "The model (planner, controller) is the "
              "nominal one; per sample the open-loop excitation on that robot, Step 2 on its measured recording, the "
              "model-based run (the paper's single pass).", "", "| drawn | law |", "|---|---|"]
     for key, law in spec.vary.items():

@@ -463,6 +463,56 @@ def default_config_path() -> pathlib.Path:
     return pathlib.Path(__file__).resolve().parents[3] / "config" / "biobiped1.yaml"
 
 
+DEFAULT_ROBOT = "hardware"
+
+
+def robots_path() -> pathlib.Path:
+    """``config/robots.yaml``: the named robots, beside the params file."""
+    return default_config_path().with_name("robots.yaml")
+
+
+def named_robots(path: str | pathlib.Path | None = None) -> dict[str, dict[str, object]]:
+    """The named robots of ``config/robots.yaml`` (or ``path``): {name: {dotted key: value}}, each
+    key one that only the simulated robot has (sections ``unmodelled`` and ``drive``).
+
+    Raises:
+        ConfigError: the file is missing or malformed, or names a key of another section.
+    """
+    import yaml  # noqa: PLC0415
+
+    path = pathlib.Path(path) if path is not None else robots_path()
+    try:
+        doc = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError) as err:
+        raise params.ConfigError(f"{path}: cannot read the named robots ({err})") from None
+    robots = doc.get("robots") if isinstance(doc, dict) else None
+    if not isinstance(robots, dict) or not robots:
+        raise params.ConfigError(f"{path}: expected a mapping 'robots: {{name: {{key: value}}}}'")
+    for name, settings in robots.items():
+        if not isinstance(settings, dict):
+            raise params.ConfigError(f"{path}: robot {name!r}: expected a mapping of dotted keys to values")
+        for key in settings:
+            if str(key).split(".")[0] not in ("unmodelled", "drive"):
+                raise params.ConfigError(f"{path}: robot {name!r}: {key} is not the simulated robot's own "
+                                         "(a named robot sets unmodelled.* and drive.* only)")
+    return robots
+
+
+def named_robot(config: PlantConfig, name: str, path: str | pathlib.Path | None = None) -> PlantConfig:
+    """``config``'s robot as the named robot ``name`` of :func:`named_robots` (validated)."""
+    robots = named_robots(path)
+    if name not in robots:
+        raise params.ConfigError(f"--robot {name!r}: valid are {', '.join(robots)} ({path or robots_path()})")
+    return params.override(config, [f"{k}={json_value(v)}" for k, v in robots[name].items()], f"robot {name}:")
+
+
+def json_value(value: object) -> str:
+    """A value as an override's text (params.parse_override reads YAML)."""
+    import json  # noqa: PLC0415
+
+    return json.dumps(value)
+
+
 def load_plant_config(path: str | pathlib.Path | None = None,
                       overrides: Iterable[str] = ()) -> PlantConfig:
     """Loads the plant config from a params file (default: ``config/biobiped1.yaml``).
