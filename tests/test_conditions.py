@@ -17,7 +17,7 @@ PAPER_SIGMA_Q = {"hip": 0.8252, "knee": 1.7741, "ankle": 3.0559}
 PAPER_DUTY, PAPER_HOP = 0.2557, 0.26
 # The previous calibration (before the robot had its unmodelled physics), and the study's figures
 # there with plant = model: README of that stop (duty 0.271, hop 0.256 m, 1367.2 / 1366.9 J,
-# sigma_q 0.095 / 0.195 / 0.235 deg).
+# sigma_q 0.095 / 0.195 / 0.235 deg; the model-based energy 1365.77 J since the record's end is planned at rest).
 PREVIOUS_POINT = ["robot.foot.sole_pitch_at_zero_deg=17.3", "robot.foot.length=0.143", "robot.foot.heel_distance=0.042",
                   "robot.trunk.mass=4.88", "structures.gl_ilio.stiffness=224.0", "planning.excitation.phase_deg=156.5",
                   "structures.vas.guide_point=[0.03, 0.15]", "robot.thigh.mass=2.01", "robot.shank.mass=0.275",
@@ -85,7 +85,10 @@ def test_the_ideal_robot_at_the_previous_calibration_reproduces_the_previous_fig
     # 2e-11 (relative) moves the model-based energy by 5.4 and 12.7 mJ, sigma_q by <= 1e-5 deg, the
     # duty factors and heights not at all in 5 digits (pipeline.hop in process at those masses)
     assert r["open_loop"]["electrical_energy_J"] == pytest.approx(1367.2, abs=0.05)
-    assert r["model_based"]["electrical_energy_J"] == pytest.approx(1366.9, abs=0.05)
+    # 1366.9 J until the plan's last slack span came to rest instead of chasing the swinging leg
+    # (steps._come_to_rest, 2026-12-25): the motors no longer wind in the record's last 50 ms;
+    # sigma_q the same to four digits
+    assert r["model_based"]["electrical_energy_J"] == pytest.approx(1365.77, abs=0.05)
     for joint, value in {"hip": 0.095, "knee": 0.195, "ankle": 0.235}.items():
         assert result["table2"]["sigma_q_deg"][joint] == pytest.approx(value, abs=5e-4)
 
