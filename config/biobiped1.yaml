@@ -157,6 +157,7 @@
       cable_wrap_friction: 0.0     # rad       mu phi of a u-SEA cable's guide
       cable_slide_velocity: 0.02   # m/s       numerical, as the robot's unmodelled.cable_slide_velocity
       gearbox_backlash_deg: 0.0    # deg       the gearheads' play
+      bsea_damping: 0.0            # N m s/rad across the hip b-SEA's spring
       gearbox_friction: 0.0        # N m       the gearheads' Coulomb friction at no load, output side
       hip_friction: 0.0            # N m       the hip transmission's, on top of its gearhead's
       gearbox_load_friction: 0.0   # -         Coulomb friction per N m of motor torque (1 - the gearheads' efficiency)

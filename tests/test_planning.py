@@ -299,3 +299,52 @@ def test_trajectory_file_round_trip(config, tmp_path, excitation_run):
     (tmp_path / "junk.npz").write_bytes(b"not a zip")
     with pytest.raises(TrajectoryError, match="junk.npz: not a trajectory file"):
         MotorTrajectory.load(tmp_path / "junk.npz")
+
+
+def test_the_damped_deflection_solves_its_ode_exactly_for_a_ramp():
+    """k x + c x' = tau for tau = r t from rest: x = (r / k) (t - T (1 - e^(-t/T))), T = c / k."""
+    from biobiped_planning.steps import damped_deflection
+
+    k, c, period, rate = 185.0, 0.19, 1e-3, 300.0
+    t = np.arange(200) * period
+    x = damped_deflection(rate * t, k, c, period)
+    tc = c / k
+    np.testing.assert_allclose(x, rate / k * (t - tc * (1 - np.exp(-t / tc))), rtol=1e-12, atol=1e-15)
+    np.testing.assert_array_equal(damped_deflection(rate * t, k, 0.0, period), rate * t / k)
+
+
+def test_the_hips_rotor_crosses_the_play_as_a_motor_does(config):
+    """A case the inverse must solve: a rotor turning at a steady speed while the hip swings, the
+    b-SEA's output across the gearhead's play of b (the spring's torque k dead(theta - q), zero
+    while the output floats in the gap), as the robot's physics makes it. From q and that torque
+    alone, hip_rotor gives the rotor back (to rounding while loaded; across each float the cubic
+    between the loaded neighbours, the straight line the rotor took); Actuation.inverse's lead,
+    (b/2) tanh(tau / (k b/2)), is degrees off and crosses the gap when the torque builds instead."""
+    from biobiped_model.actuation import Actuation
+    from biobiped_planning.steps import hip_rotor
+
+    play, period = np.radians(1.0), 1e-3
+    model = config.replace(**{"identified.gearbox_backlash_deg": 1.0})
+    actuation = Actuation(model)
+    leg = actuation.leg
+    t = np.arange(600) * period
+    rotor = 0.3 - 1.2 * t                                                     # the rotor, steady
+    q = np.zeros((t.size, 6))
+    q[:, 0] = q[:, 3] = rotor + 0.05 * np.sin(2 * np.pi * 3.0 * t)          # the hip swinging about it
+    rel = rotor - q[:, 0]
+    active = leg.hip_stiffness * np.where(rel > play / 2, rel - play / 2, np.where(rel < -play / 2, rel + play / 2, 0.0))
+    floats = np.abs(active) < 0.15
+    assert 0.1 < floats.mean() < 0.6, "the case crosses the gap several times"
+    tau = np.zeros_like(q)
+    tau[:, 0] = tau[:, 3] = active + leg.passive_torques(q[:, :3])[:, 0]
+    inverse = actuation.inverse(q, tau)
+    theta = hip_rotor(inverse.theta, q, tau, actuation, 0.0, 0.15, period)
+    inner = slice(20, -20)
+    error, lead_error = np.abs(theta[:, 0] - rotor)[inner], np.abs(inverse.theta[:, 0] - rotor)[inner]
+    assert np.all(error[~floats[inner]] < 1e-9)
+    assert error.max() < 0.05 * play, np.degrees(error.max())            # the floats bridged by the line
+    assert lead_error.max() > 0.3 * play, np.degrees(lead_error.max())
+    np.testing.assert_array_equal(theta[:, [1, 2, 4, 5]], inverse.theta[:, [1, 2, 4, 5]])     # hips only
+    # nothing identified: the inverse as it was
+    np.testing.assert_array_equal(hip_rotor(inverse.theta, q, tau, Actuation(config), 0.0, 0.15, period),
+                                  inverse.theta)

@@ -257,6 +257,9 @@ class Identified:
                                         doc="v_s over which the guide friction changes direction (numerical, as the robot's)")
     gearbox_backlash_deg: float = param(0.0, unit="deg", low=0.0, high=10.0,
                                         doc="the gearheads' play: the rotor leads the loaded output by half of it")
+    bsea_damping: float = param(0.0, unit="N m s/rad", low=0.0, high=100.0,
+                                doc="viscous damping across the hip b-SEA's spring (in its inverse: the "
+                                    "deflection from k x + c x' = tau)")
     gearbox_friction: float = param(0.0, unit="N m", low=0.0, high=100.0,
                                     doc="the gearheads' Coulomb friction at no load, output side (every motor)")
     hip_friction: float = param(0.0, unit="N m", low=0.0, high=100.0,

@@ -67,7 +67,8 @@ class IdentifiedLosses:
 
     def section(self) -> dict:
         """The planner's model's section ``identified`` with these values (6 significant digits)."""
-        values = {"cable_wrap_friction": self.cable_wrap_friction, "gearbox_backlash_deg": self.gearbox_backlash_deg}
+        values = {"cable_wrap_friction": self.cable_wrap_friction, "gearbox_backlash_deg": self.gearbox_backlash_deg,
+                  "bsea_damping": self.bsea_damping}
         if self.gearheads is not None:
             values.update(self.gearheads.section())
         return {key: float(f"{value:.6g}") for key, value in values.items()}

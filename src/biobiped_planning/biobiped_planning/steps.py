@@ -271,6 +271,54 @@ def violation_spans(mask: np.ndarray, time: np.ndarray, values: np.ndarray, kind
     return out
 
 
+def damped_deflection(torque: np.ndarray, stiffness: float, damping: float, period: float) -> np.ndarray:
+    """The deflection x of a spring k with a damper c across it that carries ``torque`` (samples
+    every ``period``): k x + c x' = torque, solved exactly for a torque linear between samples, from
+    x = torque / k at the first. c = 0: torque / k."""
+    u = np.asarray(torque, float) / stiffness
+    if damping == 0.0:
+        return u
+    tc = damping / stiffness
+    decay, lag = np.exp(-period / tc), tc / period
+    x = np.empty_like(u)
+    x[0] = u[0]
+    for i in range(1, u.size):
+        slope_lag = (u[i] - u[i - 1]) * lag
+        x[i] = u[i] - slope_lag + (x[i - 1] - u[i - 1] + slope_lag) * decay
+    return x
+
+
+def hip_rotor(theta: np.ndarray, q: np.ndarray, tau: np.ndarray, actuation: Actuation, damping: float,
+              float_torque: float, period: float) -> np.ndarray:
+    """The hips' motor angles (columns 0 and 3 of ``theta``) with the b-SEA's identified damping and
+    the gearhead's play as what they are: the rotor is q + x + (b/2) sign(tau) while the spring
+    carries torque (x its deflection, :func:`damped_deflection`), and where it carries none
+    (|tau| < ``float_torque``: the u-SEAs' slack rule, ``planning.slack_tension`` at the motor's
+    spool) the output floats in the gap and the rotor crosses it as a motor with inertia does: the
+    cubic between the loaded neighbours (:func:`bridge_slack`), within the gap q +- b/2.
+
+    (:meth:`~biobiped_model.actuation.LegActuation.inverse` puts the rotor (b/2) tanh(tau / (k b/2))
+    ahead, which moves it across the whole gap within the few milliseconds the torque takes to
+    reverse — the physics moves the output, not the rotor — and leaves out the damper: with the
+    hip's PD a velocity servo above kp/kd = 0.6 Hz, the plan's hip velocity was 0.65 rad/s RMS off
+    the open loop's rotor; docs/notes/hardware-hop.md.) Unchanged without identified play or damping."""
+    leg = actuation.leg
+    if leg.play == 0.0 and damping == 0.0:
+        return theta
+    out = np.array(theta, float, copy=True)
+    half = 0.5 * leg.play
+    for side in (0, 3):
+        active = tau[:, side] - leg.passive_torques(q[:, side:side + 3])[:, 0]
+        rotor = q[:, side] + damped_deflection(active, leg.hip_stiffness, damping, period) + half * np.sign(active)
+        if leg.play > 0.0:
+            floating = np.abs(active) < float_torque
+            bridged = bridge_slack(np.where(floating, np.inf, rotor)[:, None], floating[:, None], period)[:, 0]
+            bridged = np.clip(bridged, q[:, side] - half, q[:, side] + half)
+            rotor = np.where(floating, bridged, rotor)
+        out[:, side] = rotor
+    return out
+
+
 def bridge_slack(theta: np.ndarray, slack: np.ndarray, period: float, edge: int = 1) -> np.ndarray:
     """``theta`` (N, M) with each slack span of each column replaced by a cubic Hermite between
     its taut neighbours (angle, and rate as the one-sided difference over ``edge`` samples),
@@ -363,7 +411,9 @@ def step2(reference: JointReference, plant_config: PlantConfig, planning: Planni
         raise InvalidReferenceError(str(err)) from None
     actuation = Actuation(plant_config)
     inverse = actuation.inverse(q, tau, derivative(q, period))
-    theta = bridge_slack(inverse.theta, np.nan_to_num(inverse.tension, nan=np.inf) < planning.slack_tension, period)
+    theta = hip_rotor(inverse.theta, q, tau, actuation, plant_config.identified.bsea_damping,
+                      planning.slack_tension * plant_config.motor.spool_radius, period)
+    theta = bridge_slack(theta, np.nan_to_num(inverse.tension, nan=np.inf) < planning.slack_tension, period)
     try:
         theta, fitted = drive_fit(theta, q, period, plant_config, f, actuation, f"{reference.source}: motor angles")
     except ValueError as err:
