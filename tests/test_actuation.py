@@ -156,3 +156,27 @@ def test_cable_tension_is_tension_only():
     lengths = np.array([0.09, 0.1, 0.11])
     np.testing.assert_allclose(cable_tension(lengths, 0.1, 1000.0), [0.0, 0.0, 10.0], atol=1e-12)
     np.testing.assert_allclose(cable_tension(lengths, 0.1, 1000.0, winding=0.02), [10.0, 20.0, 30.0])
+
+
+def test_the_rotors_load_across_the_play(config):
+    """With the identified play b the spring pulls the output, b/2 behind the rotor towards the load:
+    the b-SEA's torque is k dead(theta - q) (zero across the gap), a u-SEA's tension the one at
+    theta - b/2; without play the two are the motor load of eq. 11."""
+    import numpy as np
+
+    from biobiped_model.actuation import LegActuation
+
+    plain = LegActuation.from_config(config)
+    leg = LegActuation.from_config(config.replace(**{"identified.gearbox_backlash_deg": 1.0}))
+    half = np.radians(0.5)
+    q = np.tile(np.radians([20.0, -45.0, 5.0]), (5, 1))
+    theta = plain.inverse(q, np.tile([8.0, -20.0, -5.0], (5, 1))).theta
+    offsets = np.radians([-2.0, -0.4, 0.0, 0.3, 2.0])
+    rotor = theta.copy()
+    rotor[:, 0] = q[:, 0] + offsets
+    load = leg.rotor_load_torques(q, rotor)
+    expected = plain.hip_stiffness * np.sign(offsets) * np.maximum(np.abs(offsets) - half, 0.0)
+    np.testing.assert_allclose(load[:, 0], expected, atol=1e-12)
+    assert load[1, 0] == load[2, 0] == load[3, 0] == 0.0                 # inside the gap: no torque
+    np.testing.assert_allclose(load[:, 1:], plain.motor_load_torques(q, rotor - half)[:, 1:], atol=1e-12)
+    np.testing.assert_array_equal(plain.rotor_load_torques(q, rotor), plain.motor_load_torques(q, rotor))

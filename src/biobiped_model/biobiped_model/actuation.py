@@ -154,6 +154,24 @@ class LegActuation:
                 out[..., joint] = self.spool_radius * self.tension(name, q_leg, theta_leg[..., joint])
         return out
 
+    def rotor_load_torques(self, q_leg: np.ndarray, rotor_leg: np.ndarray) -> np.ndarray:
+        """tau_e,M on the motors (..., 3) from their rotors' angles, across the identified play b:
+        the output is the rotor less b/2 towards the load (the b-SEA: k dead(theta - q), zero while
+        the output floats in the gap; a u-SEA, which only pulls: its tension at theta - b/2).
+        Without play, :meth:`motor_load_torques`."""
+        if self.play == 0.0:
+            return self.motor_load_torques(q_leg, rotor_leg)
+        q_leg = np.asarray(q_leg, float)
+        rotor_leg = np.asarray(rotor_leg, float)
+        half = 0.5 * self.play
+        out = np.zeros(np.broadcast_shapes(q_leg.shape, rotor_leg.shape))
+        relative = rotor_leg[..., 0] - q_leg[..., 0]
+        out[..., 0] = self.hip_stiffness * np.sign(relative) * np.maximum(np.abs(relative) - half, 0.0)
+        for joint, name in ((1, "vas"), (2, "sol")):
+            if name in self.paths:
+                out[..., joint] = self.spool_radius * self.tension(name, q_leg, rotor_leg[..., joint] - half)
+        return out
+
     def energy(self, q_leg: np.ndarray, theta_leg: np.ndarray) -> np.ndarray:
         """Elastic energy stored in the leg's structures [J]."""
         q_leg = np.asarray(q_leg, float)
@@ -288,6 +306,11 @@ class Actuation:
     def motor_load_torques(self, q: np.ndarray, theta: np.ndarray) -> np.ndarray:
         """tau_e,M of all six motors (eq. 11)."""
         return self._both(self.leg.motor_load_torques, q, theta)
+
+    def rotor_load_torques(self, q: np.ndarray, rotor: np.ndarray) -> np.ndarray:
+        """tau_e,M of all six motors from their rotors' angles, across the play
+        (:meth:`LegActuation.rotor_load_torques`)."""
+        return self._both(self.leg.rotor_load_torques, q, rotor)
 
     def energy(self, q: np.ndarray, theta: np.ndarray) -> np.ndarray:
         ql, qr = self.split(q)

@@ -295,7 +295,8 @@ def hip_rotor(theta: np.ndarray, q: np.ndarray, tau: np.ndarray, actuation: Actu
     carries torque (x its deflection, :func:`damped_deflection`), and where it carries none
     (|tau| < ``float_torque``: the u-SEAs' slack rule, ``planning.slack_tension`` at the motor's
     spool) the output floats in the gap and the rotor crosses it as a motor with inertia does: the
-    cubic between the loaded neighbours (:func:`bridge_slack`), within the gap q +- b/2.
+    cubic between the loaded neighbours (:func:`_bridge_floats`, as :func:`bridge_slack` bridges a
+    slack cable), within the gap q +- b/2.
 
     (:meth:`~biobiped_model.actuation.LegActuation.inverse` puts the rotor (b/2) tanh(tau / (k b/2))
     ahead, which moves it across the whole gap within the few milliseconds the torque takes to
@@ -312,10 +313,33 @@ def hip_rotor(theta: np.ndarray, q: np.ndarray, tau: np.ndarray, actuation: Actu
         rotor = q[:, side] + damped_deflection(active, leg.hip_stiffness, damping, period) + half * np.sign(active)
         if leg.play > 0.0:
             floating = np.abs(active) < float_torque
-            bridged = bridge_slack(np.where(floating, np.inf, rotor)[:, None], floating[:, None], period)[:, 0]
-            bridged = np.clip(bridged, q[:, side] - half, q[:, side] + half)
-            rotor = np.where(floating, bridged, rotor)
+            rotor = np.where(floating, np.clip(_bridge_floats(rotor, floating, period), q[:, side] - half,
+                                               q[:, side] + half), rotor)
         out[:, side] = rotor
+    return out
+
+
+def _bridge_floats(rotor: np.ndarray, floating: np.ndarray, period: float) -> np.ndarray:
+    """``rotor`` with each span of ``floating`` replaced by the cubic Hermite between its loaded
+    neighbours (their angles, and rates as one-sided differences over loaded samples only; 0 where
+    the neighbour's own neighbour floats too); a span at an end of the record holds its one
+    neighbour's angle; one that is the whole record, the record's mean (nothing loaded: no rotor)."""
+    out = np.array(rotor, float, copy=True)
+    n = out.size
+    edges = np.diff(np.concatenate([[0], floating.astype(int), [0]]))
+    for start, stop in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True):
+        if start == 0 and stop == n:
+            return np.full(n, float(np.mean(rotor)))
+        if start == 0 or stop == n:
+            out[start:stop] = out[stop] if start == 0 else out[start - 1]
+            continue
+        a, b = start - 1, stop
+        rate_a = (out[a] - out[a - 1]) / period if a >= 1 and not floating[a - 1] else 0.0
+        rate_b = (out[b + 1] - out[b]) / period if b + 1 < n and not floating[b + 1] else 0.0
+        span = (b - a) * period
+        s = (np.arange(start, stop) - a) / (b - a)
+        out[start:stop] = ((2 * s**3 - 3 * s**2 + 1) * out[a] + (s**3 - 2 * s**2 + s) * span * rate_a
+                           + (-2 * s**3 + 3 * s**2) * out[b] + (s**3 - s**2) * span * rate_b)
     return out
 
 
@@ -388,7 +412,7 @@ def motor_feedforward(theta: np.ndarray, q: np.ndarray, period: float, plant_con
     actuation = actuation or Actuation(plant_config)
     theta_dot = derivative(theta, period)
     theta_ddot = derivative(theta_dot, period)
-    load = actuation.motor_load_torques(q, theta)
+    load = actuation.rotor_load_torques(q, theta)          # theta are the rotors' (across the play, if identified)
     motor = MotorModel(plant_config.motor)
     known = plant_config.identified
     friction, damping = known.gearhead([name.split("_")[1] for name in motor_names()])
