@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 
 from biobiped_model.params import param
+from biobiped_model.trajectory import DEMAND_MULTIPLE
 
 
 @dataclasses.dataclass(frozen=True)
@@ -23,7 +24,7 @@ class Limits:
     voltage: float = param(24.0, unit="V", low=0.0, high=200.0, doc="|u| on every command")
     current: float = param(20.0, unit="A", low=0.0, high=500.0,
                            doc="|i| predicted from the measured speed, on every command")
-    plan_current_multiple: float = param(100.0, low=1.0, high=1e6,
+    plan_current_multiple: float = param(DEMAND_MULTIPLE, low=1.0, high=1e6,
                                          doc="a plan whose feedforward current exceeds this x the current limit "
                                              "anywhere is refused (biobiped_model.trajectory.DEMAND_MULTIPLE)")
 

@@ -506,14 +506,10 @@ def named_robot(config: PlantConfig, name: str, path: str | pathlib.Path | None 
     robots = named_robots(path)
     if name not in robots:
         raise params.ConfigError(f"--robot {name!r}: valid are {', '.join(robots)} ({path or robots_path()})")
-    return params.override(config, [f"{k}={json_value(v)}" for k, v in robots[name].items()], f"robot {name}:")
-
-
-def json_value(value: object) -> str:
-    """A value as an override's text (params.parse_override reads YAML)."""
-    import json  # noqa: PLC0415
-
-    return json.dumps(value)
+    try:
+        return config.replace(**robots[name])
+    except params.ConfigError as err:
+        raise params.ConfigError(f"robot {name} ({path or robots_path()}): {err}") from None
 
 
 def load_plant_config(path: str | pathlib.Path | None = None,
