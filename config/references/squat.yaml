@@ -1,7 +1,7 @@
 # A designed reference: a slow squat, both legs alike (hip, knee, ankle in degrees, the stack's
 # joint convention: q_flex = [26, -63, 13], q_ex = [13, -26, -13]), a periodic cubic spline through
 # the keyframes, 2 s per squat, 3 squats; the feet stay on the ground.
-# `biobiped plan config/references/squat.yaml` plans it (README, "Plan a new motion").
+# `biobiped plan config/references/squat.yaml` plans it (docs/planning-guide.md, "Plan a new motion").
 keyframes:
   periodic: true
   repeat: 3

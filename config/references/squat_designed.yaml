@@ -3,7 +3,7 @@
 # each foot held where it stands in q_flex (on its toe, as the robot stands), its pitch kept, the
 # joint angles from the leg's inverse kinematics (biobiped_planning.designed.stance_motion).
 # 2 s per squat, 3 squats. `biobiped plan config/references/squat_designed.yaml` plans it,
-# `biobiped execute config/references/squat_designed.yaml` runs it on the robot (README).
+# `biobiped execute config/references/squat_designed.yaml` runs it on the robot (docs/planning-guide.md).
 designed:
   stance:
     posture: q_flex

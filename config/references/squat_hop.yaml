@@ -1,7 +1,7 @@
 # A designed reference: keyframes of both legs alike (hip, knee, ankle in degrees, the stack's joint
 # convention: q_flex = [26, -63, 13], q_ex = [13, -26, -13]), through which a periodic cubic spline
 # passes: from crouched, a quick extension and back, at 2 Hz, 10 cycles.
-# `biobiped plan config/references/squat_hop.yaml` plans it (README, "Plan a new motion").
+# `biobiped plan config/references/squat_hop.yaml` plans it (docs/planning-guide.md, "Plan a new motion").
 keyframes:
   periodic: true
   repeat: 10

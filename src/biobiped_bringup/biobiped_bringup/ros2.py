@@ -37,7 +37,7 @@ from biobiped_bringup.errors import BringupError
 DISCOVERY_S = 1.5          # how long a verb lets DDS discovery fill the graph before it reads it
 SERVICE_TIMEOUT_S = 5.0
 STACK_HINT = ("start the stack with `biobiped hop` (the study), or each node with `ros2 run PKG EXECUTABLE` in a "
-              "terminal of its own (README, \"Running the simulation node\")")
+              "terminal of its own (docs/running.md)")
 
 
 class Ros2Error(BringupError, RuntimeError):
